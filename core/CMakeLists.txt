@@ -1,0 +1,4 @@
+scanimate_add_library(core
+  SOURCES src/mesh.cc src/mesh_io.cc src/mesh_check.cc src/pc2.cc src/progress.cc
+  PUBLIC_DEPS Eigen3::Eigen
+  PRIVATE_DEPS tinyobjloader::tinyobjloader)

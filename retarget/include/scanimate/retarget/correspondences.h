@@ -1,0 +1,36 @@
+#pragma once
+// Marker correspondences between template and target triangles; the file
+// format is documented in docs/correspondences.md.
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "scanimate/core/mesh.h"
+
+namespace scanimate {
+
+struct CorrespondencePair {
+  int template_triangle = -1;  // 0-based index into the template's F
+  int target_triangle = -1;    // 0-based index into the target's F
+  std::string name;            // optional, e.g. "left_knee"
+};
+
+struct Correspondences {
+  std::vector<CorrespondencePair> pairs;
+};
+
+// Parses the JSON file; throws InputError naming the file and the pair (or
+// key) at fault for malformed JSON, a wrong version, missing or non-integer
+// indices.
+Correspondences ReadCorrespondences(const std::filesystem::path& path);
+void WriteCorrespondences(const std::filesystem::path& path, const Correspondences& c);
+
+// Checks the pairs against the meshes: indices in range, no duplicate
+// template or target triangle, a marker on every connected component of the
+// target, no marked target triangle that is degenerate. Throws InputError
+// listing every problem found (`source` names the file in the message).
+void ValidateCorrespondences(const Correspondences& c, const Mesh& template_reference,
+                             const Mesh& target, const std::string& source);
+
+}  // namespace scanimate

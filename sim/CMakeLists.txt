@@ -1,0 +1,3 @@
+scanimate_add_library(sim
+  SOURCES src/shapes.cc
+  PUBLIC_DEPS scanimate::core Eigen3::Eigen)
