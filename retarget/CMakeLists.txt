@@ -1,4 +1,4 @@
 scanimate_add_library(retarget
-  SOURCES src/correspondences.cc src/laplacian.cc src/cholmod_solver.cc src/retargeter.cc
+  SOURCES src/correspondences.cc src/laplacian.cc src/cholmod_solver.cc src/retargeter.cc src/offline.cc
   PUBLIC_DEPS scanimate::core Eigen3::Eigen
   PRIVATE_DEPS SuiteSparse::CHOLMOD OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json)

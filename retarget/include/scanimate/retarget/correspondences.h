@@ -33,4 +33,11 @@ void WriteCorrespondences(const std::filesystem::path& path, const Correspondenc
 void ValidateCorrespondences(const Correspondences& c, const Mesh& template_reference,
                              const Mesh& target, const std::string& source);
 
+// Suggests correspondences: each given template triangle paired with the
+// target triangle whose centroid is nearest to its own once the template's
+// bounding box is mapped onto the target's (per axis). For generated and
+// well-aligned meshes; a studio marks real scans by hand or with a tool.
+Correspondences NearestTriangleCorrespondences(const Mesh& template_reference, const Mesh& target,
+                                               const std::vector<int>& template_triangles);
+
 }  // namespace scanimate

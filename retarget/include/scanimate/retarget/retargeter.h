@@ -30,7 +30,7 @@ enum class RetargetMethod {
 };
 
 enum class FillReducingOrdering {
-  kAuto,   // try AMD and METIS, keep the one with the smaller factor
+  kAuto,  // try AMD and METIS, keep the one with the smaller factor
   kAmd,
   kMetis,
 };
@@ -70,12 +70,12 @@ struct RetargetSetupSummary {
   int target_triangles = 0;
   int markers = 0;
   int constrained_vertices = 0;
-  std::string ordering;             // "AMD" or "METIS" as selected
-  double factor_nonzeros = 0;       // of the Poisson factor
-  double factor_seconds = 0;        // analysis + numeric factorisation, both systems
-  double basis_seconds = 0;         // fast method: harmonic basis
+  std::string ordering;        // "AMD" or "METIS" as selected
+  double factor_nonzeros = 0;  // of the Poisson factor
+  double factor_seconds = 0;   // analysis + numeric factorisation, both systems
+  double basis_seconds = 0;    // fast method: harmonic basis
   double body_scale = 0;
-  std::string warnings;             // mesh problems found (degenerate triangles, ...)
+  std::string warnings;  // mesh problems found (degenerate triangles, ...)
 };
 
 class Retargeter {

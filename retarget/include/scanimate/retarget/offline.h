@@ -1,0 +1,52 @@
+#pragma once
+// Offline retargeting of a recorded template motion (what `scanimate
+// retarget` runs): load and validate every input first, then deform frame by
+// frame and write the result so that nothing half-written looks complete.
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "scanimate/core/mesh.h"
+#include "scanimate/retarget/retargeter.h"
+
+namespace scanimate {
+
+enum class FrameFormat { kObj, kPly, kPc2 };
+
+// Parses "obj", "ply" or "pc2"; throws InputError otherwise.
+FrameFormat ParseFrameFormat(const std::string& name);
+
+// Posed template frames: a folder of .obj/.ply files (sorted by file name,
+// each with the reference's connectivity) or a .pc2 file with the reference's
+// point count. Throws InputError naming the file at fault.
+std::vector<Vertices> ReadTemplatePoses(const std::filesystem::path& path, const Mesh& reference);
+
+struct OfflineRetargetJob {
+  std::filesystem::path template_reference;
+  std::filesystem::path template_poses;
+  std::filesystem::path target;
+  std::filesystem::path correspondences;
+  std::filesystem::path output_folder;
+  FrameFormat format = FrameFormat::kPly;
+  RetargetOptions options;
+  bool overwrite = false;     // replace earlier output in output_folder
+  bool show_progress = true;  // progress on standard error
+};
+
+struct OfflineRetargetResult {
+  int frames = 0;
+  std::vector<std::filesystem::path> outputs;  // files written, in order
+  RetargetSetupSummary setup;
+  double median_frame_ms = 0;  // Deform alone
+  double p95_frame_ms = 0;
+  double total_seconds = 0;
+};
+
+// Output: NNNNNN.obj / NNNNNN.ply per frame (six digits from 000000), or
+// animation.pc2 plus the rest mesh rest.obj. Files are written into a hidden
+// staging folder inside output_folder and moved into place only when every
+// frame is done; on failure the staging folder is removed. Without
+// `overwrite`, existing output files in the folder are an error.
+OfflineRetargetResult RunOfflineRetarget(const OfflineRetargetJob& job);
+
+}  // namespace scanimate

@@ -1,0 +1,95 @@
+#pragma once
+// Sparse Cholesky back ends for the retarget solves: CHOLMOD's supernodal
+// factor in double (the paper's direct method), and a single-precision copy
+// of that factor with a tree-parallel triangular solve (the fast method).
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/SparseCore>
+
+#include "scanimate/retarget/retargeter.h"
+
+namespace scanimate::internal {
+
+class FloatSupernodalFactor;
+
+// A = L L^T for a symmetric positive definite A, factored once.
+class CholmodFactor {
+ public:
+  // A: n by n, symmetric (both triangles stored or only the lower one).
+  // Throws InputError when A is not positive definite.
+  CholmodFactor(const Eigen::SparseMatrix<double>& A, FillReducingOrdering ordering,
+                const std::string& what);
+  ~CholmodFactor();
+  CholmodFactor(const CholmodFactor&) = delete;
+  CholmodFactor& operator=(const CholmodFactor&) = delete;
+
+  int size() const;
+  // B and X: n by num_columns, column-major. Reuses its workspace between calls.
+  void Solve(const double* B, int num_columns, double* X);
+
+  const std::string& ordering_name() const { return ordering_name_; }
+  double factor_nonzeros() const { return factor_nonzeros_; }
+
+  // The factor in single precision, for FloatSupernodalFactor.
+  std::unique_ptr<FloatSupernodalFactor> ToFloat(int num_threads) const;
+
+ private:
+  struct State;
+  std::unique_ptr<State> state_;
+  std::string ordering_name_;
+  double factor_nonzeros_ = 0;
+};
+
+// Solves A X = B with a single-precision copy of a supernodal CHOLMOD factor,
+// three right-hand sides at once (one per coordinate). Accurate to about 1e-6
+// relative to the solution's size: callers refine with residuals in double.
+// The elimination tree is split into subtrees of balanced work, one set per
+// thread; the supernodes above them (the top separators) are done serially.
+class FloatSupernodalFactor {
+ public:
+  struct Supernode {
+    int first_column = 0;
+    int num_columns = 0;
+    int num_rows = 0;            // including the diagonal block's
+    long long row_offset = 0;    // into rows_
+    long long value_offset = 0;  // into values_ (column-major, num_rows by num_columns)
+    int top_rows_from = 0;       // rows at or after this position belong to top supernodes
+  };
+
+  FloatSupernodalFactor(int n, std::vector<int> permutation, std::vector<Supernode> supernodes,
+                        std::vector<int> rows, std::vector<float> values, int num_threads);
+
+  int size() const { return n_; }
+  // B, X: n by 3, row-major (one vertex per row), in the original ordering.
+  void Solve3(const double* B, double* X);
+
+  int num_threads() const { return num_threads_; }
+  // Fraction of the factor's work done serially above the parallel subtrees.
+  double serial_fraction() const { return serial_fraction_; }
+
+ private:
+  void PartitionTree();
+  void ForwardSupernode(int s, float* y, float* spill, float* scratch) const;
+  void BackwardSupernode(int s, float* y, float* scratch) const;
+
+  int n_;
+  std::vector<int> permutation_;  // factor row k is original row permutation_[k]
+  std::vector<Supernode> supernodes_;
+  std::vector<int> rows_;
+  std::vector<float> values_;
+  int num_threads_;
+  int max_rows_ = 0;
+  // Per thread: the supernode ranges [first, last] of its subtrees, ascending.
+  std::vector<std::vector<std::pair<int, int>>> thread_ranges_;
+  std::vector<int> top_supernodes_;  // ascending
+  std::vector<int> top_columns_;
+  double serial_fraction_ = 0;
+  // Workspaces, reused by every solve.
+  std::vector<float> y_;
+  std::vector<std::vector<float>> spill_;    // per thread, n by 3
+  std::vector<std::vector<float>> scratch_;  // per thread, max_rows by 3
+};
+
+}  // namespace scanimate::internal

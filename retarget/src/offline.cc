@@ -1,0 +1,187 @@
+#include "scanimate/retarget/offline.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <optional>
+#include <regex>
+
+#include <unistd.h>
+
+#include "scanimate/core/error.h"
+#include "scanimate/core/mesh_io.h"
+#include "scanimate/core/pc2.h"
+#include "scanimate/core/progress.h"
+#include "scanimate/retarget/correspondences.h"
+
+namespace scanimate {
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string Lower(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
+  return s;
+}
+
+bool IsMeshFile(const fs::path& path) {
+  const std::string extension = Lower(path.extension().string());
+  return extension == ".obj" || extension == ".ply";
+}
+
+std::string FrameName(int frame, FrameFormat format) {
+  char name[32];
+  std::snprintf(name, sizeof(name), "%06d.%s", frame, format == FrameFormat::kObj ? "obj" : "ply");
+  return name;
+}
+
+// Files of an earlier run that this one would replace or leave looking current.
+std::vector<fs::path> ExistingOutputs(const fs::path& folder) {
+  static const std::regex frame_name(R"(\d{6}\.(obj|ply))");
+  std::vector<fs::path> found;
+  if (!fs::is_directory(folder)) return found;
+  for (const auto& entry : fs::directory_iterator(folder)) {
+    const std::string name = entry.path().filename().string();
+    if (std::regex_match(name, frame_name) || name == "animation.pc2" || name == "rest.obj")
+      found.push_back(entry.path());
+  }
+  std::sort(found.begin(), found.end());
+  return found;
+}
+
+class StagingFolder {
+ public:
+  explicit StagingFolder(const fs::path& output_folder)
+      : path_(output_folder / (".scanimate-partial-" + std::to_string(::getpid()))) {
+    fs::create_directories(path_);
+  }
+  ~StagingFolder() {
+    std::error_code ignored;
+    fs::remove_all(path_, ignored);
+  }
+  const fs::path& path() const { return path_; }
+
+ private:
+  fs::path path_;
+};
+
+}  // namespace
+
+FrameFormat ParseFrameFormat(const std::string& name) {
+  const std::string lower = Lower(name);
+  if (lower == "obj") return FrameFormat::kObj;
+  if (lower == "ply") return FrameFormat::kPly;
+  if (lower == "pc2") return FrameFormat::kPc2;
+  throw InputError("unknown output format \"" + name + "\" (expected obj, ply or pc2)");
+}
+
+std::vector<Vertices> ReadTemplatePoses(const fs::path& path, const Mesh& reference) {
+  std::vector<Vertices> frames;
+  if (fs::is_directory(path)) {
+    std::vector<fs::path> files;
+    for (const auto& entry : fs::directory_iterator(path))
+      if (entry.is_regular_file() && IsMeshFile(entry.path())) files.push_back(entry.path());
+    std::sort(files.begin(), files.end());
+    if (files.empty()) throw InputError(path.string() + ": no .obj or .ply frames in the folder");
+    for (const auto& file : files) {
+      Mesh frame = ReadMesh(file);
+      if (frame.V.rows() != reference.V.rows() || frame.F.rows() != reference.F.rows() ||
+          frame.F != reference.F) {
+        throw InputError(file.string() + ": connectivity differs from the template reference (" +
+                         std::to_string(frame.V.rows()) + " vertices, " +
+                         std::to_string(frame.F.rows()) + " triangles; expected " +
+                         std::to_string(reference.V.rows()) + " and " +
+                         std::to_string(reference.F.rows()) + " with the same faces)");
+      }
+      frames.push_back(std::move(frame.V));
+    }
+    return frames;
+  }
+  if (Lower(path.extension().string()) == ".pc2") {
+    PointCache cache = ReadPc2(path);
+    if (cache.num_points != reference.V.rows()) {
+      throw InputError(path.string() + ": point cache has " + std::to_string(cache.num_points) +
+                       " points, the template reference " + std::to_string(reference.V.rows()) +
+                       " vertices");
+    }
+    if (cache.frames.empty()) throw InputError(path.string() + ": point cache has no frames");
+    return std::move(cache.frames);
+  }
+  if (!fs::exists(path)) throw InputError(path.string() + ": no such file or folder");
+  throw InputError(path.string() + ": template poses must be a folder of OBJ/PLY frames or a .pc2");
+}
+
+OfflineRetargetResult RunOfflineRetarget(const OfflineRetargetJob& job) {
+  using Clock = std::chrono::steady_clock;
+  const auto start = Clock::now();
+  // Everything is read and checked before anything is written.
+  const Mesh reference = ReadMesh(job.template_reference);
+  const Mesh target = ReadMesh(job.target);
+  const Correspondences correspondences = ReadCorrespondences(job.correspondences);
+  ValidateCorrespondences(correspondences, reference, target, job.correspondences.string());
+  const std::vector<Vertices> poses = ReadTemplatePoses(job.template_poses, reference);
+
+  if (fs::exists(job.output_folder) && !fs::is_directory(job.output_folder))
+    throw InputError(job.output_folder.string() + ": output exists and is not a folder");
+  fs::create_directories(job.output_folder);
+  const auto existing = ExistingOutputs(job.output_folder);
+  if (!existing.empty() && !job.overwrite) {
+    throw InputError(job.output_folder.string() + ": already holds output (" +
+                     existing.front().filename().string() +
+                     ", ...); pass --overwrite to replace it");
+  }
+
+  Retargeter retargeter(target, reference, correspondences, job.options);
+  OfflineRetargetResult result;
+  result.setup = retargeter.setup_summary();
+  StagingFolder staging(job.output_folder);
+  std::vector<std::string> names;
+  std::optional<Pc2Writer> cache;
+  if (job.format == FrameFormat::kPc2) {
+    WriteMesh(staging.path() / "rest.obj", target, MeshFormat::kObj);
+    names.push_back("rest.obj");
+    cache.emplace(staging.path() / "animation.pc2", static_cast<int>(target.V.rows()));
+  }
+
+  std::optional<Progress> progress;
+  if (job.show_progress) progress.emplace("retarget", poses.size());
+  std::vector<double> frame_ms;
+  Vertices deformed;
+  Mesh output{Vertices(), target.F};
+  for (size_t frame = 0; frame < poses.size(); ++frame) {
+    const auto frame_start = Clock::now();
+    retargeter.Deform(poses[frame], &deformed);
+    frame_ms.push_back(
+        std::chrono::duration<double, std::milli>(Clock::now() - frame_start).count());
+    if (cache) {
+      cache->Append(deformed);
+    } else {
+      output.V = deformed;
+      names.push_back(FrameName(static_cast<int>(frame), job.format));
+      WriteMesh(staging.path() / names.back(), output,
+                job.format == FrameFormat::kObj ? MeshFormat::kObj : MeshFormat::kPlyBinary);
+    }
+    if (progress) progress->Advance();
+  }
+  if (progress) progress->Done();
+  if (cache) {
+    cache->Finish();
+    names.push_back("animation.pc2");
+  }
+
+  // Every frame is complete: replace the earlier output, then move into place.
+  for (const auto& old : existing) fs::remove(old);
+  for (const auto& name : names) {
+    fs::rename(staging.path() / name, job.output_folder / name);
+    result.outputs.push_back(job.output_folder / name);
+  }
+  result.frames = static_cast<int>(poses.size());
+  std::vector<double> sorted = frame_ms;
+  std::sort(sorted.begin(), sorted.end());
+  result.median_frame_ms = sorted[sorted.size() / 2];
+  result.p95_frame_ms = sorted[std::min(sorted.size() - 1, (sorted.size() * 95) / 100)];
+  result.total_seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  return result;
+}
+
+}  // namespace scanimate

@@ -1,0 +1,572 @@
+#include "scanimate/retarget/retargeter.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include <omp.h>
+
+#include <Eigen/Geometry>
+#include <Eigen/SVD>
+#include <Eigen/SparseCore>
+
+#include "cholmod_solver.h"
+#include "laplacian.h"
+#include "scanimate/core/error.h"
+#include "scanimate/core/mesh_check.h"
+
+namespace scanimate {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using RowMajorX3 = Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>;
+using RowMajorX4 = Eigen::Matrix<double, Eigen::Dynamic, 4, Eigen::RowMajor>;
+using SparseRowMajor = Eigen::SparseMatrix<double, Eigen::RowMajor>;
+
+double Seconds(Clock::time_point since) {
+  return std::chrono::duration<double>(Clock::now() - since).count();
+}
+
+// Columns: the triangle's two edges from corner 0 and its unit normal, so the
+// map between two such frames is the triangle's deformation gradient extended
+// to be rigid along the normal.
+Eigen::Matrix3d TriangleFrame(const Vertices& V, const Triangles& F, int t) {
+  const Eigen::Vector3d a = V.row(F(t, 0)), b = V.row(F(t, 1)), c = V.row(F(t, 2));
+  Eigen::Matrix3d frame;
+  frame.col(0) = b - a;
+  frame.col(1) = c - a;
+  frame.col(2) = frame.col(0).cross(frame.col(1)).normalized();
+  return frame;
+}
+
+Eigen::Vector3d TriangleCentroid(const Vertices& V, const Triangles& F, int t) {
+  return (V.row(F(t, 0)) + V.row(F(t, 1)) + V.row(F(t, 2))).transpose() / 3.0;
+}
+
+// Rotation part of the polar decomposition F = R S.
+Eigen::Matrix3d PolarRotation(const Eigen::Matrix3d& F) {
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(F, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d U = svd.matrixU();
+  const Eigen::Matrix3d V = svd.matrixV();
+  if ((U * V.transpose()).determinant() < 0) U.col(2) *= -1;
+  return U * V.transpose();
+}
+
+// The rows of `full` listed in `indices` (a sub-matrix of a symmetric matrix).
+Eigen::SparseMatrix<double> Submatrix(const Eigen::SparseMatrix<double>& full,
+                                      const std::vector<int>& row_of, int num_rows,
+                                      const std::vector<int>& col_of, int num_cols) {
+  std::vector<Eigen::Triplet<double>> entries;
+  for (int j = 0; j < full.outerSize(); ++j) {
+    if (col_of[j] < 0) continue;
+    for (Eigen::SparseMatrix<double>::InnerIterator it(full, j); it; ++it) {
+      if (row_of[it.row()] >= 0) entries.emplace_back(row_of[it.row()], col_of[j], it.value());
+    }
+  }
+  Eigen::SparseMatrix<double> sub(num_rows, num_cols);
+  sub.setFromTriplets(entries.begin(), entries.end());
+  sub.makeCompressed();
+  return sub;
+}
+
+}  // namespace
+
+bool RetargetOptions::IsValid(std::string* why) const {
+  auto fail = [&](const std::string& reason) {
+    if (why) *why = reason;
+    return false;
+  };
+  if (!(body_scale >= 0) || !std::isfinite(body_scale))
+    return fail("body_scale must be 0 (automatic) or a positive number");
+  if (num_threads < 0) return fail("num_threads must be 0 (all cores) or positive");
+  if (!(refine_above_relative_step > 0) || !std::isfinite(refine_above_relative_step))
+    return fail("refine_above_relative_step must be positive");
+  if (max_refinement_steps < 0 || max_refinement_steps > 20)
+    return fail("max_refinement_steps must be in 0..20");
+  return true;
+}
+
+struct Retargeter::Impl {
+  RetargetOptions options;
+  RetargetSetupSummary summary;
+  int num_threads = 1;
+
+  // Meshes.
+  Vertices target_rest;
+  Triangles target_triangles;
+  Triangles template_triangles;
+  int num_template_vertices = 0;
+  double target_diagonal = 0;
+
+  // Markers: template triangle, target triangle, target component.
+  std::vector<int> marker_template, marker_target, marker_component;
+  std::vector<Eigen::Matrix3d> marker_rest_frame_inverse;
+  std::vector<Eigen::Vector3d> marker_rest_centroid;
+
+  // Components of the target and their translation anchors.
+  std::vector<int> vertex_component;  // -1 for unreferenced vertices
+  int num_components = 0;
+  std::vector<std::vector<int>> component_markers;
+  std::vector<std::vector<int>> component_vertices;
+  std::vector<Eigen::Vector3d> component_rest_anchor;
+  std::vector<int> unreferenced_vertices;
+
+  // Harmonic fields: constrained vertices (of marked target triangles) take
+  // the average of their markers' quaternions; the free ones solve
+  // L_ff S_f = -L_fc S_c.
+  std::vector<int> constrained_vertices;                     // vertex ids
+  std::vector<std::vector<int>> constraint_markers;          // per constrained vertex
+  std::vector<int> harmonic_free;                            // vertex ids
+  Eigen::SparseMatrix<double> harmonic_coupling;             // L_fc, #free by #constrained
+  std::unique_ptr<internal::CholmodFactor> harmonic_factor;  // L_ff, direct method
+  // Fast method: S = basis * Q, #V by #markers.
+  Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> harmonic_basis;
+  bool use_basis = false;
+
+  // Poisson reconstruction: one pinned vertex per component fixes the null
+  // space; L_pp X_p = U_p - L_pP X_P.
+  std::vector<int> poisson_free;                            // vertex ids
+  RowMajorX3 pinned_term;                                   // L_pP X_P, #poisson_free by 3
+  std::unique_ptr<internal::CholmodFactor> poisson_factor;  // direct
+  std::unique_ptr<internal::FloatSupernodalFactor> poisson_float_factor;  // fast
+  SparseRowMajor poisson_matrix;                                          // fast: residuals
+
+  // Fragmented-mesh differential coordinates and each vertex's corners.
+  RowMajorX3 corner_differentials;  // row 3 t + k
+  std::vector<int> corner_offsets;  // #V + 1
+  std::vector<int> vertex_corners;  // 3 t + k
+
+  // Per-frame state and buffers, allocated once.
+  RowMajorX4 marker_quaternions, previous_quaternions;
+  bool has_previous = false;
+  Eigen::Matrix<float, Eigen::Dynamic, 4> marker_quaternions_float;
+  RowMajorX4 vertex_quaternions;
+  Eigen::Matrix<float, Eigen::Dynamic, 4, Eigen::RowMajor> vertex_quaternions_float;
+  Eigen::MatrixXd harmonic_rhs, harmonic_solution, constrained_values;  // column-major
+  std::vector<Eigen::Matrix3d> triangle_rotations;
+  RowMajorX3 differentials;  // U, #V by 3
+  RowMajorX3 poisson_state;  // #poisson_free by 3: the last solution (warm start)
+  RowMajorX3 poisson_residual, poisson_step;
+  Eigen::MatrixXd poisson_rhs_columns, poisson_solution_columns;
+  std::vector<Eigen::Vector3d> component_displacement;
+
+  void Build(const Mesh& target, const Mesh& template_reference, const Correspondences& c);
+  void MarkerRotations(const Vertices& posed);
+  void HarmonicFieldDirect();
+  void HarmonicFieldFast();
+  void AssembleDifferentials();
+  void PoissonDirect();
+  void PoissonFast();
+  void Output(const Vertices& posed, const std::optional<Eigen::Vector3d>& root, Vertices* out);
+};
+
+void Retargeter::Impl::Build(const Mesh& target, const Mesh& template_reference,
+                             const Correspondences& correspondences) {
+  ValidateCorrespondences(correspondences, template_reference, target, "correspondences");
+  num_threads = options.num_threads > 0 ? options.num_threads : omp_get_num_procs();
+  target_rest = target.V;
+  target_triangles = target.F;
+  template_triangles = template_reference.F;
+  num_template_vertices = static_cast<int>(template_reference.V.rows());
+  const int n = static_cast<int>(target.V.rows());
+  const int num_triangles = static_cast<int>(target.F.rows());
+  const int num_markers = static_cast<int>(correspondences.pairs.size());
+  target_diagonal = BoundingBoxDiagonal(target.V);
+  summary.target_vertices = n;
+  summary.target_triangles = num_triangles;
+  summary.markers = num_markers;
+
+  const MeshReport report = CheckMesh(target);
+  summary.warnings = report.Summary();
+  std::vector<char> referenced(n, 0);
+  for (int t = 0; t < num_triangles; ++t)
+    for (int k = 0; k < 3; ++k) referenced[target.F(t, k)] = 1;
+
+  // Components: renumber those with triangles densely.
+  std::vector<int> component_id(report.num_components, -1);
+  vertex_component.assign(n, -1);
+  for (int v = 0; v < n; ++v) {
+    if (!referenced[v]) {
+      unreferenced_vertices.push_back(v);
+      continue;
+    }
+    int& id = component_id[report.vertex_component[v]];
+    if (id < 0) id = num_components++;
+    vertex_component[v] = id;
+  }
+  component_markers.assign(num_components, {});
+  component_vertices.assign(num_components, {});
+  for (int v = 0; v < n; ++v)
+    if (vertex_component[v] >= 0) component_vertices[vertex_component[v]].push_back(v);
+
+  for (int m = 0; m < num_markers; ++m) {
+    const auto& pair = correspondences.pairs[m];
+    marker_template.push_back(pair.template_triangle);
+    marker_target.push_back(pair.target_triangle);
+    const int comp = vertex_component[target.F(pair.target_triangle, 0)];
+    marker_component.push_back(comp);
+    component_markers[comp].push_back(m);
+    marker_rest_frame_inverse.push_back(
+        TriangleFrame(template_reference.V, template_reference.F, pair.template_triangle)
+            .inverse());
+    marker_rest_centroid.push_back(
+        TriangleCentroid(template_reference.V, template_reference.F, pair.template_triangle));
+  }
+  component_rest_anchor.assign(num_components, Eigen::Vector3d::Zero());
+  for (int comp = 0; comp < num_components; ++comp) {
+    for (int m : component_markers[comp])
+      component_rest_anchor[comp] += TriangleCentroid(target.V, target.F, marker_target[m]);
+    component_rest_anchor[comp] /= static_cast<double>(component_markers[comp].size());
+  }
+  summary.body_scale = options.body_scale > 0
+                           ? options.body_scale
+                           : target_diagonal / BoundingBoxDiagonal(template_reference.V);
+
+  // Laplacian and the fragmented mesh's differential coordinates.
+  const auto weights = internal::MollifiedCotangentWeights(target);
+  const Eigen::SparseMatrix<double> L = internal::AssembleLaplacian(target, weights);
+  corner_differentials = internal::CornerDifferentials(target, weights);
+  corner_offsets.assign(n + 1, 0);
+  for (int t = 0; t < num_triangles; ++t)
+    for (int k = 0; k < 3; ++k) ++corner_offsets[target.F(t, k) + 1];
+  for (int v = 0; v < n; ++v) corner_offsets[v + 1] += corner_offsets[v];
+  vertex_corners.resize(3 * static_cast<size_t>(num_triangles));
+  {
+    std::vector<int> fill(corner_offsets.begin(), corner_offsets.end() - 1);
+    for (int t = 0; t < num_triangles; ++t)
+      for (int k = 0; k < 3; ++k) vertex_corners[fill[target.F(t, k)]++] = 3 * t + k;
+  }
+
+  // Harmonic system.
+  std::vector<int> constrained_index(n, -1);
+  for (int m = 0; m < num_markers; ++m) {
+    for (int k = 0; k < 3; ++k) {
+      const int v = target.F(marker_target[m], k);
+      if (constrained_index[v] < 0) {
+        constrained_index[v] = static_cast<int>(constrained_vertices.size());
+        constrained_vertices.push_back(v);
+        constraint_markers.emplace_back();
+      }
+      constraint_markers[constrained_index[v]].push_back(m);
+    }
+  }
+  std::vector<int> harmonic_index(n, -1);
+  for (int v = 0; v < n; ++v) {
+    if (referenced[v] && constrained_index[v] < 0) {
+      harmonic_index[v] = static_cast<int>(harmonic_free.size());
+      harmonic_free.push_back(v);
+    }
+  }
+  summary.constrained_vertices = static_cast<int>(constrained_vertices.size());
+  const int num_free = static_cast<int>(harmonic_free.size());
+  const int num_constrained = static_cast<int>(constrained_vertices.size());
+  harmonic_coupling = Submatrix(L, harmonic_index, num_free, constrained_index, num_constrained);
+
+  const auto factor_start = Clock::now();
+  if (num_free > 0) {
+    harmonic_factor = std::make_unique<internal::CholmodFactor>(
+        Submatrix(L, harmonic_index, num_free, harmonic_index, num_free), options.ordering,
+        "harmonic system of the target");
+  }
+
+  // Poisson system: pin the first vertex of each component's first marker.
+  std::vector<int> poisson_index(n, -1), pinned_index(n, -1);
+  std::vector<int> pinned;
+  for (int comp = 0; comp < num_components; ++comp) {
+    const int v = target.F(marker_target[component_markers[comp][0]], 0);
+    pinned_index[v] = static_cast<int>(pinned.size());
+    pinned.push_back(v);
+  }
+  for (int v = 0; v < n; ++v) {
+    if (referenced[v] && pinned_index[v] < 0) {
+      poisson_index[v] = static_cast<int>(poisson_free.size());
+      poisson_free.push_back(v);
+    }
+  }
+  const int num_poisson = static_cast<int>(poisson_free.size());
+  const Eigen::SparseMatrix<double> poisson_full =
+      Submatrix(L, poisson_index, num_poisson, poisson_index, num_poisson);
+  {
+    RowMajorX3 pinned_rest(pinned.size(), 3);
+    for (size_t k = 0; k < pinned.size(); ++k) pinned_rest.row(k) = target.V.row(pinned[k]);
+    pinned_term =
+        Submatrix(L, poisson_index, num_poisson, pinned_index, static_cast<int>(pinned.size())) *
+        pinned_rest;
+  }
+  if (num_poisson > 0) {
+    poisson_factor = std::make_unique<internal::CholmodFactor>(poisson_full, options.ordering,
+                                                               "Poisson system of the target");
+    summary.ordering = poisson_factor->ordering_name();
+    summary.factor_nonzeros = poisson_factor->factor_nonzeros();
+  }
+  summary.factor_seconds = Seconds(factor_start);
+
+  // Per-frame buffers.
+  marker_quaternions.resize(num_markers, 4);
+  previous_quaternions.resize(num_markers, 4);
+  marker_quaternions_float.resize(num_markers, 4);
+  vertex_quaternions.setZero(n, 4);
+  constrained_values.resize(num_constrained, 4);
+  harmonic_rhs.resize(num_free, 4);
+  harmonic_solution.resize(num_free, 4);
+  triangle_rotations.resize(num_triangles);
+  differentials.setZero(n, 3);
+  poisson_state.resize(num_poisson, 3);
+  for (int k = 0; k < num_poisson; ++k) poisson_state.row(k) = target.V.row(poisson_free[k]);
+  poisson_residual.resize(num_poisson, 3);
+  poisson_step.resize(num_poisson, 3);
+  poisson_rhs_columns.resize(num_poisson, 3);
+  poisson_solution_columns.resize(num_poisson, 3);
+  component_displacement.resize(num_components);
+
+  if (options.method == RetargetMethod::kFast) {
+    // The basis pays off while its dense product costs less than the 4
+    // triangular solves it replaces, and fits in memory (<= 2 GiB).
+    const double basis_flops = 8.0 * n * num_markers;
+    const double solve_flops = harmonic_factor ? 16.0 * harmonic_factor->factor_nonzeros() : 0.0;
+    const double basis_bytes = 4.0 * n * num_markers;
+    use_basis = harmonic_factor && basis_flops < solve_flops && basis_bytes < 2.0 * (1 << 30);
+    const auto basis_start = Clock::now();
+    if (use_basis) {
+      // Column m: the harmonic field that is 1 on marker m's constraint
+      // weights and 0 on every other marker's.
+      Eigen::MatrixXd constraint_basis = Eigen::MatrixXd::Zero(num_constrained, num_markers);
+      for (int c = 0; c < num_constrained; ++c) {
+        for (int m : constraint_markers[c])
+          constraint_basis(c, m) += 1.0 / constraint_markers[c].size();
+      }
+      Eigen::MatrixXd rhs = -(harmonic_coupling * constraint_basis);
+      Eigen::MatrixXd solution(num_free, num_markers);
+      harmonic_factor->Solve(rhs.data(), num_markers, solution.data());
+      harmonic_basis.setZero(n, num_markers);
+      for (int f = 0; f < num_free; ++f)
+        harmonic_basis.row(harmonic_free[f]) = solution.row(f).cast<float>();
+      for (int c = 0; c < num_constrained; ++c)
+        harmonic_basis.row(constrained_vertices[c]) = constraint_basis.row(c).cast<float>();
+      harmonic_factor.reset();  // not needed per frame any more
+      vertex_quaternions_float.resize(n, 4);
+    }
+    summary.basis_seconds = Seconds(basis_start);
+    if (poisson_factor) {
+      poisson_float_factor = poisson_factor->ToFloat(num_threads);
+      poisson_factor.reset();
+      poisson_matrix = poisson_full;
+      poisson_matrix.makeCompressed();
+    }
+  }
+}
+
+// Quaternion of each marker's rotation reference -> pose, with signs kept in
+// one hemisphere: each marker's continues its previous frame's; on a first
+// frame all follow the least-rotated marker's (w >= 0).
+void Retargeter::Impl::MarkerRotations(const Vertices& posed) {
+  const int num_markers = static_cast<int>(marker_template.size());
+  for (int m = 0; m < num_markers; ++m) {
+    const Eigen::Matrix3d F =
+        TriangleFrame(posed, template_triangles, marker_template[m]) * marker_rest_frame_inverse[m];
+    const Eigen::Quaterniond q(PolarRotation(F));
+    marker_quaternions.row(m) << q.w(), q.x(), q.y(), q.z();
+  }
+  if (has_previous) {
+    for (int m = 0; m < num_markers; ++m) {
+      if (marker_quaternions.row(m).dot(previous_quaternions.row(m)) < 0)
+        marker_quaternions.row(m) *= -1;
+    }
+  } else {
+    int reference = 0;
+    marker_quaternions.col(0).cwiseAbs().maxCoeff(&reference);
+    if (marker_quaternions(reference, 0) < 0) marker_quaternions.row(reference) *= -1;
+    for (int m = 0; m < num_markers; ++m) {
+      if (marker_quaternions.row(m).dot(marker_quaternions.row(reference)) < 0)
+        marker_quaternions.row(m) *= -1;
+    }
+  }
+  previous_quaternions = marker_quaternions;
+  has_previous = true;
+}
+
+void Retargeter::Impl::HarmonicFieldDirect() {
+  for (size_t c = 0; c < constrained_vertices.size(); ++c) {
+    Eigen::RowVector4d value = Eigen::RowVector4d::Zero();
+    for (int m : constraint_markers[c]) value += marker_quaternions.row(m);
+    value /= static_cast<double>(constraint_markers[c].size());
+    constrained_values.row(c) = value;
+    vertex_quaternions.row(constrained_vertices[c]) = value;
+  }
+  if (!harmonic_free.empty()) {
+    harmonic_rhs.noalias() = -(harmonic_coupling * constrained_values);
+    harmonic_factor->Solve(harmonic_rhs.data(), 4, harmonic_solution.data());
+    for (size_t f = 0; f < harmonic_free.size(); ++f)
+      vertex_quaternions.row(harmonic_free[f]) = harmonic_solution.row(f);
+  }
+}
+
+void Retargeter::Impl::HarmonicFieldFast() {
+  if (!use_basis) {
+    HarmonicFieldDirect();
+    return;
+  }
+  marker_quaternions_float = marker_quaternions.cast<float>();
+  const int n = static_cast<int>(harmonic_basis.rows());
+  constexpr int kBlock = 2048;
+#pragma omp parallel for num_threads(num_threads) schedule(static)
+  for (int start = 0; start < n; start += kBlock) {
+    const int rows = std::min(kBlock, n - start);
+    vertex_quaternions_float.middleRows(start, rows).noalias() =
+        harmonic_basis.middleRows(start, rows) * marker_quaternions_float;
+    vertex_quaternions.middleRows(start, rows) =
+        vertex_quaternions_float.middleRows(start, rows).cast<double>();
+  }
+}
+
+// Per triangle: the normalised mean of its vertices' quaternions rotates the
+// triangle about itself; per vertex, U = sum over its corners of the rotated
+// corner differentials (the fragmented mesh summed back, paper eq. 2).
+void Retargeter::Impl::AssembleDifferentials() {
+  const int num_triangles = static_cast<int>(target_triangles.rows());
+#pragma omp parallel for num_threads(num_threads) schedule(static)
+  for (int t = 0; t < num_triangles; ++t) {
+    Eigen::Vector4d sum = vertex_quaternions.row(target_triangles(t, 0)) +
+                          vertex_quaternions.row(target_triangles(t, 1)) +
+                          vertex_quaternions.row(target_triangles(t, 2));
+    const double norm = sum.norm();
+    // Opposite quaternions can only cancel if the field is inconsistent; keep
+    // the triangle unrotated rather than produce NaN.
+    const Eigen::Quaterniond q = norm > 1e-12 ? Eigen::Quaterniond(sum[0] / norm, sum[1] / norm,
+                                                                   sum[2] / norm, sum[3] / norm)
+                                              : Eigen::Quaterniond::Identity();
+    triangle_rotations[t] = q.toRotationMatrix();
+  }
+  const int n = static_cast<int>(target_rest.rows());
+#pragma omp parallel for num_threads(num_threads) schedule(static)
+  for (int v = 0; v < n; ++v) {
+    Eigen::Vector3d u = Eigen::Vector3d::Zero();
+    for (int c = corner_offsets[v]; c < corner_offsets[v + 1]; ++c) {
+      const int corner = vertex_corners[c];
+      u.noalias() += triangle_rotations[corner / 3] * corner_differentials.row(corner).transpose();
+    }
+    differentials.row(v) = u.transpose();
+  }
+}
+
+void Retargeter::Impl::PoissonDirect() {
+  const int num_poisson = static_cast<int>(poisson_free.size());
+  if (num_poisson == 0) return;
+  for (int k = 0; k < num_poisson; ++k)
+    poisson_rhs_columns.row(k) = differentials.row(poisson_free[k]) - pinned_term.row(k);
+  poisson_factor->Solve(poisson_rhs_columns.data(), 3, poisson_solution_columns.data());
+  poisson_state = poisson_solution_columns;
+}
+
+// Iterative refinement across frames: the float factor solves only for the
+// correction from the previous frame's solution, with the residual in double,
+// so its error scales with the motion between frames, not with the mesh.
+void Retargeter::Impl::PoissonFast() {
+  const int num_poisson = static_cast<int>(poisson_free.size());
+  if (num_poisson == 0) return;
+  const double step_limit = options.refine_above_relative_step * target_diagonal;
+  for (int step = 0; step <= options.max_refinement_steps; ++step) {
+    const int* outer = poisson_matrix.outerIndexPtr();
+    const int* inner = poisson_matrix.innerIndexPtr();
+    const double* value = poisson_matrix.valuePtr();
+#pragma omp parallel for num_threads(num_threads) schedule(static)
+    for (int k = 0; k < num_poisson; ++k) {
+      Eigen::RowVector3d r = differentials.row(poisson_free[k]) - pinned_term.row(k);
+      for (int e = outer[k]; e < outer[k + 1]; ++e) r -= value[e] * poisson_state.row(inner[e]);
+      poisson_residual.row(k) = r;
+    }
+    poisson_float_factor->Solve3(poisson_residual.data(), poisson_step.data());
+    poisson_state += poisson_step;
+    const double largest_step = poisson_step.rowwise().norm().maxCoeff();
+    if (!(largest_step > step_limit)) break;
+  }
+}
+
+void Retargeter::Impl::Output(const Vertices& posed, const std::optional<Eigen::Vector3d>& root,
+                              Vertices* out) {
+  if (out->rows() != target_rest.rows()) out->resize(target_rest.rows(), 3);
+  *out = target_rest;  // pinned and unreferenced vertices start at rest
+  for (size_t k = 0; k < poisson_free.size(); ++k) out->row(poisson_free[k]) = poisson_state.row(k);
+
+  Eigen::Vector3d overall = Eigen::Vector3d::Zero();
+  for (int comp = 0; comp < num_components; ++comp) {
+    Eigen::Vector3d displacement = Eigen::Vector3d::Zero();
+    if (options.translation == TranslationMode::kRoot) {
+      displacement = *root;
+    } else if (options.translation == TranslationMode::kMarkerCentroid) {
+      for (int m : component_markers[comp])
+        displacement += TriangleCentroid(posed, template_triangles, marker_template[m]) -
+                        marker_rest_centroid[m];
+      displacement /= static_cast<double>(component_markers[comp].size());
+    }
+    overall += displacement;
+    Eigen::Vector3d anchor = Eigen::Vector3d::Zero();
+    for (int m : component_markers[comp])
+      anchor += TriangleCentroid(*out, target_triangles, marker_target[m]);
+    anchor /= static_cast<double>(component_markers[comp].size());
+    const Eigen::RowVector3d shift =
+        (component_rest_anchor[comp] + summary.body_scale * displacement - anchor).transpose();
+    for (int v : component_vertices[comp]) out->row(v) += shift;
+  }
+  // Unreferenced vertices carry no surface: they follow the mean translation.
+  if (num_components > 0) overall /= num_components;
+  for (int v : unreferenced_vertices)
+    out->row(v) = target_rest.row(v) + summary.body_scale * overall.transpose();
+}
+
+Retargeter::Retargeter(const Mesh& target, const Mesh& template_reference,
+                       const Correspondences& correspondences, const RetargetOptions& options)
+    : impl_(std::make_unique<Impl>()) {
+  std::string why;
+  if (!options.IsValid(&why)) throw InputError("retarget options: " + why);
+  impl_->options = options;
+  impl_->Build(target, template_reference, correspondences);
+}
+
+Retargeter::~Retargeter() = default;
+Retargeter::Retargeter(Retargeter&&) noexcept = default;
+Retargeter& Retargeter::operator=(Retargeter&&) noexcept = default;
+
+void Retargeter::Deform(const Vertices& posed_template, Vertices* target_vertices,
+                        const std::optional<Eigen::Vector3d>& root_displacement) {
+  Impl& impl = *impl_;
+  if (posed_template.rows() != impl.num_template_vertices) {
+    throw InputError("posed template has " + std::to_string(posed_template.rows()) +
+                     " vertices, the template reference " +
+                     std::to_string(impl.num_template_vertices));
+  }
+  if (!posed_template.allFinite()) throw InputError("posed template has non-finite coordinates");
+  if (impl.options.translation == TranslationMode::kRoot && !root_displacement) {
+    throw InputError("translation mode 'root' needs the root displacement of every frame");
+  }
+  impl.MarkerRotations(posed_template);
+  if (impl.options.method == RetargetMethod::kFast) {
+    impl.HarmonicFieldFast();
+    impl.AssembleDifferentials();
+    impl.PoissonFast();
+  } else {
+    impl.HarmonicFieldDirect();
+    impl.AssembleDifferentials();
+    impl.PoissonDirect();
+  }
+  impl.Output(posed_template, root_displacement, target_vertices);
+}
+
+Vertices Retargeter::Deform(const Vertices& posed_template) {
+  Vertices out;
+  Deform(posed_template, &out);
+  return out;
+}
+
+void Retargeter::Reset() {
+  impl_->has_previous = false;
+  for (size_t k = 0; k < impl_->poisson_free.size(); ++k)
+    impl_->poisson_state.row(k) = impl_->target_rest.row(impl_->poisson_free[k]);
+}
+
+const RetargetSetupSummary& Retargeter::setup_summary() const { return impl_->summary; }
+const RetargetOptions& Retargeter::options() const { return impl_->options; }
+
+}  // namespace scanimate
