@@ -4,6 +4,7 @@
 // Readers throw InputError naming the file and the line (OBJ, ASCII PLY) or
 // element (binary PLY) at fault; face indices are range-checked.
 #include <filesystem>
+#include <string>
 
 #include "scanimate/core/mesh.h"
 
@@ -19,6 +20,10 @@ enum class MeshFormat {
 Mesh ReadMesh(const std::filesystem::path& path);
 Mesh ReadObj(const std::filesystem::path& path);
 Mesh ReadPly(const std::filesystem::path& path);
+// Only the faces of the OBJ group `group` (named by an `o` or `g` line), with
+// the vertices they reference, compacted in their original relative order.
+// Throws InputError listing the file's groups when `group` is not among them.
+Mesh ReadObjGroup(const std::filesystem::path& path, const std::string& group);
 
 // Writes atomically: to a temporary file beside `path`, renamed over it once
 // complete, so a crash never leaves a half-written file under the final name.
