@@ -81,8 +81,8 @@ bool RetargetOptions::IsValid(std::string* why) const {
   if (!(body_scale >= 0) || !std::isfinite(body_scale))
     return fail("body_scale must be 0 (automatic) or a positive number");
   if (num_threads < 0) return fail("num_threads must be 0 (all cores) or positive");
-  if (!(refine_above_relative_step > 0) || !std::isfinite(refine_above_relative_step))
-    return fail("refine_above_relative_step must be positive");
+  if (!(fast_tolerance > 0) || !std::isfinite(fast_tolerance))
+    return fail("fast_tolerance must be positive");
   if (max_refinement_steps < 0 || max_refinement_steps > 20)
     return fail("max_refinement_steps must be in 0..20");
   return true;
@@ -91,6 +91,7 @@ bool RetargetOptions::IsValid(std::string* why) const {
 struct Retargeter::Impl {
   RetargetOptions options;
   RetargetSetupSummary summary;
+  RetargetFrameTimings timings;
   int num_threads = 1;
 
   // Meshes.
@@ -159,6 +160,7 @@ struct Retargeter::Impl {
   void AssembleDifferentials();
   void PoissonDirect();
   void PoissonFast();
+  void MeasureFloatSolveError();
   void Output(const Vertices& posed, const std::optional<Eigen::Vector3d>& root, Vertices* out);
 };
 
@@ -349,11 +351,13 @@ void Retargeter::Impl::Build(const Mesh& target, const Mesh& template_reference,
       vertex_quaternions_float.resize(n, 4);
     }
     summary.basis_seconds = Seconds(basis_start);
+    summary.harmonic_basis = use_basis;
     if (poisson_factor) {
       poisson_float_factor = poisson_factor->ToFloat(num_threads);
       poisson_factor.reset();
       poisson_matrix = poisson_full;
       poisson_matrix.makeCompressed();
+      MeasureFloatSolveError();
     }
   }
 }
@@ -466,7 +470,10 @@ void Retargeter::Impl::PoissonDirect() {
 void Retargeter::Impl::PoissonFast() {
   const int num_poisson = static_cast<int>(poisson_free.size());
   if (num_poisson == 0) return;
-  const double step_limit = options.refine_above_relative_step * target_diagonal;
+  // One float solve leaves about float_solve_error * |correction|; a safety
+  // factor covers right-hand sides less benign than the set-up's test.
+  const double step_limit =
+      options.fast_tolerance * target_diagonal / (4.0 * summary.float_solve_error + 1e-300);
   for (int step = 0; step <= options.max_refinement_steps; ++step) {
     const int* outer = poisson_matrix.outerIndexPtr();
     const int* inner = poisson_matrix.innerIndexPtr();
@@ -479,8 +486,31 @@ void Retargeter::Impl::PoissonFast() {
     }
     poisson_float_factor->Solve3(poisson_residual.data(), poisson_step.data());
     poisson_state += poisson_step;
+    ++timings.poisson_solves;
     const double largest_step = poisson_step.rowwise().norm().maxCoeff();
     if (!(largest_step > step_limit)) break;
+  }
+}
+
+// Solves for a known solution (the rest shape relative to the pinned
+// vertices, of the mesh's own size) and keeps the relative error.
+void Retargeter::Impl::MeasureFloatSolveError() {
+  const int num_poisson = static_cast<int>(poisson_free.size());
+  RowMajorX3 known(num_poisson, 3), rhs(num_poisson, 3), solved(num_poisson, 3);
+  for (int k = 0; k < num_poisson; ++k) {
+    const int comp = vertex_component[poisson_free[k]];
+    known.row(k) = target_rest.row(poisson_free[k]) -
+                   target_rest.row(target_triangles(marker_target[component_markers[comp][0]], 0));
+  }
+  rhs = poisson_matrix * known;
+  poisson_float_factor->Solve3(rhs.data(), solved.data());
+  const double scale = known.rowwise().norm().maxCoeff();
+  summary.float_solve_error =
+      scale > 0 ? (solved - known).rowwise().norm().maxCoeff() / scale : 0.0;
+  if (!std::isfinite(summary.float_solve_error) || summary.float_solve_error > 1e-2) {
+    throw InputError("target mesh: the single-precision factor is too inaccurate (relative error " +
+                     std::to_string(summary.float_solve_error) +
+                     "); the mesh is too ill-conditioned for the fast method, use the direct one");
   }
 }
 
@@ -541,17 +571,25 @@ void Retargeter::Deform(const Vertices& posed_template, Vertices* target_vertice
   if (impl.options.translation == TranslationMode::kRoot && !root_displacement) {
     throw InputError("translation mode 'root' needs the root displacement of every frame");
   }
+  auto lap = Clock::now();
+  auto milliseconds_since_lap = [&lap]() {
+    const auto now = Clock::now();
+    const double ms = std::chrono::duration<double, std::milli>(now - lap).count();
+    lap = now;
+    return ms;
+  };
+  const bool fast = impl.options.method == RetargetMethod::kFast;
+  impl.timings.poisson_solves = fast ? 0 : 1;
   impl.MarkerRotations(posed_template);
-  if (impl.options.method == RetargetMethod::kFast) {
-    impl.HarmonicFieldFast();
-    impl.AssembleDifferentials();
-    impl.PoissonFast();
-  } else {
-    impl.HarmonicFieldDirect();
-    impl.AssembleDifferentials();
-    impl.PoissonDirect();
-  }
+  impl.timings.rotations_ms = milliseconds_since_lap();
+  fast ? impl.HarmonicFieldFast() : impl.HarmonicFieldDirect();
+  impl.timings.harmonic_ms = milliseconds_since_lap();
+  impl.AssembleDifferentials();
+  impl.timings.assembly_ms = milliseconds_since_lap();
+  fast ? impl.PoissonFast() : impl.PoissonDirect();
+  impl.timings.poisson_ms = milliseconds_since_lap();
   impl.Output(posed_template, root_displacement, target_vertices);
+  impl.timings.output_ms = milliseconds_since_lap();
 }
 
 Vertices Retargeter::Deform(const Vertices& posed_template) {
@@ -568,5 +606,6 @@ void Retargeter::Reset() {
 
 const RetargetSetupSummary& Retargeter::setup_summary() const { return impl_->summary; }
 const RetargetOptions& Retargeter::options() const { return impl_->options; }
+const RetargetFrameTimings& Retargeter::last_frame_timings() const { return impl_->timings; }
 
 }  // namespace scanimate

@@ -55,10 +55,11 @@ struct RetargetOptions {
   double body_scale = 0;
   // Threads for the fast method's per-frame work; 0 = all cores.
   int num_threads = 0;
-  // Fast method: extra refinement steps are taken while the correction moved
-  // some vertex by more than this fraction of the bounding-box diagonal
-  // (a float solve is accurate relative to the size of its correction).
-  double refine_above_relative_step = 1e-3;
+  // Fast method: the largest vertex error the single-precision Poisson solve
+  // may leave, as a fraction of the target's bounding-box diagonal. The float
+  // solve's relative error is measured once at set-up; a frame whose
+  // correction is large enough to exceed this takes refinement steps.
+  double fast_tolerance = 1e-6;
   int max_refinement_steps = 3;
 
   bool IsValid(std::string* why) const;
@@ -70,12 +71,24 @@ struct RetargetSetupSummary {
   int target_triangles = 0;
   int markers = 0;
   int constrained_vertices = 0;
-  std::string ordering;        // "AMD" or "METIS" as selected
-  double factor_nonzeros = 0;  // of the Poisson factor
-  double factor_seconds = 0;   // analysis + numeric factorisation, both systems
-  double basis_seconds = 0;    // fast method: harmonic basis
+  std::string ordering;          // "AMD" or "METIS" as selected
+  double factor_nonzeros = 0;    // of the Poisson factor
+  double factor_seconds = 0;     // analysis + numeric factorisation, both systems
+  double basis_seconds = 0;      // fast method: harmonic basis
+  bool harmonic_basis = false;   // fast method: basis used (else 4-column solves)
+  double float_solve_error = 0;  // fast method: measured relative error of one float solve
   double body_scale = 0;
   std::string warnings;  // mesh problems found (degenerate triangles, ...)
+};
+
+// Where the last Deform call spent its time, for logs and benchmarks.
+struct RetargetFrameTimings {
+  double rotations_ms = 0;  // marker rotations and quaternion signs
+  double harmonic_ms = 0;   // the four quaternion fields on the target
+  double assembly_ms = 0;   // per-triangle rotations and U_reduced
+  double poisson_ms = 0;    // the Laplacian solve(s), with residuals
+  double output_ms = 0;     // translation and output
+  int poisson_solves = 0;   // fast method: 1 + refinement steps
 };
 
 class Retargeter {
@@ -103,6 +116,7 @@ class Retargeter {
   void Reset();
 
   const RetargetSetupSummary& setup_summary() const;
+  const RetargetFrameTimings& last_frame_timings() const;
   const RetargetOptions& options() const;
 
  private:
