@@ -14,6 +14,7 @@
 
 #include "cholmod_solver.h"
 #include "laplacian.h"
+#include "locality_order.h"
 #include "scanimate/core/error.h"
 #include "scanimate/core/mesh_check.h"
 
@@ -95,8 +96,10 @@ struct Retargeter::Impl {
   int num_threads = 1;
 
   // Meshes.
-  Vertices target_rest;
+  Vertices target_rest;  // in the internal (locality) numbering, as everything below
   Triangles target_triangles;
+  std::vector<int> vertex_source;  // internal vertex i is the caller's vertex_source[i]
+  Vertices internal_output;
   Triangles template_triangles;
   int num_template_vertices = 0;
   double target_diagonal = 0;
@@ -135,9 +138,12 @@ struct Retargeter::Impl {
   SparseRowMajor poisson_matrix;                                          // fast: residuals
 
   // Fragmented-mesh differential coordinates and each vertex's corners.
-  RowMajorX3 corner_differentials;  // row 3 t + k
+  // Per vertex v, its corners c in corner_offsets[v] .. corner_offsets[v+1]:
+  // the corner's triangle and differential, stored in this order so the
+  // per-frame gather reads them sequentially.
   std::vector<int> corner_offsets;  // #V + 1
-  std::vector<int> vertex_corners;  // 3 t + k
+  std::vector<int> corner_triangle;
+  RowMajorX3 corner_differential;
 
   // Per-frame state and buffers, allocated once.
   RowMajorX4 marker_quaternions, previous_quaternions;
@@ -161,12 +167,24 @@ struct Retargeter::Impl {
   void PoissonDirect();
   void PoissonFast();
   void MeasureFloatSolveError();
-  void Output(const Vertices& posed, const std::optional<Eigen::Vector3d>& root, Vertices* out);
+  void Output(const Vertices& posed, const std::optional<Eigen::Vector3d>& root,
+              Vertices* caller_out);
 };
 
-void Retargeter::Impl::Build(const Mesh& target, const Mesh& template_reference,
-                             const Correspondences& correspondences) {
-  ValidateCorrespondences(correspondences, template_reference, target, "correspondences");
+void Retargeter::Impl::Build(const Mesh& original_target, const Mesh& template_reference,
+                             const Correspondences& original_correspondences) {
+  ValidateCorrespondences(original_correspondences, template_reference, original_target,
+                          "correspondences");
+  // Problems are reported in the caller's numbering; the work is done in a
+  // renumbering with better memory locality, mapped back in Output().
+  summary.warnings = CheckMesh(original_target).Summary();
+  internal::LocalityOrder locality = internal::OrderForLocality(original_target);
+  const Mesh& target = locality.mesh;
+  vertex_source = std::move(locality.vertex_source);
+  Correspondences correspondences = original_correspondences;
+  for (auto& pair : correspondences.pairs)
+    pair.target_triangle = locality.triangle_index[pair.target_triangle];
+
   num_threads = options.num_threads > 0 ? options.num_threads : omp_get_num_procs();
   target_rest = target.V;
   target_triangles = target.F;
@@ -181,7 +199,6 @@ void Retargeter::Impl::Build(const Mesh& target, const Mesh& template_reference,
   summary.markers = num_markers;
 
   const MeshReport report = CheckMesh(target);
-  summary.warnings = report.Summary();
   std::vector<char> referenced(n, 0);
   for (int t = 0; t < num_triangles; ++t)
     for (int k = 0; k < 3; ++k) referenced[target.F(t, k)] = 1;
@@ -229,16 +246,22 @@ void Retargeter::Impl::Build(const Mesh& target, const Mesh& template_reference,
   // Laplacian and the fragmented mesh's differential coordinates.
   const auto weights = internal::MollifiedCotangentWeights(target);
   const Eigen::SparseMatrix<double> L = internal::AssembleLaplacian(target, weights);
-  corner_differentials = internal::CornerDifferentials(target, weights);
+  const RowMajorX3 differentials_by_corner = internal::CornerDifferentials(target, weights);
   corner_offsets.assign(n + 1, 0);
   for (int t = 0; t < num_triangles; ++t)
     for (int k = 0; k < 3; ++k) ++corner_offsets[target.F(t, k) + 1];
   for (int v = 0; v < n; ++v) corner_offsets[v + 1] += corner_offsets[v];
-  vertex_corners.resize(3 * static_cast<size_t>(num_triangles));
+  corner_triangle.resize(3 * static_cast<size_t>(num_triangles));
+  corner_differential.resize(3 * static_cast<size_t>(num_triangles), 3);
   {
     std::vector<int> fill(corner_offsets.begin(), corner_offsets.end() - 1);
-    for (int t = 0; t < num_triangles; ++t)
-      for (int k = 0; k < 3; ++k) vertex_corners[fill[target.F(t, k)]++] = 3 * t + k;
+    for (int t = 0; t < num_triangles; ++t) {
+      for (int k = 0; k < 3; ++k) {
+        const int slot = fill[target.F(t, k)]++;
+        corner_triangle[slot] = t;
+        corner_differential.row(slot) = differentials_by_corner.row(3 * t + k);
+      }
+    }
   }
 
   // Harmonic system.
@@ -315,6 +338,7 @@ void Retargeter::Impl::Build(const Mesh& target, const Mesh& template_reference,
   harmonic_solution.resize(num_free, 4);
   triangle_rotations.resize(num_triangles);
   differentials.setZero(n, 3);
+  internal_output.resize(n, 3);
   poisson_state.resize(num_poisson, 3);
   for (int k = 0; k < num_poisson; ++k) poisson_state.row(k) = target.V.row(poisson_free[k]);
   poisson_residual.resize(num_poisson, 3);
@@ -448,8 +472,8 @@ void Retargeter::Impl::AssembleDifferentials() {
   for (int v = 0; v < n; ++v) {
     Eigen::Vector3d u = Eigen::Vector3d::Zero();
     for (int c = corner_offsets[v]; c < corner_offsets[v + 1]; ++c) {
-      const int corner = vertex_corners[c];
-      u.noalias() += triangle_rotations[corner / 3] * corner_differentials.row(corner).transpose();
+      u.noalias() +=
+          triangle_rotations[corner_triangle[c]] * corner_differential.row(c).transpose();
     }
     differentials.row(v) = u.transpose();
   }
@@ -515,8 +539,8 @@ void Retargeter::Impl::MeasureFloatSolveError() {
 }
 
 void Retargeter::Impl::Output(const Vertices& posed, const std::optional<Eigen::Vector3d>& root,
-                              Vertices* out) {
-  if (out->rows() != target_rest.rows()) out->resize(target_rest.rows(), 3);
+                              Vertices* caller_out) {
+  Vertices* out = &internal_output;
   *out = target_rest;  // pinned and unreferenced vertices start at rest
   for (size_t k = 0; k < poisson_free.size(); ++k) out->row(poisson_free[k]) = poisson_state.row(k);
 
@@ -544,6 +568,10 @@ void Retargeter::Impl::Output(const Vertices& posed, const std::optional<Eigen::
   if (num_components > 0) overall /= num_components;
   for (int v : unreferenced_vertices)
     out->row(v) = target_rest.row(v) + summary.body_scale * overall.transpose();
+
+  if (caller_out->rows() != target_rest.rows()) caller_out->resize(target_rest.rows(), 3);
+  for (size_t i = 0; i < vertex_source.size(); ++i)
+    caller_out->row(vertex_source[i]) = internal_output.row(i);
 }
 
 Retargeter::Retargeter(const Mesh& target, const Mesh& template_reference,
