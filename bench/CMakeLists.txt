@@ -1,3 +1,11 @@
 add_executable(bench_retarget retarget_bench.cc)
 target_link_libraries(bench_retarget PRIVATE scanimate::retarget scanimate::sim scanimate::core)
 target_compile_definitions(bench_retarget PRIVATE SCANIMATE_SHARED_DATA="${SCANIMATE_SHARED_DATA}")
+
+if(SCANIMATE_BUILD_TESTS)
+  # Smoke test: the quick case runs and ends in its JSON line. Figures are
+  # printed, never judged.
+  add_test(NAME bench_retarget_quick COMMAND bench_retarget --quick)
+  set_tests_properties(bench_retarget_quick PROPERTIES TIMEOUT 300
+    PASS_REGULAR_EXPRESSION "\\{\"triangles\": \\[[0-9]+\\], \"fast_ms\": .*\"peak_rss_mb\": [0-9.]+\\}")
+endif()

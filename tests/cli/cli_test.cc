@@ -1,0 +1,218 @@
+// Runs the real `scanimate` executable (and scripts/demo) as processes.
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "scanimate/core/mesh_io.h"
+#include "scanimate/core/pc2.h"
+#include "scanimate/retarget/correspondences.h"
+#include "scanimate/retarget/offline.h"
+#include "scanimate/retarget/retargeter.h"
+
+namespace scanimate {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::AllOf;
+using ::testing::HasSubstr;
+
+struct RunResult {
+  int exit_code = -1;
+  std::string output;  // stdout and stderr together
+};
+
+RunResult RunCommand(const std::string& command) {
+  RunResult result;
+  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
+  if (pipe == nullptr) return result;
+  std::array<char, 4096> buffer;
+  size_t got;
+  while ((got = fread(buffer.data(), 1, buffer.size(), pipe)) > 0)
+    result.output.append(buffer.data(), got);
+  const int status = pclose(pipe);
+  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return result;
+}
+
+// Single-quoted for the shell. (Built by append: GCC 12 warns falsely on
+// "'" + string + "'" at -O3.)
+std::string Quote(const fs::path& p) {
+  std::string quoted = "'";
+  quoted.append(p.string());
+  quoted.push_back('\'');
+  return quoted;
+}
+
+class CliTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    folder_ =
+        new fs::path(fs::temp_directory_path() / ("scanimate_cli_" + std::to_string(::getpid())));
+    fs::create_directories(*folder_);
+    const RunResult example = RunCommand(std::string(SCANIMATE_EXE) + " example --out " +
+                                         Quote(Input()) + " --frames 5 --target-triangles 2000");
+    ASSERT_EQ(example.exit_code, 0) << example.output;
+  }
+  static void TearDownTestSuite() {
+    fs::remove_all(*folder_);
+    delete folder_;
+  }
+  static fs::path Input() { return *folder_ / "input"; }
+  static std::string Retarget(const fs::path& out, const std::string& extra = "",
+                              const fs::path& correspondences = Input() / "correspondences.json",
+                              const fs::path& target = Input() / "target.ply",
+                              const fs::path& poses = Input() / "template_poses.pc2") {
+    return std::string(SCANIMATE_EXE) + " retarget --quiet --template-ref " +
+           Quote(Input() / "template_reference.obj") + " --template-poses " + Quote(poses) +
+           " --target " + Quote(target) + " --correspondences " + Quote(correspondences) +
+           " --out " + Quote(out) + " " + extra;
+  }
+  static size_t CountEntries(const fs::path& folder) {
+    if (!fs::exists(folder)) return 0;
+    return std::distance(fs::directory_iterator(folder), fs::directory_iterator());
+  }
+  static fs::path* folder_;
+};
+fs::path* CliTest::folder_ = nullptr;
+
+TEST_F(CliTest, UsageErrorsExitWithTwo) {
+  RunResult r = RunCommand(SCANIMATE_EXE);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.output, HasSubstr("subcommand"));
+  r = RunCommand(std::string(SCANIMATE_EXE) + " retarget --target x.ply");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.output, HasSubstr("--template-ref"));
+  r = RunCommand(Retarget(*folder_ / "unused", "--format fbx"));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.output, HasSubstr("unknown output format \"fbx\""));
+  r = RunCommand(Retarget(*folder_ / "unused", "--method fastest"));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.output, HasSubstr("--method"));
+  r = RunCommand(std::string(SCANIMATE_EXE) + " --help");
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_THAT(r.output, HasSubstr("retarget"));
+}
+
+TEST_F(CliTest, WritesOneFilePerFrameInEachFormat) {
+  const Mesh target = ReadMesh(Input() / "target.ply");
+  for (const std::string format : {"ply", "obj"}) {
+    const fs::path out = *folder_ / ("frames_" + format);
+    const RunResult r = RunCommand(Retarget(out, "--format " + format));
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    EXPECT_THAT(r.output, HasSubstr("5 frames"));
+    EXPECT_EQ(CountEntries(out), 5u) << "no staging folder or stray files left";
+    for (int frame = 0; frame < 5; ++frame) {
+      char name[16];
+      std::snprintf(name, sizeof(name), "%06d.%s", frame, format.c_str());
+      const Mesh mesh = ReadMesh(out / name);
+      EXPECT_EQ(mesh.V.rows(), target.V.rows());
+      EXPECT_EQ(mesh.F, target.F);
+      EXPECT_TRUE(mesh.V.allFinite());
+    }
+  }
+}
+
+TEST_F(CliTest, PointCacheMatchesTheLibrary) {
+  const fs::path out = *folder_ / "pc2";
+  const RunResult r = RunCommand(Retarget(out, "--format pc2"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const PointCache cache = ReadPc2(out / "animation.pc2");
+  const Mesh rest = ReadMesh(out / "rest.obj");
+  const Mesh target = ReadMesh(Input() / "target.ply");
+  ASSERT_EQ(cache.frames.size(), 5u);
+  ASSERT_EQ(cache.num_points, target.V.rows());
+  EXPECT_EQ(rest.F, target.F);
+  // The same job through the library gives the same frames (PC2 holds floats).
+  const Mesh reference = ReadMesh(Input() / "template_reference.obj");
+  Retargeter retargeter(target, reference, ReadCorrespondences(Input() / "correspondences.json"));
+  const auto poses = ReadTemplatePoses(Input() / "template_poses.pc2", reference);
+  const double diagonal = BoundingBoxDiagonal(target.V);
+  for (size_t frame = 0; frame < poses.size(); ++frame) {
+    const Vertices expected = retargeter.Deform(poses[frame]);
+    EXPECT_LT((cache.frames[frame] - expected).rowwise().norm().maxCoeff(), 1e-6 * diagonal);
+  }
+}
+
+TEST_F(CliTest, RefusesToMixWithEarlierOutputUnlessOverwriting) {
+  const fs::path out = *folder_ / "again";
+  ASSERT_EQ(RunCommand(Retarget(out)).exit_code, 0);
+  RunResult r = RunCommand(Retarget(out));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.output, AllOf(HasSubstr("already holds output"), HasSubstr("--overwrite")));
+  r = RunCommand(Retarget(out, "--overwrite --format pc2"));
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(CountEntries(out), 2u) << "the earlier frames are replaced, not mixed in";
+}
+
+TEST_F(CliTest, BadInputNamesTheFileAndWritesNothing) {
+  const fs::path out = *folder_ / "bad";
+  // Correspondences with a target triangle out of range.
+  const fs::path markers = *folder_ / "bad_markers.json";
+  std::ofstream(markers) << R"({"version": 1, "pairs": [{"template": 0, "target": 99999999}]})";
+  RunResult r = RunCommand(Retarget(out, "", markers));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.output,
+              AllOf(HasSubstr("bad_markers.json"), HasSubstr("pair 0"), HasSubstr("out of range")));
+  EXPECT_EQ(CountEntries(out), 0u);
+
+  // A target that is not a mesh.
+  const fs::path garbage = *folder_ / "garbage.ply";
+  std::ofstream(garbage) << "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\n";
+  r = RunCommand(Retarget(out, "", Input() / "correspondences.json", garbage));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.output, HasSubstr("garbage.ply"));
+
+  // A pose folder whose second frame has other connectivity.
+  const fs::path poses = *folder_ / "poses";
+  fs::create_directories(poses);
+  Mesh reference = ReadMesh(Input() / "template_reference.obj");
+  WriteMesh(poses / "a.obj", reference);
+  reference.F.row(0).reverseInPlace();
+  WriteMesh(poses / "b.obj", reference);
+  r = RunCommand(
+      Retarget(out, "", Input() / "correspondences.json", Input() / "target.ply", poses));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.output, AllOf(HasSubstr("b.obj"), HasSubstr("connectivity differs")));
+
+  // A missing file.
+  r = RunCommand(Retarget(out, "", *folder_ / "missing.json"));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.output, HasSubstr("missing.json"));
+  EXPECT_EQ(CountEntries(out), 0u);
+}
+
+// scripts/demo on its small case, as CI runs it, against this build.
+TEST(Demo, SmallCaseWritesARetargetedAnimation) {
+  const fs::path out = fs::temp_directory_path() / ("scanimate_demo_" + std::to_string(::getpid()));
+  const RunResult r =
+      RunCommand("SCANIMATE_BUILD_DIR='" + std::string(SCANIMATE_BINARY_DIR) + "' '" +
+                 std::string(SCANIMATE_SOURCE_DIR) + "/scripts/demo' --small --out " + Quote(out));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_THAT(r.output,
+              AllOf(HasSubstr("demo output:"), HasSubstr("25 frames"), HasSubstr("ms per frame")));
+  const PointCache cache = ReadPc2(out / "retargeted" / "animation.pc2");
+  const Mesh target = ReadMesh(out / "input" / "target.ply");
+  ASSERT_EQ(cache.frames.size(), 25u);
+  ASSERT_EQ(cache.num_points, target.V.rows());
+  const double diagonal = BoundingBoxDiagonal(target.V);
+  double largest_motion = 0;
+  for (const auto& frame : cache.frames) {
+    ASSERT_TRUE(frame.allFinite());
+    largest_motion = std::max(largest_motion, (frame - target.V).rowwise().norm().maxCoeff());
+    // The tube bends but keeps its size: no vertex flies off.
+    EXPECT_LT(BoundingBoxDiagonal(frame), 1.5 * diagonal);
+  }
+  EXPECT_GT(largest_motion, 0.05 * diagonal) << "the target did not move";
+  fs::remove_all(out);
+}
+
+}  // namespace
+}  // namespace scanimate
