@@ -56,6 +56,7 @@ struct CaseResult {
   double factor_ms = 0;      // fast retargeter's analysis + factorisation
   double direct_setup_ms = 0, fast_setup_ms = 0;
   std::string ordering;
+  std::string orderings_tried;
   double factor_nonzeros = 0;
   double float_solve_error = 0;
   bool harmonic_basis = false;
@@ -189,6 +190,7 @@ CaseResult RunCase(const BenchCase& c) {
   result.factor_ms = 1e3 * summary.factor_seconds;
   result.ordering = summary.ordering;
   result.factor_nonzeros = summary.factor_nonzeros;
+  result.orderings_tried = summary.orderings_tried;
   result.float_solve_error = summary.float_solve_error;
   result.harmonic_basis = summary.harmonic_basis;
 
@@ -256,8 +258,8 @@ void PrintTable(const CaseResult& r) {
               r.direct_p95_ms);
   std::printf("  ratio (direct / fast median)  %.2f\n", ratio);
   std::printf("  max deviation fast vs direct  %.3e of the bbox diagonal\n", r.max_deviation);
-  std::printf("  factor           %.1f ms (%s, %.3g nonzeros)\n", r.factor_ms, r.ordering.c_str(),
-              r.factor_nonzeros);
+  std::printf("  factor           %.1f ms, %s chosen (tried: %s)\n", r.factor_ms,
+              r.ordering.c_str(), r.orderings_tried.c_str());
   std::printf("  set up           direct %.1f ms, fast %.1f ms\n", r.direct_setup_ms,
               r.fast_setup_ms);
   auto phases = [](const char* name, const RetargetFrameTimings& t) {

@@ -1,6 +1,7 @@
 #include "cholmod_solver.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <cstring>
 #include <numeric>
 
@@ -89,6 +90,17 @@ CholmodFactor::CholmodFactor(const Eigen::SparseMatrix<double>& A, FillReducingO
                    : selected_ordering == CHOLMOD_AMD ? "AMD"
                                                       : "other";
   factor_nonzeros_ = c.lnz;
+  // What each tried ordering would have given: the choice is by this fill.
+  for (int k = 0; k < c.nmethods; ++k) {
+    const int tried = c.method[k].ordering;
+    char line[96];
+    std::snprintf(line, sizeof(line), "%s%s %.2fM", k ? ", " : "",
+                  tried == CHOLMOD_METIS ? "METIS"
+                  : tried == CHOLMOD_AMD ? "AMD"
+                                         : "other",
+                  c.method[k].lnz / 1e6);
+    orderings_tried_ += line;
+  }
 }
 
 CholmodFactor::~CholmodFactor() = default;

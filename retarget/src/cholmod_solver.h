@@ -31,6 +31,8 @@ class CholmodFactor {
 
   const std::string& ordering_name() const { return ordering_name_; }
   double factor_nonzeros() const { return factor_nonzeros_; }
+  // Each ordering tried with the nonzeros of its factor, e.g. "AMD 11.8M, METIS 8.4M".
+  const std::string& orderings_tried() const { return orderings_tried_; }
 
   // The factor in single precision, for FloatSupernodalFactor.
   std::unique_ptr<FloatSupernodalFactor> ToFloat(int num_threads) const;
@@ -39,6 +41,7 @@ class CholmodFactor {
   struct State;
   std::unique_ptr<State> state_;
   std::string ordering_name_;
+  std::string orderings_tried_;
   double factor_nonzeros_ = 0;
 };
 

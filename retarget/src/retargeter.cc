@@ -325,6 +325,7 @@ void Retargeter::Impl::Build(const Mesh& original_target, const Mesh& template_r
                                                                "Poisson system of the target");
     summary.ordering = poisson_factor->ordering_name();
     summary.factor_nonzeros = poisson_factor->factor_nonzeros();
+    summary.orderings_tried = poisson_factor->orderings_tried();
   }
   summary.factor_seconds = Seconds(factor_start);
 
@@ -424,7 +425,8 @@ void Retargeter::Impl::HarmonicFieldDirect() {
     vertex_quaternions.row(constrained_vertices[c]) = value;
   }
   if (!harmonic_free.empty()) {
-    harmonic_rhs.noalias() = -(harmonic_coupling * constrained_values);
+    harmonic_rhs.noalias() = harmonic_coupling * constrained_values;
+    harmonic_rhs *= -1.0;
     harmonic_factor->Solve(harmonic_rhs.data(), 4, harmonic_solution.data());
     for (size_t f = 0; f < harmonic_free.size(); ++f)
       vertex_quaternions.row(harmonic_free[f]) = harmonic_solution.row(f);

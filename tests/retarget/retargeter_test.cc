@@ -172,6 +172,30 @@ TEST_P(RetargeterMethodTest, SliversAndZeroAreaTrianglesGiveFiniteOutput) {
   EXPECT_TRUE(out.allFinite());
 }
 
+TEST_P(RetargeterMethodTest, UnreferencedVerticesAndNonManifoldEdgesAreReportedAndFinite) {
+  ChainCase c = MakeChainCase(2, 0.16, 2.6, 3000);
+  // A fin: a third triangle on the edge of triangle 200, to a new vertex;
+  // and one vertex in no triangle at all.
+  const int n = static_cast<int>(c.target.V.rows());
+  c.target.V.conservativeResize(n + 2, 3);
+  c.target.V.row(n) = c.target.V.row(c.target.F(200, 0)) + Eigen::RowVector3d(0, 0, 0.3);
+  c.target.V.row(n + 1) = Eigen::RowVector3d(5, 5, 5);
+  const int f = static_cast<int>(c.target.F.rows());
+  c.target.F.conservativeResize(f + 1, 3);
+  c.target.F.row(f) << c.target.F(200, 0), c.target.F(200, 1), n;
+  Retargeter retargeter(c.target, c.chain.mesh, c.correspondences, Options());
+  EXPECT_THAT(retargeter.setup_summary().warnings, HasSubstr("non-manifold"));
+  EXPECT_THAT(retargeter.setup_summary().warnings, HasSubstr("unreferenced"));
+  const Eigen::RowVector3d t(0.1, 0.2, 0.3);
+  sim::ChainPose pose;
+  pose.joint_rotations = {Eigen::Quaterniond(Eigen::AngleAxisd(0.8, Eigen::Vector3d::UnitY()))};
+  EXPECT_TRUE(retargeter.Deform(sim::PoseChain(c.chain, pose)).allFinite());
+  // The lone vertex follows the translation only.
+  const Vertices out = retargeter.Deform((c.chain.mesh.V.rowwise() + t).eval());
+  const double scale = retargeter.setup_summary().body_scale;
+  EXPECT_LT((out.row(n + 1) - (c.target.V.row(n + 1) + scale * t)).norm(), 1e-9);
+}
+
 INSTANTIATE_TEST_SUITE_P(Methods, RetargeterMethodTest,
                          ::testing::Values(RetargetMethod::kDirect, RetargetMethod::kFast),
                          [](const auto& info) {

@@ -72,6 +72,7 @@ struct RetargetSetupSummary {
   int markers = 0;
   int constrained_vertices = 0;
   std::string ordering;          // "AMD" or "METIS" as selected
+  std::string orderings_tried;   // each ordering analysed with its factor's nonzeros
   double factor_nonzeros = 0;    // of the Poisson factor
   double factor_seconds = 0;     // analysis + numeric factorisation, both systems
   double basis_seconds = 0;      // fast method: harmonic basis

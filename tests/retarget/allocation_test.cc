@@ -1,0 +1,69 @@
+// Deform allocates nothing per frame: malloc is interposed in this test
+// binary (glibc's __libc_malloc underneath) and counted around the calls.
+#include <atomic>
+#include <cstdlib>
+
+#include <gtest/gtest.h>
+
+#include "scanimate/retarget/retargeter.h"
+#include "scanimate/sim/markers.h"
+#include "scanimate/sim/shapes.h"
+
+extern "C" void* __libc_malloc(size_t size);
+extern "C" void* __libc_calloc(size_t count, size_t size);
+extern "C" void* __libc_realloc(void* pointer, size_t size);
+extern "C" void* __libc_memalign(size_t alignment, size_t size);
+
+namespace {
+std::atomic<long> allocations{0};
+}
+
+extern "C" void* malloc(size_t size) {
+  ++allocations;
+  return __libc_malloc(size);
+}
+extern "C" void* calloc(size_t count, size_t size) {
+  ++allocations;
+  return __libc_calloc(count, size);
+}
+extern "C" void* realloc(void* pointer, size_t size) {
+  ++allocations;
+  return __libc_realloc(pointer, size);
+}
+extern "C" int posix_memalign(void** out, size_t alignment, size_t size) {
+  ++allocations;
+  *out = __libc_memalign(alignment, size);
+  return *out ? 0 : 12;  // ENOMEM
+}
+extern "C" void* aligned_alloc(size_t alignment, size_t size) {
+  ++allocations;
+  return __libc_memalign(alignment, size);
+}
+
+namespace scanimate {
+namespace {
+
+TEST(RetargeterAllocation, DeformAllocatesNothingPerFrame) {
+  const auto chain = sim::MakeChainTemplate(4, 1.0, 0.1, 6, 12);
+  const Mesh target = sim::MakeTubeWithTriangles(0.15, 4.2, 8000);
+  const auto correspondences =
+      NearestTriangleCorrespondences(chain.mesh, target, sim::ChainMarkerTriangles(chain, 8));
+  std::vector<Vertices> frames;
+  for (const auto& pose : sim::GenerateChainMotion(4, 8, 25.0, 0.7, 3))
+    frames.push_back(sim::PoseChain(chain, pose));
+  for (RetargetMethod method : {RetargetMethod::kDirect, RetargetMethod::kFast}) {
+    RetargetOptions options;
+    options.method = method;
+    Retargeter retargeter(target, chain.mesh, correspondences, options);
+    Vertices out;
+    retargeter.Deform(frames[0], &out);  // sizes the output, starts the threads
+    retargeter.Deform(frames[1], &out);
+    const long before = allocations.load();
+    for (size_t k = 2; k < frames.size(); ++k) retargeter.Deform(frames[k], &out);
+    EXPECT_EQ(allocations.load() - before, 0)
+        << (method == RetargetMethod::kFast ? "fast" : "direct") << " method allocated";
+  }
+}
+
+}  // namespace
+}  // namespace scanimate
