@@ -18,6 +18,7 @@ function(scanimate_add_test name)
   cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main GTest::gmock)
+  target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR}/tests)
   target_compile_definitions(${name} PRIVATE
     SCANIMATE_SHARED_DATA="${SCANIMATE_SHARED_DATA}"
     SCANIMATE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

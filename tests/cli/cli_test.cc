@@ -16,6 +16,7 @@
 #include "scanimate/retarget/correspondences.h"
 #include "scanimate/retarget/offline.h"
 #include "scanimate/retarget/retargeter.h"
+#include "testing/temp_folder.h"
 
 namespace scanimate {
 namespace {
@@ -191,7 +192,8 @@ TEST_F(CliTest, BadInputNamesTheFileAndWritesNothing) {
 
 // scripts/demo on its small case, as CI runs it, against this build.
 TEST(Demo, SmallCaseWritesARetargetedAnimation) {
-  const fs::path out = fs::temp_directory_path() / ("scanimate_demo_" + std::to_string(::getpid()));
+  const test_support::TempFolder folder("demo");
+  const fs::path out = folder.path();
   const RunResult r =
       RunCommand("SCANIMATE_BUILD_DIR='" + std::string(SCANIMATE_BINARY_DIR) + "' '" +
                  std::string(SCANIMATE_SOURCE_DIR) + "/scripts/demo' --small --out " + Quote(out));
@@ -211,7 +213,6 @@ TEST(Demo, SmallCaseWritesARetargetedAnimation) {
     EXPECT_LT(BoundingBoxDiagonal(frame), 1.5 * diagonal);
   }
   EXPECT_GT(largest_motion, 0.05 * diagonal) << "the target did not move";
-  fs::remove_all(out);
 }
 
 }  // namespace

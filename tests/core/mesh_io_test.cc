@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "scanimate/core/error.h"
+#include "testing/temp_folder.h"
 
 namespace scanimate {
 namespace {
@@ -24,15 +25,6 @@ using ::testing::HasSubstr;
 
 class MeshIoTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() /
-           ("scanimate_mesh_io_test_" + std::to_string(getpid()) + "_" + info->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
   fs::path Write(const std::string& name, const std::string& content) {
     const fs::path path = dir_ / name;
     std::ofstream out(path, std::ios::binary);
@@ -48,7 +40,8 @@ class MeshIoTest : public ::testing::Test {
     return names;
   }
 
-  fs::path dir_;
+  test_support::TempFolder folder_{"mesh_io"};
+  const fs::path& dir_ = folder_.path();
 };
 
 // The message of the InputError `read` throws; fails the test when none.

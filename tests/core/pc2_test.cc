@@ -14,6 +14,7 @@
 
 #include "scanimate/core/error.h"
 #include "scanimate/core/progress.h"
+#include "testing/temp_folder.h"
 
 namespace scanimate {
 namespace {
@@ -23,15 +24,6 @@ using ::testing::HasSubstr;
 
 class Pc2Test : public ::testing::Test {
  protected:
-  void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() /
-           ("scanimate_pc2_test_" + std::to_string(getpid()) + "_" + info->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
   std::vector<std::string> Entries() const {
     std::vector<std::string> names;
     for (const auto& entry : fs::directory_iterator(dir_)) {
@@ -48,7 +40,8 @@ class Pc2Test : public ::testing::Test {
     return dir_ / name;
   }
 
-  fs::path dir_;
+  test_support::TempFolder folder_{"pc2"};
+  const fs::path& dir_ = folder_.path();
 };
 
 std::string ErrorOf(const std::function<void()>& read) {

@@ -8,6 +8,7 @@
 
 #include "scanimate/core/error.h"
 #include "scanimate/sim/shapes.h"
+#include "testing/temp_folder.h"
 
 namespace scanimate {
 namespace {
@@ -17,13 +18,6 @@ using ::testing::HasSubstr;
 
 class CorrespondencesFileTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    folder_ = std::filesystem::temp_directory_path() /
-              ("scanimate_corr_" + std::to_string(::getpid()) + "_" +
-               ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    std::filesystem::create_directories(folder_);
-  }
-  void TearDown() override { std::filesystem::remove_all(folder_); }
   std::filesystem::path Write(const std::string& text) {
     const auto path = folder_ / "c.json";
     std::ofstream(path) << text;
@@ -37,7 +31,7 @@ class CorrespondencesFileTest : public ::testing::Test {
     }
     return "";
   }
-  std::filesystem::path folder_;
+  test_support::TempFolder folder_{"correspondences"};
 };
 
 TEST_F(CorrespondencesFileTest, ReadsTheDocumentedFormat) {
