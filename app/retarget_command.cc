@@ -83,10 +83,10 @@ CommandRunner AddRetargetCommand(CLI::App& app) {
     const auto& setup = result.setup;
     if (!setup.warnings.empty()) spdlog::warn("target mesh: {}", setup.warnings);
     spdlog::info(
-        "target: {} vertices, {} triangles; {} markers; {} ordering, {:.1f} M nonzeros; "
+        "target: {} vertices, {} triangles; {} markers; {} ordering (tried: {}); "
         "factorisation {:.2f} s",
         setup.target_vertices, setup.target_triangles, setup.markers, setup.ordering,
-        setup.factor_nonzeros / 1e6, setup.factor_seconds);
+        setup.orderings_tried, setup.factor_seconds);
     spdlog::info("{} frames, {} method: median {:.2f} ms, p95 {:.2f} ms per frame; {:.1f} s in all",
                  result.frames, *method, result.median_frame_ms, result.p95_frame_ms,
                  result.total_seconds);
