@@ -5,6 +5,8 @@
 #include <cstring>
 #include <numeric>
 
+#include <dlfcn.h>
+
 #include <cholmod.h>
 #include <omp.h>
 
@@ -13,6 +15,20 @@
 #include "scanimate/core/error.h"
 
 namespace scanimate::internal {
+
+namespace {
+
+void SetBlasThreads(int count) {
+  using SetThreads = void (*)(int);
+  static const auto set_threads =
+      reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"));
+  if (set_threads) set_threads(count);
+}
+
+}  // namespace
+
+ScopedParallelBlas::ScopedParallelBlas() { SetBlasThreads(omp_get_num_procs()); }
+ScopedParallelBlas::~ScopedParallelBlas() { SetBlasThreads(1); }
 
 struct CholmodFactor::State {
   cholmod_common common;
@@ -74,6 +90,7 @@ CholmodFactor::CholmodFactor(const Eigen::SparseMatrix<double>& A, FillReducingO
   view.packed = 1;
 
   state_->n = static_cast<int>(A.rows());
+  const ScopedParallelBlas parallel_blas;
   state_->factor = cholmod_analyze(&view, &c);
   if (state_->factor == nullptr) throw InputError(what + ": CHOLMOD analysis failed");
   cholmod_factorize(&view, state_->factor, &c);

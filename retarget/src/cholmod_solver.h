@@ -14,6 +14,19 @@ namespace scanimate::internal {
 
 class FloatSupernodalFactor;
 
+// OpenBLAS (CHOLMOD's BLAS here) keeps a pthread pool that spins after each
+// call and starves the OpenMP threads of the per-frame work on a 2-core
+// machine (measured: frames 3-10x slower, at random). While one of these is
+// alive BLAS may use every core (factorisation, multi-column set-up solves);
+// otherwise it gets one thread. Process-wide; a no-op without OpenBLAS.
+class ScopedParallelBlas {
+ public:
+  ScopedParallelBlas();
+  ~ScopedParallelBlas();
+  ScopedParallelBlas(const ScopedParallelBlas&) = delete;
+  ScopedParallelBlas& operator=(const ScopedParallelBlas&) = delete;
+};
+
 // A = L L^T for a symmetric positive definite A, factored once.
 class CholmodFactor {
  public:

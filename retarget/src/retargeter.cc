@@ -366,7 +366,10 @@ void Retargeter::Impl::Build(const Mesh& original_target, const Mesh& template_r
       }
       Eigen::MatrixXd rhs = -(harmonic_coupling * constraint_basis);
       Eigen::MatrixXd solution(num_free, num_markers);
-      harmonic_factor->Solve(rhs.data(), num_markers, solution.data());
+      {
+        const internal::ScopedParallelBlas parallel_blas;  // one wide solve
+        harmonic_factor->Solve(rhs.data(), num_markers, solution.data());
+      }
       harmonic_basis.setZero(n, num_markers);
       for (int f = 0; f < num_free; ++f)
         harmonic_basis.row(harmonic_free[f]) = solution.row(f).cast<float>();
