@@ -27,9 +27,9 @@ Mesh MakeTubeWithTriangles(double radius, double length, int target_triangles);
 // tubes laid end to end along +x, each segment_length long, joint j between
 // segment j and j+1 at x = (j+1) * segment_length.
 struct ChainTemplate {
-  Mesh mesh;                          // union of the segments
-  std::vector<int> triangle_segment;  // per triangle: its segment 0..segments-1
-  std::vector<int> vertex_segment;    // per vertex: its segment
+  Mesh mesh;                            // union of the segments
+  std::vector<int> triangle_segment;    // per triangle: its segment 0..segments-1
+  std::vector<int> vertex_segment;      // per vertex: its segment
   std::vector<Eigen::Vector3d> joints;  // segments - 1 joint positions (reference pose)
   int num_segments = 0;
 };
