@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "scanimate/core/error.h"
+#include "testing/input_error.h"
 #include "testing/temp_folder.h"
 
 namespace scanimate {
@@ -44,16 +45,7 @@ class MeshIoTest : public ::testing::Test {
   const fs::path& dir_ = folder_.path();
 };
 
-// The message of the InputError `read` throws; fails the test when none.
-std::string ErrorOf(const std::function<void()>& read) {
-  try {
-    read();
-  } catch (const InputError& error) {
-    return error.what();
-  }
-  ADD_FAILURE() << "no InputError thrown";
-  return "";
-}
+using test_support::InputErrorOf;
 
 // Values that need all 17 digits, in no particular order.
 Mesh AwkwardMesh() {
@@ -155,7 +147,7 @@ TEST_F(MeshIoTest, PlyPolygonsAreFanTriangulated) {
 
 TEST_F(MeshIoTest, ObjNonNumericCoordinateNamesLine) {
   const fs::path path = Write("bad.obj", "v 0 0 0\nv 1 0 0\n\nv 1 abc 0\nf 1 2 3\n");
-  const std::string message = ErrorOf([&] { ReadObj(path); });
+  const std::string message = InputErrorOf([&] { ReadObj(path); });
   EXPECT_THAT(message, HasSubstr("bad.obj"));
   EXPECT_THAT(message, HasSubstr("line 4"));
   EXPECT_THAT(message, HasSubstr("'abc'"));
@@ -163,19 +155,19 @@ TEST_F(MeshIoTest, ObjNonNumericCoordinateNamesLine) {
 
 TEST_F(MeshIoTest, ObjMissingCoordinateNamesLine) {
   const fs::path path = Write("short.obj", "v 0 0 0\nv 1 0\n");
-  const std::string message = ErrorOf([&] { ReadObj(path); });
+  const std::string message = InputErrorOf([&] { ReadObj(path); });
   EXPECT_THAT(message, HasSubstr("short.obj: line 2"));
 }
 
 TEST_F(MeshIoTest, ObjNonFiniteCoordinateRejected) {
   const fs::path path = Write("nan.obj", "v 0 0 0\nv nan 0 0\n");
-  EXPECT_THAT(ErrorOf([&] { ReadObj(path); }), HasSubstr("nan.obj: line 2"));
+  EXPECT_THAT(InputErrorOf([&] { ReadObj(path); }), HasSubstr("nan.obj: line 2"));
 }
 
 TEST_F(MeshIoTest, ObjFaceIndexOutOfRangeNamesFaceAndLine) {
   const fs::path path =
       Write("range.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n# comment\nf 1 2 4\n");
-  const std::string message = ErrorOf([&] { ReadObj(path); });
+  const std::string message = InputErrorOf([&] { ReadObj(path); });
   EXPECT_THAT(message, HasSubstr("range.obj: line 6"));
   EXPECT_THAT(message, HasSubstr("face 2"));
   EXPECT_THAT(message, HasSubstr("out of range"));
@@ -183,27 +175,28 @@ TEST_F(MeshIoTest, ObjFaceIndexOutOfRangeNamesFaceAndLine) {
 
 TEST_F(MeshIoTest, ObjRelativeIndexBeforeFirstVertexRejected) {
   const fs::path path = Write("rel.obj", "v 0 0 0\nv 1 0 0\nf -1 -2 -3\nv 0 1 0\n");
-  EXPECT_THAT(ErrorOf([&] { ReadObj(path); }), HasSubstr("rel.obj: line 3"));
+  EXPECT_THAT(InputErrorOf([&] { ReadObj(path); }), HasSubstr("rel.obj: line 3"));
 }
 
 TEST_F(MeshIoTest, ObjNonIntegerFaceIndexNamesLine) {
   const fs::path path = Write("idx.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 x\n");
-  const std::string message = ErrorOf([&] { ReadObj(path); });
+  const std::string message = InputErrorOf([&] { ReadObj(path); });
   EXPECT_THAT(message, HasSubstr("idx.obj: line 4"));
   EXPECT_THAT(message, HasSubstr("'x'"));
 }
 
 TEST_F(MeshIoTest, ObjZeroIndexAndShortFaceRejected) {
   const fs::path zero = Write("zero.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n");
-  EXPECT_THAT(ErrorOf([&] { ReadObj(zero); }), HasSubstr("zero.obj: line 4"));
+  EXPECT_THAT(InputErrorOf([&] { ReadObj(zero); }), HasSubstr("zero.obj: line 4"));
   const fs::path two = Write("two.obj", "v 0 0 0\nv 1 0 0\nf 1 2\n");
-  EXPECT_THAT(ErrorOf([&] { ReadObj(two); }), HasSubstr("two.obj: line 3"));
+  EXPECT_THAT(InputErrorOf([&] { ReadObj(two); }), HasSubstr("two.obj: line 3"));
 }
 
 TEST_F(MeshIoTest, MissingFileAndUnknownExtension) {
-  EXPECT_THAT(ErrorOf([&] { ReadMesh(dir_ / "absent.obj"); }), HasSubstr("absent.obj"));
-  EXPECT_THAT(ErrorOf([&] { ReadMesh(dir_ / "mesh.stl"); }), HasSubstr("mesh.stl"));
-  EXPECT_THAT(ErrorOf([&] { WriteMesh(dir_ / "mesh.stl", AwkwardMesh()); }), HasSubstr("mesh.stl"));
+  EXPECT_THAT(InputErrorOf([&] { ReadMesh(dir_ / "absent.obj"); }), HasSubstr("absent.obj"));
+  EXPECT_THAT(InputErrorOf([&] { ReadMesh(dir_ / "mesh.stl"); }), HasSubstr("mesh.stl"));
+  EXPECT_THAT(InputErrorOf([&] { WriteMesh(dir_ / "mesh.stl", AwkwardMesh()); }),
+              HasSubstr("mesh.stl"));
 }
 
 // --- OBJ groups --------------------------------------------------------------
@@ -238,7 +231,7 @@ TEST_F(MeshIoTest, ReadObjGroupMissingListsAvailableGroups) {
   const fs::path path = Write("groups.obj",
                               "v 0 0 0\nv 1 0 0\nv 0 1 0\ng head\nf 1 2 3\n"
                               "g body\nf 1 3 2\n");
-  const std::string message = ErrorOf([&] { ReadObjGroup(path, "legs"); });
+  const std::string message = InputErrorOf([&] { ReadObjGroup(path, "legs"); });
   EXPECT_THAT(message, HasSubstr("groups.obj"));
   EXPECT_THAT(message, HasSubstr("'legs'"));
   EXPECT_THAT(message, HasSubstr("head, body"));
@@ -253,14 +246,14 @@ const char kAsciiHeader[] =
 
 TEST_F(MeshIoTest, PlyNotPlyRejected) {
   const fs::path path = Write("text.ply", "hello\n");
-  EXPECT_THAT(ErrorOf([&] { ReadPly(path); }), HasSubstr("text.ply: line 1"));
+  EXPECT_THAT(InputErrorOf([&] { ReadPly(path); }), HasSubstr("text.ply: line 1"));
 }
 
 TEST_F(MeshIoTest, PlyBigEndianRejected) {
   const fs::path path = Write("big.ply",
                               "ply\nformat binary_big_endian 1.0\nelement vertex 0\n"
                               "property float x\nproperty float y\nproperty float z\nend_header\n");
-  const std::string message = ErrorOf([&] { ReadPly(path); });
+  const std::string message = InputErrorOf([&] { ReadPly(path); });
   EXPECT_THAT(message, HasSubstr("big.ply: line 2"));
   EXPECT_THAT(message, HasSubstr("big-endian"));
 }
@@ -269,35 +262,35 @@ TEST_F(MeshIoTest, PlyHeaderErrorsNameLine) {
   const fs::path type = Write("type.ply",
                               "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n"
                               "property quad y\nend_header\n");
-  EXPECT_THAT(ErrorOf([&] { ReadPly(type); }), HasSubstr("type.ply: line 5"));
+  EXPECT_THAT(InputErrorOf([&] { ReadPly(type); }), HasSubstr("type.ply: line 5"));
   const fs::path no_z = Write("noz.ply",
                               "ply\nformat ascii 1.0\ncomment hi\nelement vertex 1\n"
                               "property float x\nproperty float y\nend_header\n0 0\n");
-  const std::string message = ErrorOf([&] { ReadPly(no_z); });
+  const std::string message = InputErrorOf([&] { ReadPly(no_z); });
   EXPECT_THAT(message, HasSubstr("noz.ply: line 4"));
   EXPECT_THAT(message, HasSubstr("'z'"));
   const fs::path list = Write("list.ply",
                               "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n"
                               "property float y\nproperty float z\n"
                               "property list uchar float weights\nend_header\n");
-  EXPECT_THAT(ErrorOf([&] { ReadPly(list); }), HasSubstr("list.ply: line 7"));
+  EXPECT_THAT(InputErrorOf([&] { ReadPly(list); }), HasSubstr("list.ply: line 7"));
   const fs::path count = Write("count.ply", "ply\nformat ascii 1.0\nelement vertex -3\n");
-  EXPECT_THAT(ErrorOf([&] { ReadPly(count); }), HasSubstr("count.ply: line 3"));
+  EXPECT_THAT(InputErrorOf([&] { ReadPly(count); }), HasSubstr("count.ply: line 3"));
   const fs::path unended = Write("unended.ply", "ply\nformat ascii 1.0\nelement vertex 3\n");
-  EXPECT_THAT(ErrorOf([&] { ReadPly(unended); }), HasSubstr("end_header"));
+  EXPECT_THAT(InputErrorOf([&] { ReadPly(unended); }), HasSubstr("end_header"));
 }
 
 TEST_F(MeshIoTest, PlyAsciiNonNumericNamesLineAndElement) {
   const fs::path path =
       Write("nan.ply", std::string(kAsciiHeader) + "0 0 0\n1 0 zz\n0 1 0\n3 0 1 2\n");
-  const std::string message = ErrorOf([&] { ReadPly(path); });
+  const std::string message = InputErrorOf([&] { ReadPly(path); });
   EXPECT_THAT(message, HasSubstr("nan.ply: line 11 (vertex 1)"));
   EXPECT_THAT(message, HasSubstr("'zz'"));
 }
 
 TEST_F(MeshIoTest, PlyAsciiTruncatedNamesElement) {
   const fs::path path = Write("trunc.ply", std::string(kAsciiHeader) + "0 0 0\n1 0 0\n");
-  const std::string message = ErrorOf([&] { ReadPly(path); });
+  const std::string message = InputErrorOf([&] { ReadPly(path); });
   EXPECT_THAT(message, HasSubstr("trunc.ply"));
   EXPECT_THAT(message, HasSubstr("end of file"));
   EXPECT_THAT(message, HasSubstr("vertex 2"));
@@ -306,20 +299,20 @@ TEST_F(MeshIoTest, PlyAsciiTruncatedNamesElement) {
 TEST_F(MeshIoTest, PlyAsciiIndexOutOfRangeAndBadCounts) {
   const fs::path range =
       Write("range.ply", std::string(kAsciiHeader) + "0 0 0\n1 0 0\n0 1 0\n3 0 1 3\n");
-  std::string message = ErrorOf([&] { ReadPly(range); });
+  std::string message = InputErrorOf([&] { ReadPly(range); });
   EXPECT_THAT(message, HasSubstr("range.ply: line 13 (face 0)"));
   EXPECT_THAT(message, HasSubstr("out of range"));
   const fs::path negative =
       Write("neg.ply", std::string(kAsciiHeader) + "0 0 0\n1 0 0\n0 1 0\n-3 0 1 3\n");
-  EXPECT_THAT(ErrorOf([&] { ReadPly(negative); }), HasSubstr("neg.ply: line 13 (face 0)"));
+  EXPECT_THAT(InputErrorOf([&] { ReadPly(negative); }), HasSubstr("neg.ply: line 13 (face 0)"));
   const fs::path two = Write("two.ply", std::string(kAsciiHeader) + "0 0 0\n1 0 0\n0 1 0\n2 0 1\n");
-  EXPECT_THAT(ErrorOf([&] { ReadPly(two); }), HasSubstr("two.ply: line 13 (face 0)"));
+  EXPECT_THAT(InputErrorOf([&] { ReadPly(two); }), HasSubstr("two.ply: line 13 (face 0)"));
   const fs::path few =
       Write("few.ply", std::string(kAsciiHeader) + "0 0 0\n1 0 0\n0 1 0\n4 0 1 2\n");
-  EXPECT_THAT(ErrorOf([&] { ReadPly(few); }), HasSubstr("few.ply: line 13 (face 0)"));
+  EXPECT_THAT(InputErrorOf([&] { ReadPly(few); }), HasSubstr("few.ply: line 13 (face 0)"));
   const fs::path extra =
       Write("extra.ply", std::string(kAsciiHeader) + "0 0 0 7\n1 0 0\n0 1 0\n3 0 1 2\n");
-  EXPECT_THAT(ErrorOf([&] { ReadPly(extra); }), HasSubstr("extra.ply: line 10 (vertex 0)"));
+  EXPECT_THAT(InputErrorOf([&] { ReadPly(extra); }), HasSubstr("extra.ply: line 10 (vertex 0)"));
 }
 
 TEST_F(MeshIoTest, PlyAsciiSkipsExtraPropertiesAndElements) {
@@ -414,11 +407,11 @@ TEST_F(MeshIoTest, PlyBinaryTruncatedNamesElement) {
   const std::size_t data = full.find(header_end) + header_end.size();
   // Cut inside vertex 1, then inside face 1.
   const fs::path in_vertex = Write("v.ply", full.substr(0, data + 33 + 10));
-  std::string message = ErrorOf([&] { ReadPly(in_vertex); });
+  std::string message = InputErrorOf([&] { ReadPly(in_vertex); });
   EXPECT_THAT(message, HasSubstr("v.ply: vertex 1"));
   EXPECT_THAT(message, HasSubstr("truncated"));
   const fs::path in_face = Write("f.ply", full.substr(0, full.size() - 6));
-  message = ErrorOf([&] { ReadPly(in_face); });
+  message = InputErrorOf([&] { ReadPly(in_face); });
   EXPECT_THAT(message, HasSubstr("f.ply: face 1"));
   EXPECT_THAT(message, HasSubstr("truncated"));
 }
@@ -433,13 +426,13 @@ TEST_F(MeshIoTest, PlyBinaryBadCountAndIndexNameFace) {
   Bytes negative = vertices;
   negative.Put<std::int8_t>(3).Put<std::int32_t>(0).Put<std::int32_t>(1).Put<std::int32_t>(2);
   negative.Put<std::int8_t>(-1);
-  std::string message = ErrorOf([&] { ReadPly(Write("neg.ply", negative.str())); });
+  std::string message = InputErrorOf([&] { ReadPly(Write("neg.ply", negative.str())); });
   EXPECT_THAT(message, HasSubstr("neg.ply: face 1"));
   EXPECT_THAT(message, HasSubstr("count"));
   Bytes range = vertices;
   range.Put<std::int8_t>(3).Put<std::int32_t>(0).Put<std::int32_t>(1).Put<std::int32_t>(2);
   range.Put<std::int8_t>(3).Put<std::int32_t>(0).Put<std::int32_t>(7).Put<std::int32_t>(2);
-  message = ErrorOf([&] { ReadPly(Write("range.ply", range.str())); });
+  message = InputErrorOf([&] { ReadPly(Write("range.ply", range.str())); });
   EXPECT_THAT(message, HasSubstr("range.ply: face 1"));
   EXPECT_THAT(message, HasSubstr("out of range"));
 }
@@ -470,7 +463,7 @@ TEST_F(MeshIoTest, WriteLeavesNoTemporaryFiles) {
 
 TEST_F(MeshIoTest, WriteIntoMissingFolderFailsCleanly) {
   const std::string message =
-      ErrorOf([&] { WriteMesh(dir_ / "no" / "such" / "m.obj", AwkwardMesh()); });
+      InputErrorOf([&] { WriteMesh(dir_ / "no" / "such" / "m.obj", AwkwardMesh()); });
   EXPECT_THAT(message, HasSubstr("m.obj"));
   EXPECT_TRUE(Entries().empty());
 }

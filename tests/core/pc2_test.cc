@@ -14,6 +14,7 @@
 
 #include "scanimate/core/error.h"
 #include "scanimate/core/progress.h"
+#include "testing/input_error.h"
 #include "testing/temp_folder.h"
 
 namespace scanimate {
@@ -44,15 +45,7 @@ class Pc2Test : public ::testing::Test {
   const fs::path& dir_ = folder_.path();
 };
 
-std::string ErrorOf(const std::function<void()>& read) {
-  try {
-    read();
-  } catch (const InputError& error) {
-    return error.what();
-  }
-  ADD_FAILURE() << "no InputError thrown";
-  return "";
-}
+using test_support::InputErrorOf;
 
 Vertices Frame(int num_points, float offset) {
   Vertices V(num_points, 3);
@@ -99,7 +92,7 @@ TEST_F(Pc2Test, ZeroSamplesIsValid) {
 TEST_F(Pc2Test, WrongMagicRejected) {
   std::string bytes = ReadBytes(WriteSample(dir_));
   bytes[0] = 'X';
-  const std::string message = ErrorOf([&] { ReadPc2(WriteBytes("magic.pc2", bytes)); });
+  const std::string message = InputErrorOf([&] { ReadPc2(WriteBytes("magic.pc2", bytes)); });
   EXPECT_THAT(message, HasSubstr("magic.pc2"));
   EXPECT_THAT(message, HasSubstr("POINTCACHE2"));
 }
@@ -108,30 +101,30 @@ TEST_F(Pc2Test, WrongVersionAndCountsRejected) {
   const std::string good = ReadBytes(WriteSample(dir_));
   std::string bytes = good;
   bytes[12] = 2;
-  EXPECT_THAT(ErrorOf([&] { ReadPc2(WriteBytes("version.pc2", bytes)); }),
+  EXPECT_THAT(InputErrorOf([&] { ReadPc2(WriteBytes("version.pc2", bytes)); }),
               HasSubstr("version.pc2: unsupported PC2 version 2"));
   bytes = good;
   std::memset(bytes.data() + 16, 0, 4);
-  EXPECT_THAT(ErrorOf([&] { ReadPc2(WriteBytes("points.pc2", bytes)); }),
+  EXPECT_THAT(InputErrorOf([&] { ReadPc2(WriteBytes("points.pc2", bytes)); }),
               HasSubstr("points.pc2: bad point count 0"));
   bytes = good;
   std::memset(bytes.data() + 28, 0xff, 4);
-  EXPECT_THAT(ErrorOf([&] { ReadPc2(WriteBytes("samples.pc2", bytes)); }),
+  EXPECT_THAT(InputErrorOf([&] { ReadPc2(WriteBytes("samples.pc2", bytes)); }),
               HasSubstr("samples.pc2: bad sample count -1"));
 }
 
 TEST_F(Pc2Test, TruncatedAndOversizedRejected) {
   const std::string good = ReadBytes(WriteSample(dir_));
   std::string message =
-      ErrorOf([&] { ReadPc2(WriteBytes("cut.pc2", good.substr(0, good.size() - 5))); });
+      InputErrorOf([&] { ReadPc2(WriteBytes("cut.pc2", good.substr(0, good.size() - 5))); });
   EXPECT_THAT(message, HasSubstr("cut.pc2"));
   EXPECT_THAT(message, HasSubstr("truncated"));
-  message = ErrorOf([&] { ReadPc2(WriteBytes("long.pc2", good + "x")); });
+  message = InputErrorOf([&] { ReadPc2(WriteBytes("long.pc2", good + "x")); });
   EXPECT_THAT(message, HasSubstr("long.pc2"));
   EXPECT_THAT(message, HasSubstr("does not match"));
-  message = ErrorOf([&] { ReadPc2(WriteBytes("header.pc2", good.substr(0, 20))); });
+  message = InputErrorOf([&] { ReadPc2(WriteBytes("header.pc2", good.substr(0, 20))); });
   EXPECT_THAT(message, HasSubstr("header.pc2"));
-  EXPECT_THAT(ErrorOf([&] { ReadPc2(dir_ / "absent.pc2"); }), HasSubstr("absent.pc2"));
+  EXPECT_THAT(InputErrorOf([&] { ReadPc2(dir_ / "absent.pc2"); }), HasSubstr("absent.pc2"));
 }
 
 TEST_F(Pc2Test, UnfinishedWriterLeavesNoFile) {
@@ -150,7 +143,7 @@ TEST_F(Pc2Test, WrongFrameSizeIsABug) {
 }
 
 TEST_F(Pc2Test, UnwritableFolderIsAnInputError) {
-  EXPECT_THAT(ErrorOf([&] { Pc2Writer(dir_ / "no" / "such.pc2", 3); }), HasSubstr("such.pc2"));
+  EXPECT_THAT(InputErrorOf([&] { Pc2Writer(dir_ / "no" / "such.pc2", 3); }), HasSubstr("such.pc2"));
 }
 
 // Progress writes plain lines when standard error is not a terminal (as
