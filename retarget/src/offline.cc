@@ -75,27 +75,14 @@ FrameFormat ParseFrameFormat(const std::string& name) {
   throw InputError("unknown output format \"" + name + "\" (expected obj, ply or pc2)");
 }
 
-std::vector<Vertices> ReadTemplatePoses(const fs::path& path, const Mesh& reference) {
-  std::vector<Vertices> frames;
+TemplatePoseSource::TemplatePoseSource(const fs::path& path, const Mesh& reference)
+    : reference_(reference) {
   if (fs::is_directory(path)) {
-    std::vector<fs::path> files;
     for (const auto& entry : fs::directory_iterator(path))
-      if (entry.is_regular_file() && IsMeshFile(entry.path())) files.push_back(entry.path());
-    std::sort(files.begin(), files.end());
-    if (files.empty()) throw InputError(path.string() + ": no .obj or .ply frames in the folder");
-    for (const auto& file : files) {
-      Mesh frame = ReadMesh(file);
-      if (frame.V.rows() != reference.V.rows() || frame.F.rows() != reference.F.rows() ||
-          frame.F != reference.F) {
-        throw InputError(file.string() + ": connectivity differs from the template reference (" +
-                         std::to_string(frame.V.rows()) + " vertices, " +
-                         std::to_string(frame.F.rows()) + " triangles; expected " +
-                         std::to_string(reference.V.rows()) + " and " +
-                         std::to_string(reference.F.rows()) + " with the same faces)");
-      }
-      frames.push_back(std::move(frame.V));
-    }
-    return frames;
+      if (entry.is_regular_file() && IsMeshFile(entry.path())) files_.push_back(entry.path());
+    std::sort(files_.begin(), files_.end());
+    if (files_.empty()) throw InputError(path.string() + ": no .obj or .ply frames in the folder");
+    return;
   }
   if (Lower(path.extension().string()) == ".pc2") {
     PointCache cache = ReadPc2(path);
@@ -105,10 +92,38 @@ std::vector<Vertices> ReadTemplatePoses(const fs::path& path, const Mesh& refere
                        " vertices");
     }
     if (cache.frames.empty()) throw InputError(path.string() + ": point cache has no frames");
-    return std::move(cache.frames);
+    cached_frames_ = std::move(cache.frames);
+    return;
   }
   if (!fs::exists(path)) throw InputError(path.string() + ": no such file or folder");
   throw InputError(path.string() + ": template poses must be a folder of OBJ/PLY frames or a .pc2");
+}
+
+int TemplatePoseSource::size() const {
+  return static_cast<int>(files_.empty() ? cached_frames_.size() : files_.size());
+}
+
+const Vertices& TemplatePoseSource::Frame(int k) {
+  if (files_.empty()) return cached_frames_.at(k);
+  const fs::path& file = files_.at(k);
+  Mesh frame = ReadMesh(file);
+  if (frame.V.rows() != reference_.V.rows() || frame.F.rows() != reference_.F.rows() ||
+      frame.F != reference_.F) {
+    throw InputError(file.string() + ": connectivity differs from the template reference (" +
+                     std::to_string(frame.V.rows()) + " vertices, " +
+                     std::to_string(frame.F.rows()) + " triangles; expected " +
+                     std::to_string(reference_.V.rows()) + " and " +
+                     std::to_string(reference_.F.rows()) + " with the same faces)");
+  }
+  current_ = std::move(frame.V);
+  return current_;
+}
+
+std::vector<Vertices> ReadTemplatePoses(const fs::path& path, const Mesh& reference) {
+  TemplatePoseSource source(path, reference);
+  std::vector<Vertices> frames;
+  for (int k = 0; k < source.size(); ++k) frames.push_back(source.Frame(k));
+  return frames;
 }
 
 OfflineRetargetResult RunOfflineRetarget(const OfflineRetargetJob& job) {
@@ -119,7 +134,10 @@ OfflineRetargetResult RunOfflineRetarget(const OfflineRetargetJob& job) {
   const Mesh target = ReadMesh(job.target);
   const Correspondences correspondences = ReadCorrespondences(job.correspondences);
   ValidateCorrespondences(correspondences, reference, target, job.correspondences.string());
-  const std::vector<Vertices> poses = ReadTemplatePoses(job.template_poses, reference);
+  // Frames from a folder are read (and checked) one at a time as they are
+  // needed: a long take need not fit in memory.
+  TemplatePoseSource poses(job.template_poses, reference);
+  const int num_frames = poses.size();
 
   if (fs::exists(job.output_folder) && !fs::is_directory(job.output_folder))
     throw InputError(job.output_folder.string() + ": output exists and is not a folder");
@@ -144,20 +162,21 @@ OfflineRetargetResult RunOfflineRetarget(const OfflineRetargetJob& job) {
   }
 
   std::optional<Progress> progress;
-  if (job.show_progress) progress.emplace("retarget", poses.size());
+  if (job.show_progress) progress.emplace("retarget", num_frames);
   std::vector<double> frame_ms;
   Vertices deformed;
   Mesh output{Vertices(), target.F};
-  for (size_t frame = 0; frame < poses.size(); ++frame) {
+  for (int frame = 0; frame < num_frames; ++frame) {
+    const Vertices& posed = poses.Frame(frame);
     const auto frame_start = Clock::now();
-    retargeter.Deform(poses[frame], &deformed);
+    retargeter.Deform(posed, &deformed);
     frame_ms.push_back(
         std::chrono::duration<double, std::milli>(Clock::now() - frame_start).count());
     if (cache) {
       cache->Append(deformed);
     } else {
       output.V = deformed;
-      names.push_back(FrameName(static_cast<int>(frame), job.format));
+      names.push_back(FrameName(frame, job.format));
       WriteMesh(staging.path() / names.back(), output,
                 job.format == FrameFormat::kObj ? MeshFormat::kObj : MeshFormat::kPlyBinary);
     }
@@ -175,7 +194,7 @@ OfflineRetargetResult RunOfflineRetarget(const OfflineRetargetJob& job) {
     fs::rename(staging.path() / name, job.output_folder / name);
     result.outputs.push_back(job.output_folder / name);
   }
-  result.frames = static_cast<int>(poses.size());
+  result.frames = num_frames;
   std::vector<double> sorted = frame_ms;
   std::sort(sorted.begin(), sorted.end());
   result.median_frame_ms = sorted[sorted.size() / 2];

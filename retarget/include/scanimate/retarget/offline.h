@@ -1,7 +1,8 @@
 #pragma once
 // Offline retargeting of a recorded template motion (what `scanimate
-// retarget` runs): load and validate every input first, then deform frame by
-// frame and write the result so that nothing half-written looks complete.
+// retarget` runs): load and validate the meshes and markers first, then
+// deform frame by frame and write the result so that nothing half-written
+// looks complete.
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -17,8 +18,25 @@ enum class FrameFormat { kObj, kPly, kPc2 };
 FrameFormat ParseFrameFormat(const std::string& name);
 
 // Posed template frames: a folder of .obj/.ply files (sorted by file name,
-// each with the reference's connectivity) or a .pc2 file with the reference's
-// point count. Throws InputError naming the file at fault.
+// each with the reference's connectivity) or a .pc2 file with the
+// reference's point count. Folder frames are read one at a time by Frame();
+// a PC2 (float32, compact) is read whole. Throws InputError naming the file.
+class TemplatePoseSource {
+ public:
+  // Lists the frames; `reference` must outlive the source.
+  TemplatePoseSource(const std::filesystem::path& path, const Mesh& reference);
+  int size() const;
+  // Frame k (#V by 3); valid until the next call.
+  const Vertices& Frame(int k);
+
+ private:
+  const Mesh& reference_;
+  std::vector<std::filesystem::path> files_;
+  std::vector<Vertices> cached_frames_;
+  Vertices current_;
+};
+
+// All frames at once (tests, small takes).
 std::vector<Vertices> ReadTemplatePoses(const std::filesystem::path& path, const Mesh& reference);
 
 struct OfflineRetargetJob {
