@@ -1,4 +1,5 @@
 // scanimate retarget: transfer a template motion onto a scan, offline.
+#include <map>
 #include <memory>
 
 #include <unistd.h>
@@ -14,9 +15,6 @@ namespace scanimate::app {
 CommandRunner AddRetargetCommand(CLI::App& app) {
   auto job = std::make_shared<OfflineRetargetJob>();
   auto format = std::make_shared<std::string>("ply");
-  auto method = std::make_shared<std::string>("fast");
-  auto ordering = std::make_shared<std::string>("auto");
-  auto translation = std::make_shared<std::string>("markers");
   auto quiet = std::make_shared<bool>(false);
 
   CLI::App* sub = app.add_subcommand(
@@ -34,13 +32,28 @@ CommandRunner AddRetargetCommand(CLI::App& app) {
   sub->add_option("--out", job->output_folder, "Output folder")->required();
   sub->add_option("--format", *format, "Output: obj | ply (one file per frame) | pc2")
       ->capture_default_str();
-  sub->add_option("--method", *method, "fast | direct (the paper's per-frame solves)")
-      ->capture_default_str();
-  sub->add_option("--ordering", *ordering, "Fill-reducing ordering: auto | amd | metis")
-      ->capture_default_str();
-  sub->add_option("--translation", *translation,
-                  "markers (follow the marker centroid) | none (rotations only)")
-      ->capture_default_str();
+  // Names map straight onto the option enums; CLI11 rejects any other value
+  // with a usage error naming the option and the choices.
+  const std::map<std::string, RetargetMethod> methods{{"fast", RetargetMethod::kFast},
+                                                      {"direct", RetargetMethod::kDirect}};
+  const std::map<std::string, FillReducingOrdering> orderings{
+      {"auto", FillReducingOrdering::kAuto},
+      {"amd", FillReducingOrdering::kAmd},
+      {"metis", FillReducingOrdering::kMetis}};
+  const std::map<std::string, TranslationMode> translations{
+      {"markers", TranslationMode::kMarkerCentroid}, {"none", TranslationMode::kNone}};
+  sub->add_option("--method", job->options.method,
+                  "fast, or direct (the paper's per-frame solves); default fast")
+      ->transform(CLI::CheckedTransformer(methods, CLI::ignore_case))
+      ->option_text("fast|direct");
+  sub->add_option("--ordering", job->options.ordering, "Fill-reducing ordering; default auto")
+      ->transform(CLI::CheckedTransformer(orderings, CLI::ignore_case))
+      ->option_text("auto|amd|metis");
+  sub->add_option("--translation", job->options.translation,
+                  "markers (follow the marker centroid) or none (rotations only); default "
+                  "markers")
+      ->transform(CLI::CheckedTransformer(translations, CLI::ignore_case))
+      ->option_text("markers|none");
   sub->add_option("--body-scale", job->options.body_scale,
                   "Target/template size ratio for translation; 0 = bounding-box diagonals")
       ->capture_default_str();
@@ -51,30 +64,6 @@ CommandRunner AddRetargetCommand(CLI::App& app) {
 
   return [=]() {
     job->format = ParseFrameFormat(*format);
-    if (*method == "fast") {
-      job->options.method = RetargetMethod::kFast;
-    } else if (*method == "direct") {
-      job->options.method = RetargetMethod::kDirect;
-    } else {
-      throw InputError("--method: unknown \"" + *method + "\" (expected fast or direct)");
-    }
-    if (*ordering == "auto") {
-      job->options.ordering = FillReducingOrdering::kAuto;
-    } else if (*ordering == "amd") {
-      job->options.ordering = FillReducingOrdering::kAmd;
-    } else if (*ordering == "metis") {
-      job->options.ordering = FillReducingOrdering::kMetis;
-    } else {
-      throw InputError("--ordering: unknown \"" + *ordering + "\" (expected auto, amd or metis)");
-    }
-    if (*translation == "markers") {
-      job->options.translation = TranslationMode::kMarkerCentroid;
-    } else if (*translation == "none") {
-      job->options.translation = TranslationMode::kNone;
-    } else {
-      throw InputError("--translation: unknown \"" + *translation +
-                       "\" (expected markers or none)");
-    }
     std::string why;
     if (!job->options.IsValid(&why)) throw InputError("retarget options: " + why);
     job->show_progress = !*quiet;
@@ -88,8 +77,8 @@ CommandRunner AddRetargetCommand(CLI::App& app) {
         setup.target_vertices, setup.target_triangles, setup.markers, setup.ordering,
         setup.orderings_tried, setup.factor_seconds);
     spdlog::info("{} frames, {} method: median {:.2f} ms, p95 {:.2f} ms per frame; {:.1f} s in all",
-                 result.frames, *method, result.median_frame_ms, result.p95_frame_ms,
-                 result.total_seconds);
+                 result.frames, job->options.method == RetargetMethod::kFast ? "fast" : "direct",
+                 result.median_frame_ms, result.p95_frame_ms, result.total_seconds);
     spdlog::info("wrote {} files to {}", result.outputs.size(), job->output_folder.string());
     return kExitOk;
   };
