@@ -64,6 +64,7 @@ Correspondences ReadCorrespondences(const std::filesystem::path& path) {
     throw InputError(file + ": missing array \"pairs\"");
   }
   Correspondences result;
+  result.source = file;
   const auto& pairs = root["pairs"];
   for (std::size_t k = 0; k < pairs.size(); ++k) {
     const std::string where = file + ": pairs[" + std::to_string(k) + "]";

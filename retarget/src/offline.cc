@@ -133,7 +133,6 @@ OfflineRetargetResult RunOfflineRetarget(const OfflineRetargetJob& job) {
   const Mesh reference = ReadMesh(job.template_reference);
   const Mesh target = ReadMesh(job.target);
   const Correspondences correspondences = ReadCorrespondences(job.correspondences);
-  ValidateCorrespondences(correspondences, reference, target, job.correspondences.string());
   // Frames from a folder are read (and checked) one at a time as they are
   // needed: a long take need not fit in memory.
   TemplatePoseSource poses(job.template_poses, reference);

@@ -174,7 +174,9 @@ struct Retargeter::Impl {
 void Retargeter::Impl::Build(const Mesh& original_target, const Mesh& template_reference,
                              const Correspondences& original_correspondences) {
   ValidateCorrespondences(original_correspondences, template_reference, original_target,
-                          "correspondences");
+                          original_correspondences.source.empty()
+                              ? "correspondences"
+                              : original_correspondences.source);
   // Problems are reported in the caller's numbering; the work is done in a
   // renumbering with better memory locality, mapped back in Output().
   summary.warnings = CheckMesh(original_target).Summary();

@@ -18,6 +18,7 @@ struct CorrespondencePair {
 
 struct Correspondences {
   std::vector<CorrespondencePair> pairs;
+  std::string source;  // where they were read from (for messages); may be empty
 };
 
 // Parses the JSON file; throws InputError naming the file and the pair (or
