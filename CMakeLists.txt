@@ -28,6 +28,7 @@ include(ScanimateHelpers)
 include(ScanimateDependencies)
 
 add_subdirectory(core)
+add_subdirectory(tracking)
 add_subdirectory(sim)
 add_subdirectory(retarget)
 add_subdirectory(app)

@@ -1,3 +1,3 @@
 scanimate_add_library(sim
   SOURCES src/shapes.cc src/markers.cc
-  PUBLIC_DEPS scanimate::core Eigen3::Eigen)
+  PUBLIC_DEPS scanimate::core scanimate::tracking Eigen3::Eigen)
