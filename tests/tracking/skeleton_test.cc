@@ -103,8 +103,10 @@ TEST(SkeletonTest, ClampToLimitsHonoursEveryAxis) {
   const PoseVector clamped = ClampToLimits(pose);
   for (int d = 0; d < kNumDofs; ++d) {
     EXPECT_LE(clamped[d], Dofs()[d].upper);
-    if (Dofs()[d].kind == DofKind::kRotation && std::isfinite(Dofs()[d].upper))
+    const bool limited = Dofs()[d].kind == DofKind::kRotation && std::isfinite(Dofs()[d].upper);
+    if (limited) {
       EXPECT_LT(clamped[d], 10.0);
+    }
   }
 }
 
