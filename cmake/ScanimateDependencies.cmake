@@ -6,6 +6,8 @@ find_package(CLI11 REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(tinyobjloader REQUIRED)
 find_package(Ceres REQUIRED)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
+find_package(yaml-cpp REQUIRED)
 find_package(GTest REQUIRED)
 include(GoogleTest)
 

@@ -1,4 +1,5 @@
 scanimate_add_library(core
-  SOURCES src/mesh.cc src/mesh_io.cc src/mesh_check.cc src/pc2.cc src/progress.cc
-  PUBLIC_DEPS Eigen3::Eigen
-  PRIVATE_DEPS tinyobjloader::tinyobjloader)
+  SOURCES src/mesh.cc src/mesh_io.cc src/mesh_check.cc src/pc2.cc src/progress.cc src/file_util.cc
+    src/session.cc
+  PUBLIC_DEPS Eigen3::Eigen opencv_core
+  PRIVATE_DEPS tinyobjloader::tinyobjloader opencv_imgcodecs yaml-cpp)

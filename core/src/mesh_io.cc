@@ -1,5 +1,7 @@
 #include "scanimate/core/mesh_io.h"
 
+#include "file_util.h"
+
 #include <fcntl.h>
 #include <tiny_obj_loader.h>
 #include <unistd.h>
@@ -946,46 +948,6 @@ std::string PlyBinaryBytes(const Mesh& mesh) {
   return out;
 }
 
-// Writes `bytes` to a temporary file beside `path`, syncs it and renames it
-// over `path`. On failure the temporary file is removed.
-void WriteFileAtomically(const fs::path& path, const std::string& bytes) {
-  static std::atomic<int> counter{0};
-  fs::path temporary = path;
-  temporary += ".tmp-" + std::to_string(getpid()) + "-" + std::to_string(counter++);
-  const int fd = ::open(temporary.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
-  if (fd < 0) {
-    Fail(path, "cannot create temporary file " + temporary.filename().string() + ": " +
-                   std::strerror(errno));
-  }
-  auto fail = [&](const char* what) {
-    const int error = errno;
-    ::close(fd);
-    ::unlink(temporary.c_str());
-    Fail(path, std::string(what) + ": " + std::strerror(error));
-  };
-  std::size_t written = 0;
-  while (written < bytes.size()) {
-    const ssize_t n = ::write(fd, bytes.data() + written, bytes.size() - written);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      fail("write error");
-    }
-    written += static_cast<std::size_t>(n);
-  }
-  if (::fsync(fd) != 0) fail("cannot flush to disk");
-  if (::close(fd) != 0) {
-    const int error = errno;
-    ::unlink(temporary.c_str());
-    Fail(path, std::string("write error on close: ") + std::strerror(error));
-  }
-  std::error_code ec;
-  fs::rename(temporary, path, ec);
-  if (ec) {
-    ::unlink(temporary.c_str());
-    Fail(path, "cannot rename the temporary file into place: " + ec.message());
-  }
-}
-
 }  // namespace
 
 Mesh ReadObj(const fs::path& path) { return ReadObjImpl(path, nullptr); }
@@ -1018,13 +980,13 @@ void WriteMesh(const fs::path& path, const Mesh& mesh, MeshFormat format) {
   CheckWritable(mesh);
   switch (format) {
     case MeshFormat::kObj:
-      WriteFileAtomically(path, ObjText(mesh));
+      internal::WriteFileAtomically(path, ObjText(mesh));
       return;
     case MeshFormat::kPlyAscii:
-      WriteFileAtomically(path, PlyAsciiText(mesh));
+      internal::WriteFileAtomically(path, PlyAsciiText(mesh));
       return;
     case MeshFormat::kPlyBinary:
-      WriteFileAtomically(path, PlyBinaryBytes(mesh));
+      internal::WriteFileAtomically(path, PlyBinaryBytes(mesh));
       return;
   }
   throw std::invalid_argument("WriteMesh: unknown format");

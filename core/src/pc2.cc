@@ -1,5 +1,7 @@
 #include "scanimate/core/pc2.h"
 
+#include "file_util.h"
+
 #include <unistd.h>
 
 #include <atomic>
@@ -38,13 +40,6 @@ void StoreLe(T value, char* p) {
 
 [[noreturn]] void Fail(const std::filesystem::path& path, const std::string& what) {
   throw InputError(path.string() + ": " + what);
-}
-
-std::filesystem::path TemporaryPath(const std::filesystem::path& path) {
-  static std::atomic<int> counter{0};
-  std::filesystem::path temporary = path;
-  temporary += ".tmp-" + std::to_string(getpid()) + "-" + std::to_string(counter++);
-  return temporary;
 }
 
 }  // namespace
@@ -112,7 +107,7 @@ PointCache ReadPc2(const std::filesystem::path& path) {
 
 Pc2Writer::Pc2Writer(const std::filesystem::path& path, int num_points, float start_frame,
                      float sample_rate)
-    : path_(path), temporary_path_(TemporaryPath(path)), num_points_(num_points) {
+    : path_(path), temporary_path_(internal::TemporaryPathBeside(path)), num_points_(num_points) {
   if (num_points <= 0) {
     throw std::invalid_argument("Pc2Writer: num_points must be positive, got " +
                                 std::to_string(num_points));

@@ -1,1 +1,1 @@
-scanimate_add_test(core_tests SOURCES mesh_io_test.cc mesh_check_test.cc pc2_test.cc DEPS scanimate::core)
+scanimate_add_test(core_tests SOURCES mesh_io_test.cc mesh_check_test.cc pc2_test.cc session_test.cc DEPS scanimate::core)

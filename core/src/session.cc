@@ -1,0 +1,632 @@
+#include "scanimate/core/session.h"
+
+#include <fcntl.h>
+#include <unistd.h>
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cctype>
+#include <charconv>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <ctime>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+#include <set>
+#include <sstream>
+
+#include "file_util.h"
+#include "scanimate/core/error.h"
+
+namespace scanimate {
+namespace fs = std::filesystem;
+namespace {
+
+constexpr const char* kSessionFile = "session.yaml";
+constexpr const char* kTimestampsFile = "timestamps.csv";
+constexpr const char* kTimestampsHeader = "frame_index,device_timestamp_ns,host_timestamp_ns";
+constexpr const char* kGroundTruthFolder = "groundtruth";
+
+[[noreturn]] void Fail(const fs::path& path, const std::string& what) {
+  throw InputError(path.string() + ": " + what);
+}
+
+std::string FrameFileName(std::int64_t frame_index) {
+  char name[32];
+  std::snprintf(name, sizeof name, "%06lld.png", static_cast<long long>(frame_index));
+  return name;
+}
+
+std::string UtcNow() {
+  const std::time_t now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
+  std::tm utc{};
+  gmtime_r(&now, &utc);
+  char text[32];
+  std::strftime(text, sizeof text, "%Y-%m-%dT%H:%M:%SZ", &utc);
+  return text;
+}
+
+bool IsValidName(const std::string& name) {
+  if (name.empty() || name == "." || name == ".." || name == "background" ||
+      name == kGroundTruthFolder)
+    return false;
+  for (char c : name) {
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.'))
+      return false;
+  }
+  return true;
+}
+
+std::vector<uchar> EncodePng(const cv::Mat& image) {
+  std::vector<uchar> bytes;
+  // Level 1: lossless, and fast enough for eight cameras at frame rate.
+  cv::imencode(".png", image, bytes, {cv::IMWRITE_PNG_COMPRESSION, 1});
+  return bytes;
+}
+
+int OpenForAppend(const fs::path& path) {
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0666);
+  if (fd < 0) Fail(path, std::string("cannot open for writing: ") + std::strerror(errno));
+  return fd;
+}
+
+std::string FormatDouble(double value) {
+  char text[40];
+  const auto [end, ec] = std::to_chars(text, text + sizeof text, value);
+  return std::string(text, ec == std::errc() ? end : text);
+}
+
+YAML::Node SessionYaml(const SessionInfo& info) {
+  YAML::Node node;
+  node["format"] = "scanimate-session";
+  node["format_version"] = info.format_version;
+  node["rig"] = info.rig;
+  node["fps"] = info.fps;
+  node["width"] = info.width;
+  node["height"] = info.height;
+  node["pixel_format"] = std::string(PixelFormatName(info.pixel_format));
+  node["start_time_utc"] = info.start_time_utc;
+  node["synthetic"] = info.synthetic;
+  node["has_masks"] = info.has_masks;
+  for (const std::string& camera : info.cameras) node["cameras"].push_back(camera);
+  for (const auto& [key, value] : info.notes) node["notes"][key] = value;
+  return node;
+}
+
+std::string ToText(const YAML::Node& node) {
+  YAML::Emitter out;
+  out << node;
+  return std::string(out.c_str()) + "\n";
+}
+
+template <typename T>
+T Required(const YAML::Node& root, const char* key, const fs::path& file) {
+  const YAML::Node node = root[key];
+  if (!node) Fail(file, std::string("missing key '") + key + "'");
+  try {
+    return node.as<T>();
+  } catch (const YAML::Exception&) {
+    Fail(file, "line " + std::to_string(node.Mark().line + 1) + ": key '" + key +
+                   "' has a value of the wrong type");
+  }
+}
+
+SessionInfo ParseSessionYaml(const fs::path& file) {
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(file.string());
+  } catch (const YAML::BadFile&) {
+    Fail(file, "missing or unreadable (is this a session folder?)");
+  } catch (const YAML::Exception& e) {
+    Fail(file, "line " + std::to_string(e.mark.line + 1) + ": " + e.msg);
+  }
+  if (!root.IsMap()) Fail(file, "not a session description (expected a YAML map)");
+  if (Required<std::string>(root, "format", file) != "scanimate-session") {
+    Fail(file, "key 'format' is not 'scanimate-session'");
+  }
+  SessionInfo info;
+  info.format_version = Required<int>(root, "format_version", file);
+  if (info.format_version != kSessionFormatVersion) {
+    Fail(file, "format_version " + std::to_string(info.format_version) +
+                   " is not supported (this build reads " + std::to_string(kSessionFormatVersion) +
+                   ")");
+  }
+  info.rig = Required<std::string>(root, "rig", file);
+  info.fps = Required<double>(root, "fps", file);
+  info.width = Required<int>(root, "width", file);
+  info.height = Required<int>(root, "height", file);
+  info.pixel_format = ParsePixelFormat(Required<std::string>(root, "pixel_format", file),
+                                       file.string() + ": key 'pixel_format'");
+  info.start_time_utc = Required<std::string>(root, "start_time_utc", file);
+  info.synthetic = Required<bool>(root, "synthetic", file);
+  info.has_masks = Required<bool>(root, "has_masks", file);
+  info.cameras = Required<std::vector<std::string>>(root, "cameras", file);
+  if (root["notes"]) info.notes = Required<std::map<std::string, std::string>>(root, "notes", file);
+  std::string why;
+  if (!info.IsValid(&why)) Fail(file, why);
+  return info;
+}
+
+// Parses one timestamps.csv. A last line without its newline is what a
+// crash mid-append would leave: it is ignored with a warning. Anything else
+// malformed is an error naming the line.
+std::vector<FrameStamp> ReadTimestamps(const fs::path& file, std::vector<std::string>* warnings) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) Fail(file, "missing or unreadable");
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  const std::string text = buffer.str();
+  std::vector<FrameStamp> frames;
+  std::size_t begin = 0;
+  int line_number = 0;
+  while (begin < text.size()) {
+    ++line_number;
+    const std::size_t end = text.find('\n', begin);
+    if (end == std::string::npos) {
+      warnings->push_back(file.string() + ":" + std::to_string(line_number) +
+                          ": partial last line ignored (the writer was interrupted)");
+      break;
+    }
+    std::string_view line(text.data() + begin, end - begin);
+    begin = end + 1;
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    const std::string where = file.string() + ":" + std::to_string(line_number);
+    if (line_number == 1) {
+      if (line != kTimestampsHeader)
+        throw InputError(where + ": expected the header '" + std::string(kTimestampsHeader) + "'");
+      continue;
+    }
+    FrameStamp stamp;
+    std::int64_t* fields[] = {&stamp.frame_index, &stamp.device_timestamp_ns,
+                              &stamp.host_timestamp_ns};
+    const char* p = line.data();
+    const char* const line_end = line.data() + line.size();
+    for (int k = 0; k < 3; ++k) {
+      const auto [next, ec] = std::from_chars(p, line_end, *fields[k]);
+      if (ec != std::errc())
+        throw InputError(where + ": expected three integers, got '" + std::string(line) + "'");
+      p = next;
+      if (k < 2) {
+        if (p == line_end || *p != ',')
+          throw InputError(where + ": expected three integers, got '" + std::string(line) + "'");
+        ++p;
+      }
+    }
+    if (p != line_end)
+      throw InputError(where + ": trailing characters in '" + std::string(line) + "'");
+    if (!frames.empty() && stamp.frame_index <= frames.back().frame_index) {
+      throw InputError(where + ": frame_index " + std::to_string(stamp.frame_index) +
+                       " does not increase");
+    }
+    frames.push_back(stamp);
+  }
+  if (line_number == 0) Fail(file, "empty (no header)");
+  return frames;
+}
+
+cv::Mat ReadImage(const fs::path& file, int flags, int width, int height, int type,
+                  const std::string& context) {
+  std::error_code ec;
+  if (!fs::is_regular_file(file, ec)) Fail(file, "missing" + context);
+  const cv::Mat image = cv::imread(file.string(), flags);
+  if (image.empty()) Fail(file, "cannot be decoded (truncated or corrupt?)" + context);
+  if (image.cols != width || image.rows != height || image.type() != type) {
+    Fail(file, "is " + std::to_string(image.cols) + "x" + std::to_string(image.rows) + " with " +
+                   std::to_string(image.channels()) + " channel(s), expected " +
+                   std::to_string(width) + "x" + std::to_string(height) + context);
+  }
+  return image;
+}
+
+int ImageType(PixelFormat format) { return format == PixelFormat::kBgr8 ? CV_8UC3 : CV_8UC1; }
+int ImreadFlags(PixelFormat format) {
+  return format == PixelFormat::kBgr8 ? cv::IMREAD_COLOR : cv::IMREAD_GRAYSCALE;
+}
+
+}  // namespace
+
+std::string_view PixelFormatName(PixelFormat format) {
+  switch (format) {
+    case PixelFormat::kBgr8:
+      return "bgr8";
+    case PixelFormat::kMono8:
+      return "mono8";
+    case PixelFormat::kBayerBggr8:
+      return "bayer_bggr8";
+  }
+  return "?";
+}
+
+PixelFormat ParsePixelFormat(std::string_view name, std::string_view where) {
+  for (PixelFormat format : {PixelFormat::kBgr8, PixelFormat::kMono8, PixelFormat::kBayerBggr8}) {
+    if (PixelFormatName(format) == name) return format;
+  }
+  throw InputError(std::string(where) + ": unknown pixel format '" + std::string(name) +
+                   "' (expected bgr8, mono8 or bayer_bggr8)");
+}
+
+bool SessionInfo::IsValid(std::string* why) const {
+  auto fail = [why](std::string text) {
+    if (why) *why = std::move(text);
+    return false;
+  };
+  if (!(fps > 0 && fps <= 1000)) return fail("fps must be in (0, 1000], got " + FormatDouble(fps));
+  if (width <= 0 || height <= 0 || width > 16384 || height > 16384) {
+    return fail("frame size " + std::to_string(width) + "x" + std::to_string(height) +
+                " is not valid");
+  }
+  if (cameras.empty()) return fail("a session needs at least one camera");
+  std::set<std::string> seen;
+  for (const std::string& camera : cameras) {
+    if (!IsValidName(camera))
+      return fail("camera name '" + camera + "' is not a valid folder name");
+    if (!seen.insert(camera).second) return fail("camera name '" + camera + "' appears twice");
+  }
+  return true;
+}
+
+// ---------------------------------------------------------------- writer --
+
+struct SessionWriter::Impl {
+  struct Camera {
+    fs::path folder;
+    int timestamps_fd = -1;
+    std::int64_t last_frame_index = -1;
+    std::int64_t frames = 0;
+  };
+  struct Table {
+    int fd = -1;
+    std::size_t columns = 0;
+    fs::path path;
+  };
+
+  fs::path folder;
+  SessionInfo info;
+  std::vector<Camera> cameras;
+  std::map<std::string, Table> tables;
+  std::uint64_t bytes = 0;
+  bool finished = false;
+
+  ~Impl() {
+    for (Camera& camera : cameras) {
+      if (camera.timestamps_fd >= 0) ::close(camera.timestamps_fd);
+    }
+    for (auto& [name, table] : tables) {
+      if (table.fd >= 0) ::close(table.fd);
+    }
+  }
+
+  const Camera& CameraAt(int camera) const {
+    if (camera < 0 || camera >= static_cast<int>(cameras.size())) {
+      throw std::out_of_range("session writer: camera " + std::to_string(camera) + " out of range");
+    }
+    return cameras[camera];
+  }
+
+  void WritePng(const fs::path& path, const cv::Mat& image) {
+    fs::create_directories(path.parent_path());
+    const std::vector<uchar> png = EncodePng(image);
+    internal::WriteFileAtomically(
+        path, std::string_view(reinterpret_cast<const char*>(png.data()), png.size()),
+        internal::Durability::kProcessCrash);
+    bytes += png.size();
+  }
+
+  void CheckImage(const cv::Mat& image, int type, const char* what) const {
+    if (image.cols != info.width || image.rows != info.height || image.type() != type) {
+      throw std::invalid_argument(std::string("session writer: ") + what + " is " +
+                                  std::to_string(image.cols) + "x" + std::to_string(image.rows) +
+                                  " of type " + std::to_string(image.type()) +
+                                  ", the session expects " + std::to_string(info.width) + "x" +
+                                  std::to_string(info.height) + " of type " + std::to_string(type));
+    }
+  }
+};
+
+SessionWriter::SessionWriter(const fs::path& folder, const SessionInfo& info_in)
+    : impl_(std::make_unique<Impl>()) {
+  std::string why;
+  if (!info_in.IsValid(&why)) throw InputError(folder.string() + ": " + why);
+  std::error_code ec;
+  if (fs::exists(folder, ec) && !fs::is_empty(folder, ec))
+    Fail(folder, "already exists and is not empty");
+  fs::create_directories(folder, ec);
+  if (ec) Fail(folder, "cannot create the session folder: " + ec.message());
+  impl_->folder = folder;
+  impl_->info = info_in;
+  if (impl_->info.start_time_utc.empty()) impl_->info.start_time_utc = UtcNow();
+  YAML::Node yaml = SessionYaml(impl_->info);
+  yaml["finished"] = false;
+  internal::WriteFileAtomically(folder / kSessionFile, ToText(yaml));
+  for (const std::string& name : impl_->info.cameras) {
+    Impl::Camera camera;
+    camera.folder = folder / name;
+    fs::create_directories(camera.folder / "frames");
+    if (impl_->info.has_masks) fs::create_directories(camera.folder / "masks");
+    const fs::path timestamps = camera.folder / kTimestampsFile;
+    camera.timestamps_fd = OpenForAppend(timestamps);
+    impl_->cameras.push_back(camera);
+    internal::AppendLine(camera.timestamps_fd, std::string(kTimestampsHeader) + "\n", timestamps);
+  }
+}
+
+SessionWriter::~SessionWriter() = default;
+SessionWriter::SessionWriter(SessionWriter&&) noexcept = default;
+SessionWriter& SessionWriter::operator=(SessionWriter&&) noexcept = default;
+
+const fs::path& SessionWriter::folder() const { return impl_->folder; }
+const SessionInfo& SessionWriter::info() const { return impl_->info; }
+std::uint64_t SessionWriter::bytes_written() const { return impl_->bytes; }
+std::int64_t SessionWriter::frames_written(int camera) const {
+  return impl_->CameraAt(camera).frames;
+}
+
+void SessionWriter::WriteFrame(int camera_index, const FrameStamp& stamp, const cv::Mat& image,
+                               const cv::Mat& mask) {
+  Impl::Camera& camera = const_cast<Impl::Camera&>(impl_->CameraAt(camera_index));
+  if (stamp.frame_index <= camera.last_frame_index) {
+    throw std::invalid_argument("session writer: frame index " + std::to_string(stamp.frame_index) +
+                                " of camera " + impl_->info.cameras[camera_index] +
+                                " does not increase");
+  }
+  impl_->CheckImage(image, ImageType(impl_->info.pixel_format), "frame");
+  if (impl_->info.has_masks) {
+    impl_->CheckImage(mask, CV_8UC1, "mask");
+  } else if (!mask.empty()) {
+    throw std::invalid_argument("session writer: a mask was given but the session has no masks");
+  }
+  const std::string name = FrameFileName(stamp.frame_index);
+  impl_->WritePng(camera.folder / "frames" / name, image);
+  if (impl_->info.has_masks) impl_->WritePng(camera.folder / "masks" / name, mask);
+  const std::string line = std::to_string(stamp.frame_index) + "," +
+                           std::to_string(stamp.device_timestamp_ns) + "," +
+                           std::to_string(stamp.host_timestamp_ns) + "\n";
+  internal::AppendLine(camera.timestamps_fd, line, camera.folder / kTimestampsFile);
+  impl_->bytes += line.size();
+  camera.last_frame_index = stamp.frame_index;
+  ++camera.frames;
+}
+
+void SessionWriter::WriteBackground(int camera, const cv::Mat& image) {
+  impl_->CameraAt(camera);
+  impl_->CheckImage(image, ImageType(impl_->info.pixel_format), "background plate");
+  impl_->WritePng(impl_->folder / "background" / (impl_->info.cameras[camera] + ".png"), image);
+}
+
+void SessionWriter::WriteGroundTruthMask(int camera, std::int64_t frame_index,
+                                         const cv::Mat& mask) {
+  impl_->CameraAt(camera);
+  impl_->CheckImage(mask, CV_8UC1, "ground-truth mask");
+  impl_->WritePng(impl_->folder / kGroundTruthFolder / "masks" / impl_->info.cameras[camera] /
+                      FrameFileName(frame_index),
+                  mask);
+}
+
+void SessionWriter::StartGroundTruthTable(const std::string& name,
+                                          const std::vector<std::string>& columns) {
+  if (!IsValidName(name) || impl_->tables.count(name)) {
+    throw std::invalid_argument("session writer: bad or repeated ground-truth table '" + name +
+                                "'");
+  }
+  if (columns.empty() || columns.front() != "frame_index") {
+    throw std::invalid_argument(
+        "session writer: a ground-truth table starts with the column frame_index");
+  }
+  Impl::Table table;
+  table.path = GroundTruthPath(name + ".csv");
+  table.fd = OpenForAppend(table.path);
+  table.columns = columns.size();
+  std::string header;
+  for (const std::string& column : columns) {
+    if (!header.empty()) header += ',';
+    header += column;
+  }
+  internal::AppendLine(table.fd, header + "\n", table.path);
+  impl_->tables[name] = table;
+}
+
+void SessionWriter::AppendGroundTruthRow(const std::string& name, const std::vector<double>& row) {
+  const auto it = impl_->tables.find(name);
+  if (it == impl_->tables.end())
+    throw std::invalid_argument("session writer: no ground-truth table '" + name + "'");
+  if (row.size() != it->second.columns) {
+    throw std::invalid_argument("session writer: table '" + name + "' has " +
+                                std::to_string(it->second.columns) + " columns, row has " +
+                                std::to_string(row.size()));
+  }
+  std::string line;
+  for (double value : row) {
+    if (!line.empty()) line += ',';
+    line += FormatDouble(value);
+  }
+  line += "\n";
+  internal::AppendLine(it->second.fd, line, it->second.path);
+  impl_->bytes += line.size();
+}
+
+fs::path SessionWriter::GroundTruthPath(const std::string& file_name) {
+  const fs::path folder = impl_->folder / kGroundTruthFolder;
+  fs::create_directories(folder);
+  return folder / file_name;
+}
+
+void SessionWriter::Finish() {
+  YAML::Node yaml = SessionYaml(impl_->info);
+  yaml["finished"] = true;
+  yaml["end_time_utc"] = UtcNow();
+  for (std::size_t c = 0; c < impl_->cameras.size(); ++c) {
+    yaml["frames"][impl_->info.cameras[c]] = impl_->cameras[c].frames;
+  }
+  internal::WriteFileAtomically(impl_->folder / kSessionFile, ToText(yaml));
+  impl_->finished = true;
+}
+
+// ---------------------------------------------------------------- reader --
+
+struct SessionReader::Impl {
+  fs::path folder;
+  SessionInfo info;
+  std::vector<std::vector<FrameStamp>> frames;
+  std::vector<std::string> warnings;
+
+  void CheckCamera(int camera) const {
+    if (camera < 0 || camera >= static_cast<int>(frames.size())) {
+      throw std::out_of_range("session reader: camera " + std::to_string(camera) + " out of range");
+    }
+  }
+  void CheckFrame(int camera, std::size_t k) const {
+    CheckCamera(camera);
+    if (k >= frames[camera].size()) {
+      throw std::out_of_range("session reader: frame " + std::to_string(k) + " of camera " +
+                              info.cameras[camera] + " out of range");
+    }
+  }
+};
+
+SessionReader::SessionReader(const fs::path& folder) : impl_(std::make_unique<Impl>()) {
+  impl_->folder = folder;
+  std::error_code ec;
+  if (!fs::is_directory(folder, ec)) Fail(folder, "is not a session folder (no such directory)");
+  const fs::path session_file = folder / kSessionFile;
+  impl_->info = ParseSessionYaml(session_file);
+  const YAML::Node root = YAML::LoadFile(session_file.string());
+  if (!root["finished"] || !root["finished"].as<bool>(false)) {
+    impl_->warnings.push_back(session_file.string() +
+                              ": the session was not finished (interrupted recording?)");
+  }
+  for (const std::string& camera : impl_->info.cameras) {
+    const fs::path camera_folder = folder / camera;
+    if (!fs::is_directory(camera_folder, ec))
+      Fail(camera_folder, "missing camera folder (listed in session.yaml)");
+    impl_->frames.push_back(ReadTimestamps(camera_folder / kTimestampsFile, &impl_->warnings));
+  }
+}
+
+SessionReader::~SessionReader() = default;
+SessionReader::SessionReader(SessionReader&&) noexcept = default;
+SessionReader& SessionReader::operator=(SessionReader&&) noexcept = default;
+
+const fs::path& SessionReader::folder() const { return impl_->folder; }
+const SessionInfo& SessionReader::info() const { return impl_->info; }
+int SessionReader::num_cameras() const { return static_cast<int>(impl_->info.cameras.size()); }
+const std::vector<std::string>& SessionReader::warnings() const { return impl_->warnings; }
+
+int SessionReader::CameraIndex(std::string_view name) const {
+  for (int c = 0; c < num_cameras(); ++c) {
+    if (impl_->info.cameras[c] == name) return c;
+  }
+  return -1;
+}
+
+const std::vector<FrameStamp>& SessionReader::frames(int camera) const {
+  impl_->CheckCamera(camera);
+  return impl_->frames[camera];
+}
+
+std::int64_t SessionReader::FindFrame(int camera, std::int64_t frame_index) const {
+  const std::vector<FrameStamp>& list = frames(camera);
+  const auto it = std::lower_bound(
+      list.begin(), list.end(), frame_index,
+      [](const FrameStamp& stamp, std::int64_t index) { return stamp.frame_index < index; });
+  if (it == list.end() || it->frame_index != frame_index) return -1;
+  return it - list.begin();
+}
+
+cv::Mat SessionReader::ReadFrame(int camera, std::size_t k) const {
+  impl_->CheckFrame(camera, k);
+  const SessionInfo& info = impl_->info;
+  return ReadImage(impl_->folder / info.cameras[camera] / "frames" /
+                       FrameFileName(impl_->frames[camera][k].frame_index),
+                   ImreadFlags(info.pixel_format), info.width, info.height,
+                   ImageType(info.pixel_format),
+                   " (listed in " + info.cameras[camera] + "/timestamps.csv)");
+}
+
+cv::Mat SessionReader::ReadMask(int camera, std::size_t k) const {
+  impl_->CheckFrame(camera, k);
+  const SessionInfo& info = impl_->info;
+  if (!info.has_masks) throw InputError(impl_->folder.string() + ": the session has no masks");
+  return ReadImage(impl_->folder / info.cameras[camera] / "masks" /
+                       FrameFileName(impl_->frames[camera][k].frame_index),
+                   cv::IMREAD_GRAYSCALE, info.width, info.height, CV_8UC1,
+                   " (listed in " + info.cameras[camera] + "/timestamps.csv)");
+}
+
+cv::Mat SessionReader::ReadBackground(int camera) const {
+  impl_->CheckCamera(camera);
+  const SessionInfo& info = impl_->info;
+  return ReadImage(impl_->folder / "background" / (info.cameras[camera] + ".png"),
+                   ImreadFlags(info.pixel_format), info.width, info.height,
+                   ImageType(info.pixel_format), "");
+}
+
+fs::path SessionReader::calibration_file() const { return impl_->folder / "calibration.yaml"; }
+
+bool SessionReader::has_ground_truth() const {
+  std::error_code ec;
+  return fs::is_directory(impl_->folder / kGroundTruthFolder, ec);
+}
+
+cv::Mat SessionReader::ReadGroundTruthMask(int camera, std::int64_t frame_index) const {
+  impl_->CheckCamera(camera);
+  const SessionInfo& info = impl_->info;
+  return ReadImage(impl_->folder / kGroundTruthFolder / "masks" / info.cameras[camera] /
+                       FrameFileName(frame_index),
+                   cv::IMREAD_GRAYSCALE, info.width, info.height, CV_8UC1, "");
+}
+
+fs::path SessionReader::GroundTruthPath(const std::string& file_name) const {
+  return impl_->folder / kGroundTruthFolder / file_name;
+}
+
+GroundTruthTable SessionReader::ReadGroundTruthTable(const std::string& name) const {
+  const fs::path file = GroundTruthPath(name + ".csv");
+  std::ifstream in(file);
+  if (!in) Fail(file, "missing or unreadable");
+  GroundTruthTable table;
+  std::string line;
+  int line_number = 0;
+  while (std::getline(in, line)) {
+    ++line_number;
+    const bool complete = !in.eof();
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    const std::string where = file.string() + ":" + std::to_string(line_number);
+    if (line_number == 1) {
+      std::stringstream header(line);
+      for (std::string column; std::getline(header, column, ',');) table.columns.push_back(column);
+      if (table.columns.empty() || table.columns.front() != "frame_index") {
+        throw InputError(where + ": expected a header starting with frame_index");
+      }
+      continue;
+    }
+    if (!complete) {
+      impl_->warnings.push_back(where + ": partial last line ignored (the writer was interrupted)");
+      break;
+    }
+    std::vector<double> row;
+    const char* p = line.data();
+    const char* const end = line.data() + line.size();
+    while (p <= end) {
+      double value = 0;
+      const auto [next, ec] = std::from_chars(p, end, value);
+      if (ec != std::errc())
+        throw InputError(where + ": column " + std::to_string(row.size() + 1) + " is not a number");
+      row.push_back(value);
+      p = next;
+      if (p == end) break;
+      if (*p != ',')
+        throw InputError(where + ": expected ',' after column " + std::to_string(row.size()));
+      ++p;
+    }
+    if (row.size() != table.columns.size()) {
+      throw InputError(where + ": " + std::to_string(row.size()) + " values, the header has " +
+                       std::to_string(table.columns.size()));
+    }
+    table.rows.push_back(std::move(row));
+  }
+  if (line_number == 0) Fail(file, "empty (no header)");
+  return table;
+}
+
+}  // namespace scanimate

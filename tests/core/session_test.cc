@@ -1,0 +1,248 @@
+#include "scanimate/core/session.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+#include <thread>
+
+#include "scanimate/core/error.h"
+#include "testing/input_error.h"
+#include "testing/temp_folder.h"
+
+namespace scanimate {
+namespace {
+
+namespace fs = std::filesystem;
+using test_support::InputErrorOf;
+using test_support::TempFolder;
+using ::testing::HasSubstr;
+
+SessionInfo SmallInfo(bool has_masks) {
+  SessionInfo info;
+  info.rig = "test-rig";
+  info.fps = 30;
+  info.width = 32;
+  info.height = 24;
+  info.cameras = {"cam0", "cam1", "cam2"};
+  info.start_time_utc = "2026-12-12T10:00:00Z";
+  info.synthetic = true;
+  info.has_masks = has_masks;
+  info.notes = {{"performer", "average"}, {"faults", "none"}};
+  return info;
+}
+
+cv::Mat RandomImage(int type, int seed) {
+  cv::Mat image(24, 32, type);
+  cv::RNG rng(seed);
+  rng.fill(image, cv::RNG::UNIFORM, 0, 256);
+  return image;
+}
+
+bool Identical(const cv::Mat& a, const cv::Mat& b) {
+  return a.size() == b.size() && a.type() == b.type() && cv::norm(a, b, cv::NORM_INF) == 0;
+}
+
+// Writes 5 frames per camera; camera 1 drops frame 2.
+void WriteSmallSession(const fs::path& folder, bool finish) {
+  SessionWriter writer(folder, SmallInfo(/*has_masks=*/true));
+  for (int c = 0; c < 3; ++c) writer.WriteBackground(c, RandomImage(CV_8UC3, 100 + c));
+  writer.StartGroundTruthTable("joints", {"frame_index", "x", "y"});
+  for (int k = 0; k < 5; ++k) {
+    for (int c = 0; c < 3; ++c) {
+      if (c == 1 && k == 2) continue;
+      const FrameStamp stamp{k, 1'000'000'000LL * k + 17 * c,
+                             2'000'000'000LL + 33'333'333LL * k + c};
+      writer.WriteFrame(c, stamp, RandomImage(CV_8UC3, 10 * k + c),
+                        RandomImage(CV_8UC1, 1000 + 10 * k + c) > 128);
+      writer.WriteGroundTruthMask(c, k, RandomImage(CV_8UC1, 2000 + 10 * k + c) > 100);
+    }
+    writer.AppendGroundTruthRow("joints", {double(k), 0.1 * k, -1.0 / 3.0 + k});
+  }
+  if (finish) writer.Finish();
+}
+
+TEST(SessionTest, WrittenAndReadBackIsIdentical) {
+  TempFolder temp("session");
+  const fs::path folder = temp.path() / "session";
+  WriteSmallSession(folder, /*finish=*/true);
+
+  const SessionReader reader(folder);
+  EXPECT_TRUE(reader.warnings().empty()) << reader.warnings().front();
+  const SessionInfo& info = reader.info();
+  const SessionInfo expected = SmallInfo(true);
+  EXPECT_EQ(info.rig, expected.rig);
+  EXPECT_EQ(info.fps, expected.fps);
+  EXPECT_EQ(info.width, expected.width);
+  EXPECT_EQ(info.height, expected.height);
+  EXPECT_EQ(info.cameras, expected.cameras);
+  EXPECT_EQ(info.start_time_utc, expected.start_time_utc);
+  EXPECT_EQ(info.notes, expected.notes);
+  EXPECT_TRUE(info.synthetic);
+  EXPECT_TRUE(reader.has_ground_truth());
+  ASSERT_EQ(reader.num_cameras(), 3);
+  EXPECT_EQ(reader.CameraIndex("cam2"), 2);
+  EXPECT_EQ(reader.CameraIndex("cam9"), -1);
+
+  for (int c = 0; c < 3; ++c) {
+    EXPECT_TRUE(Identical(reader.ReadBackground(c), RandomImage(CV_8UC3, 100 + c)));
+    const auto& frames = reader.frames(c);
+    ASSERT_EQ(frames.size(), c == 1 ? 4u : 5u);
+    for (std::size_t i = 0; i < frames.size(); ++i) {
+      const int k = static_cast<int>(frames[i].frame_index);
+      EXPECT_EQ(frames[i], (FrameStamp{k, 1'000'000'000LL * k + 17 * c,
+                                       2'000'000'000LL + 33'333'333LL * k + c}));
+      EXPECT_TRUE(Identical(reader.ReadFrame(c, i), RandomImage(CV_8UC3, 10 * k + c)));
+      EXPECT_TRUE(Identical(reader.ReadMask(c, i), RandomImage(CV_8UC1, 1000 + 10 * k + c) > 128));
+      EXPECT_TRUE(Identical(reader.ReadGroundTruthMask(c, k),
+                            RandomImage(CV_8UC1, 2000 + 10 * k + c) > 100));
+    }
+  }
+  EXPECT_EQ(reader.FindFrame(1, 2), -1);
+  EXPECT_EQ(reader.FindFrame(1, 3), 2);
+
+  const GroundTruthTable table = reader.ReadGroundTruthTable("joints");
+  EXPECT_EQ(table.columns, (std::vector<std::string>{"frame_index", "x", "y"}));
+  ASSERT_EQ(table.rows.size(), 5u);
+  for (int k = 0; k < 5; ++k) {
+    EXPECT_EQ(table.rows[k], (std::vector<double>{double(k), 0.1 * k, -1.0 / 3.0 + k}));
+  }
+}
+
+TEST(SessionTest, UnfinishedSessionAndPartialLastLineAreReadWithWarnings) {
+  TempFolder temp("session");
+  const fs::path folder = temp.path() / "session";
+  WriteSmallSession(folder, /*finish=*/false);
+  std::ofstream(folder / "cam0" / "timestamps.csv", std::ios::app) << "5,123";  // a crash mid-line
+  const SessionReader reader(folder);
+  ASSERT_EQ(reader.warnings().size(), 2u);
+  EXPECT_THAT(reader.warnings()[0], HasSubstr("not finished"));
+  EXPECT_THAT(reader.warnings()[1], HasSubstr("cam0/timestamps.csv:7: partial last line"));
+  EXPECT_EQ(reader.frames(0).size(), 5u);
+}
+
+TEST(SessionTest, CorruptSessionsNameTheFile) {
+  TempFolder temp("session");
+  const fs::path folder = temp.path() / "session";
+  WriteSmallSession(folder, /*finish=*/true);
+
+  // A truncated frame.
+  const fs::path frame = folder / "cam2" / "frames" / "000003.png";
+  fs::resize_file(frame, fs::file_size(frame) / 2);
+  {
+    const SessionReader reader(folder);
+    EXPECT_THAT(InputErrorOf([&] { reader.ReadFrame(2, 3); }),
+                AllOf(HasSubstr("cam2/frames/000003.png"), HasSubstr("cannot be decoded")));
+    fs::remove(frame);
+    EXPECT_THAT(InputErrorOf([&] { reader.ReadFrame(2, 3); }),
+                AllOf(HasSubstr("cam2/frames/000003.png"), HasSubstr("missing")));
+  }
+
+  // A malformed timestamps line.
+  {
+    std::ofstream(folder / "cam1" / "timestamps.csv", std::ios::app) << "7,abc,9\n";
+    EXPECT_THAT(InputErrorOf([&] { SessionReader reader(folder); }),
+                AllOf(HasSubstr("cam1/timestamps.csv:6"), HasSubstr("three integers")));
+    std::ofstream(folder / "cam1" / "timestamps.csv", std::ios::trunc)
+        << "frame_index,device_timestamp_ns,host_timestamp_ns\n";
+  }
+
+  // A missing camera folder.
+  fs::rename(folder / "cam1", temp.path() / "cam1-moved");
+  EXPECT_THAT(InputErrorOf([&] { SessionReader reader(folder); }),
+              HasSubstr("cam1: missing camera folder"));
+  fs::rename(temp.path() / "cam1-moved", folder / "cam1");
+
+  // session.yaml without a key, then truncated to nothing useful.
+  const fs::path yaml = folder / "session.yaml";
+  std::stringstream text;
+  text << std::ifstream(yaml).rdbuf();
+  std::string without_fps;
+  for (std::string line; std::getline(text, line);) {
+    if (line.rfind("fps:", 0) != 0) without_fps += line + "\n";
+  }
+  std::ofstream(yaml, std::ios::trunc) << without_fps;
+  EXPECT_THAT(InputErrorOf([&] { SessionReader reader(folder); }),
+              AllOf(HasSubstr("session.yaml"), HasSubstr("missing key 'fps'")));
+  std::ofstream(yaml, std::ios::trunc) << "format: scanimate-session\nformat_version: [1\n";
+  EXPECT_THAT(InputErrorOf([&] { SessionReader reader(folder); }), HasSubstr("session.yaml: line"));
+  fs::remove(yaml);
+  EXPECT_THAT(InputErrorOf([&] { SessionReader reader(folder); }),
+              HasSubstr("session.yaml: missing"));
+}
+
+TEST(SessionTest, WriterRefusesAnExistingSessionAndBadInfo) {
+  TempFolder temp("session");
+  const fs::path folder = temp.path() / "session";
+  WriteSmallSession(folder, true);
+  EXPECT_THAT(InputErrorOf([&] { SessionWriter writer(folder, SmallInfo(false)); }),
+              HasSubstr("not empty"));
+  SessionInfo bad = SmallInfo(false);
+  bad.cameras = {"cam0", "cam0"};
+  EXPECT_THAT(InputErrorOf([&] { SessionWriter writer(temp.path() / "other", bad); }),
+              HasSubstr("appears twice"));
+  bad.cameras = {"../escape"};
+  EXPECT_THAT(InputErrorOf([&] { SessionWriter writer(temp.path() / "other", bad); }),
+              HasSubstr("not a valid folder name"));
+}
+
+[[noreturn]] void WriteForever(const fs::path& folder) {
+  SessionInfo info = SmallInfo(true);
+  info.width = 320;
+  info.height = 240;
+  SessionWriter writer(folder, info);
+  cv::Mat image(240, 320, CV_8UC3), mask(240, 320, CV_8UC1);
+  cv::RNG rng(3);
+  for (std::int64_t k = 0;; ++k) {
+    rng.fill(image, cv::RNG::UNIFORM, 0, 256);
+    rng.fill(mask, cv::RNG::UNIFORM, 0, 256);
+    for (int c = 0; c < 3; ++c) writer.WriteFrame(c, FrameStamp{k, k, k}, image, mask);
+  }
+}
+
+// A writer killed with SIGKILL mid-session leaves every listed frame readable.
+TEST(SessionTest, EveryListedFrameSurvivesSigkill) {
+  TempFolder temp("session");
+  const fs::path folder = temp.path() / "session";
+  const pid_t child = fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    try {
+      WriteForever(folder);
+    } catch (...) {
+    }
+    _exit(1);
+  }
+  // Kill it once it has written a few frames (bounded wait).
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  const fs::path last_camera_timestamps = folder / "cam2" / "timestamps.csv";
+  while (std::chrono::steady_clock::now() < deadline) {
+    std::error_code ec;
+    if (fs::exists(last_camera_timestamps, ec) && fs::file_size(last_camera_timestamps, ec) > 200)
+      break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  ASSERT_EQ(kill(child, SIGKILL), 0);
+  int status = 0;
+  ASSERT_EQ(waitpid(child, &status, 0), child);
+  ASSERT_TRUE(WIFSIGNALED(status));
+
+  const SessionReader reader(folder);
+  std::size_t frames = 0;
+  for (int c = 0; c < reader.num_cameras(); ++c) {
+    for (std::size_t k = 0; k < reader.frames(c).size(); ++k) {
+      EXPECT_NO_THROW(reader.ReadFrame(c, k));
+      EXPECT_NO_THROW(reader.ReadMask(c, k));
+      ++frames;
+    }
+  }
+  EXPECT_GT(frames, 10u);
+}
+
+}  // namespace
+}  // namespace scanimate
