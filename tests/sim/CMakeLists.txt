@@ -1,1 +1,1 @@
-scanimate_add_test(sim_tests SOURCES shapes_test.cc DEPS scanimate::sim)
+scanimate_add_test(sim_tests SOURCES shapes_test.cc faults_test.cc DEPS scanimate::sim)
