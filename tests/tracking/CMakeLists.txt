@@ -1,1 +1,2 @@
-scanimate_add_test(tracking_tests SOURCES skeleton_test.cc DEPS scanimate::tracking Ceres::ceres)
+scanimate_add_test(tracking_tests SOURCES skeleton_test.cc template_body_test.cc
+  DEPS scanimate::tracking scanimate::retarget Ceres::ceres)
