@@ -13,6 +13,8 @@
 #include <random>
 #include <set>
 
+#include <Eigen/Geometry>
+
 #include "scanimate/core/error.h"
 #include "scanimate/core/mesh_check.h"
 #include "scanimate/retarget/correspondences.h"
@@ -521,6 +523,9 @@ TEST_F(TemplateLabelsTest, BadFilesNameTheFileAndTheFault) {
   }
   const auto missing = folder_ / "missing.json";
   EXPECT_THAT(InputErrorOf([&] { ReadTemplateLabels(missing); }), HasSubstr(missing.string()));
+  const auto unwritable = folder_ / "no_such_folder" / "labels.json";
+  EXPECT_THAT(InputErrorOf([&] { WriteTemplateLabels(unwritable, DefaultBody()); }),
+              HasSubstr(unwritable.string()));
 }
 
 TEST(TemplateBodyTest, OptionsAndGirthsAreValidated) {

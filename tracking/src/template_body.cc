@@ -6,6 +6,7 @@
 #include <numbers>
 #include <set>
 #include <stdexcept>
+#include <system_error>
 
 #include <nlohmann/json.hpp>
 
@@ -376,10 +377,18 @@ void WriteTemplateLabels(const std::filesystem::path& path, const TemplateBody& 
   for (int bone = 0; bone < kNumBones; ++bone) bones.push_back(std::string(BoneName(bone)));
   json["bones"] = std::move(bones);
   json["triangle_bone"] = body.triangle_bone();
-  std::ofstream out(path);
-  if (!out) throw InputError("template labels " + path.string() + ": cannot open for writing");
-  out << json.dump() << '\n';
-  if (!out) throw InputError("template labels " + path.string() + ": write failed");
+  // Through a temporary file beside the target, renamed into place: a crash
+  // never leaves a half-written file under the final name.
+  const std::filesystem::path temporary(path.string() + ".tmp");
+  {
+    std::ofstream out(temporary);
+    if (!out) Fail(path, "cannot open " + temporary.string() + " for writing");
+    out << json.dump() << '\n';
+    if (!out) Fail(path, "write failed");
+  }
+  std::error_code ec;
+  std::filesystem::rename(temporary, path, ec);
+  if (ec) Fail(path, "cannot rename the temporary file into place: " + ec.message());
 }
 
 std::vector<int> ReadTemplateLabels(const std::filesystem::path& path) {

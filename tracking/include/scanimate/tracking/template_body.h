@@ -110,8 +110,8 @@ class TemplateBody {
  public:
   // Throws std::invalid_argument when the shape, girths or options are
   // invalid (their IsValid).
-  TemplateBody(const BodyShape& shape, const SegmentGirths& girths,
-               const TemplateOptions& options = {});
+  explicit TemplateBody(const BodyShape& shape = {}, const SegmentGirths& girths = {},
+                        const TemplateOptions& options = {});
 
   TemplateBody(TemplateBody&&) noexcept = default;
   TemplateBody& operator=(TemplateBody&&) noexcept = default;
