@@ -12,6 +12,7 @@
 #include <numbers>
 #include <random>
 #include <set>
+#include <type_traits>
 
 #include <Eigen/Geometry>
 
@@ -561,6 +562,18 @@ TEST(TemplateBodyTest, ResolutionSetsTheTriangleCount) {
     EXPECT_EQ(report.num_components, kNumBones);
     EXPECT_FALSE(report.HasProblems()) << report.Summary();
   }
+}
+
+static_assert(std::is_nothrow_move_constructible_v<TemplateBody>);
+static_assert(!std::is_copy_constructible_v<TemplateBody>);
+
+TEST(TemplateBodyTest, MovesKeepEverything) {
+  TemplateBody body;
+  const Vertices posed = body.Pose(APose());
+  TemplateBody moved(std::move(body));
+  EXPECT_EQ(moved.num_triangles(), DefaultBody().num_triangles());
+  EXPECT_EQ(moved.triangle_bone(), DefaultBody().triangle_bone());
+  EXPECT_EQ(moved.Pose(APose()), posed);
 }
 
 }  // namespace
