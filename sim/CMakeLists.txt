@@ -1,3 +1,5 @@
 scanimate_add_library(sim
-  SOURCES src/shapes.cc src/markers.cc
-  PUBLIC_DEPS scanimate::core scanimate::tracking Eigen3::Eigen)
+  SOURCES src/shapes.cc src/markers.cc src/people.cc src/body_field.cc src/implicit_mesher.cc
+          src/makehuman_person.cc
+  PUBLIC_DEPS scanimate::core scanimate::tracking Eigen3::Eigen
+  PRIVATE_DEPS nlohmann_json::nlohmann_json)

@@ -1,0 +1,1 @@
+#include "scanimate/sim/people.h"
