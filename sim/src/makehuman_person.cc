@@ -216,29 +216,48 @@ int TemplateBoneOf(const std::string& mh_bone, const MhSkeleton& skeleton) {
   return -1;
 }
 
-// Rotational degrees of freedom of `bone` chosen so that the point `end`
-// (in the bone's frame) lands on `target` (world), the others held; small
-// Tikhonov term on the angles (the twist about the bone is not observed).
-void FitBoneRotation(const Skeleton& skeleton, int bone, const Eigen::Vector3d& end,
-                     const Eigen::Vector3d& target, PoseVector* pose) {
-  const int first = FirstDof(bone), count = NumDofs(bone);
+// Points `end` (in the frame of `bone`) that should land on `target` (world).
+struct AimTerm {
+  Bone bone;
+  Eigen::Vector3d end;
+  Eigen::Vector3d target;
+};
+
+// The rotational degrees of freedom of `bones` chosen (Gauss-Newton,
+// numerical Jacobian) so that the terms' points land on their targets, the
+// rest of the pose held; a small Tikhonov term keeps the unobserved angles
+// (the twist of a bone with one term) at zero.
+void FitRotations(const Skeleton& skeleton, const std::vector<Bone>& bones,
+                  const std::vector<AimTerm>& terms, PoseVector* pose) {
+  std::vector<int> dofs;
+  for (Bone bone : bones) {
+    const int b = static_cast<int>(bone);
+    for (int d = FirstDof(b); d < FirstDof(b) + NumDofs(b); ++d) dofs.push_back(d);
+  }
+  const int n = static_cast<int>(dofs.size()), m = 3 * static_cast<int>(terms.size());
   auto residual = [&](const PoseVector& p) {
-    return Eigen::Vector3d(skeleton.WorldFromBone(p)[bone] * end - target);
+    const auto frames = skeleton.WorldFromBone(p);
+    Eigen::VectorXd r(m);
+    for (std::size_t t = 0; t < terms.size(); ++t) {
+      r.segment<3>(3 * t) =
+          frames[static_cast<int>(terms[t].bone)] * terms[t].end - terms[t].target;
+    }
+    return r;
   };
   constexpr double kRegularisation = 1e-4;
-  for (int iteration = 0; iteration < 30; ++iteration) {
-    const Eigen::Vector3d r = residual(*pose);
-    Eigen::MatrixXd J(3, count);
-    for (int d = 0; d < count; ++d) {
+  for (int iteration = 0; iteration < 50; ++iteration) {
+    const Eigen::VectorXd r = residual(*pose);
+    Eigen::MatrixXd J(m, n);
+    Eigen::VectorXd angles(n);
+    for (int d = 0; d < n; ++d) {
       PoseVector p = *pose;
-      p[first + d] += 1e-6;
+      p[dofs[d]] += 1e-6;
       J.col(d) = (residual(p) - r) / 1e-6;
+      angles[d] = (*pose)[dofs[d]];
     }
-    const Eigen::MatrixXd A =
-        J.transpose() * J + kRegularisation * Eigen::MatrixXd::Identity(count, count);
-    const Eigen::VectorXd b = -(J.transpose() * r + kRegularisation * pose->segment(first, count));
-    const Eigen::VectorXd step = A.ldlt().solve(b);
-    pose->segment(first, count) += step;
+    const Eigen::MatrixXd A = J.transpose() * J + kRegularisation * Eigen::MatrixXd::Identity(n, n);
+    const Eigen::VectorXd step = A.ldlt().solve(-(J.transpose() * r + kRegularisation * angles));
+    for (int d = 0; d < n; ++d) (*pose)[dofs[d]] += step[d];
     if (step.norm() < 1e-10) break;
   }
 }
@@ -311,37 +330,71 @@ FittedSkeleton FitSkeleton(const JointOf& joint, const Mesh& body) {
   b.ankle_height = mean([](const Side& s) { return s.ankle.y(); });
   b.foot_length = mean([](const Side& s) { return s.toe.z() - s.ankle.z(); });
   b.heel_length = std::max(0.01, mean([](const Side& s) { return s.ankle.z() - s.heel_z; }));
-  std::string why;
-  if (!b.IsValid(&why)) throw InputError("MakeHuman skeleton fit: " + why);
-
-  const Skeleton skeleton(b);
+  // Aim every bone at MakeHuman's next joint, then re-measure each length
+  // from the template's own parent joint (the template's shoulders and hips
+  // sit where its chest and pelvis put them), and aim again: a few rounds
+  // put the template's joints on MakeHuman's.
   PoseVector& pose = fit.rest_pose;
-  pose = TPose();
-  const Eigen::Vector3d zero_pelvis = skeleton.offsets()[static_cast<int>(Bone::kPelvis)];
-  pose.head<3>() = pelvis - zero_pelvis;
-  const auto& offsets = skeleton.offsets();
-  const auto& ends = skeleton.end_offsets();
-  auto fit_bone = [&](Bone bone, const Eigen::Vector3d& end, const Eigen::Vector3d& target) {
-    FitBoneRotation(skeleton, static_cast<int>(bone), end, target, &pose);
-  };
-  fit_bone(Bone::kAbdomen, offsets[static_cast<int>(Bone::kChest)], chest);
-  fit_bone(Bone::kChest, offsets[static_cast<int>(Bone::kHead)], neck);
-  fit_bone(Bone::kHead, ends[static_cast<int>(Bone::kHead)], head_top);
-  for (int i = 0; i < 2; ++i) {
-    const bool left = i == 0;
-    const Side& s = sides[i];
-    const Bone upper = left ? Bone::kLeftUpperArm : Bone::kRightUpperArm;
-    const Bone fore = left ? Bone::kLeftForearm : Bone::kRightForearm;
-    const Bone hand = left ? Bone::kLeftHand : Bone::kRightHand;
-    const Bone thigh = left ? Bone::kLeftThigh : Bone::kRightThigh;
-    const Bone shank = left ? Bone::kLeftShank : Bone::kRightShank;
-    const Bone foot = left ? Bone::kLeftFoot : Bone::kRightFoot;
-    fit_bone(upper, offsets[static_cast<int>(fore)], s.elbow);
-    fit_bone(fore, offsets[static_cast<int>(hand)], s.wrist);
-    fit_bone(hand, ends[static_cast<int>(hand)], s.tip);
-    fit_bone(thigh, offsets[static_cast<int>(shank)], s.knee);
-    fit_bone(shank, offsets[static_cast<int>(foot)], s.ankle);
-    fit_bone(foot, ends[static_cast<int>(foot)], s.toe);
+  for (int round = 0; round < 4; ++round) {
+    std::string why;
+    if (!b.IsValid(&why)) throw InputError("MakeHuman skeleton fit: " + why);
+    const Skeleton skeleton(b);
+    pose = TPose();
+    pose.head<3>() = pelvis - skeleton.offsets()[static_cast<int>(Bone::kPelvis)];
+    const auto& offsets = skeleton.offsets();
+    const auto& ends = skeleton.end_offsets();
+    auto at = [](Bone bone) { return static_cast<int>(bone); };
+    FitRotations(skeleton, {Bone::kAbdomen}, {{Bone::kAbdomen, offsets[at(Bone::kChest)], chest}},
+                 &pose);
+    FitRotations(skeleton, {Bone::kChest}, {{Bone::kChest, offsets[at(Bone::kHead)], neck}}, &pose);
+    FitRotations(skeleton, {Bone::kHead}, {{Bone::kHead, ends[at(Bone::kHead)], head_top}}, &pose);
+    for (int i = 0; i < 2; ++i) {
+      const bool left = i == 0;
+      const Side& s = sides[i];
+      const Bone upper = left ? Bone::kLeftUpperArm : Bone::kRightUpperArm;
+      const Bone fore = left ? Bone::kLeftForearm : Bone::kRightForearm;
+      const Bone hand = left ? Bone::kLeftHand : Bone::kRightHand;
+      const Bone thigh = left ? Bone::kLeftThigh : Bone::kRightThigh;
+      const Bone shank = left ? Bone::kLeftShank : Bone::kRightShank;
+      const Bone foot = left ? Bone::kLeftFoot : Bone::kRightFoot;
+      // Elbows and knees are hinges: the twist above them sets the plane in
+      // which they bend, so each limb is fitted as a whole.
+      FitRotations(skeleton, {upper, fore},
+                   {{upper, offsets[at(fore)], s.elbow}, {fore, offsets[at(hand)], s.wrist}},
+                   &pose);
+      FitRotations(skeleton, {hand}, {{hand, ends[at(hand)], s.tip}}, &pose);
+      FitRotations(skeleton, {thigh, shank},
+                   {{thigh, offsets[at(shank)], s.knee}, {shank, offsets[at(foot)], s.ankle}},
+                   &pose);
+      FitRotations(skeleton, {foot}, {{foot, ends[at(foot)], s.toe}}, &pose);
+    }
+    if (round == 3) break;
+    const auto frames = skeleton.WorldFromBone(pose);
+    auto joint_at = [&](Bone bone) { return frames[static_cast<int>(bone)].translation; };
+    b.abdomen_length = (chest - joint_at(Bone::kAbdomen)).norm();
+    b.chest_length = (neck - joint_at(Bone::kChest)).norm();
+    double shw = 0, sh = 0, ua = 0, fa = 0, hand = 0, tl = 0, sl = 0;
+    for (int i = 0; i < 2; ++i) {
+      const bool left = i == 0;
+      const Side& s = sides[i];
+      const auto& chest_frame = frames[static_cast<int>(Bone::kChest)];
+      const Eigen::Vector3d in_chest =
+          chest_frame.rotation.transpose() * (s.shoulder - chest_frame.translation);
+      shw += 0.5 * std::abs(in_chest.x());
+      sh += 0.5 * in_chest.y();
+      ua += 0.5 * (s.elbow - joint_at(left ? Bone::kLeftUpperArm : Bone::kRightUpperArm)).norm();
+      fa += 0.5 * (s.wrist - joint_at(left ? Bone::kLeftForearm : Bone::kRightForearm)).norm();
+      hand += 0.5 * (s.tip - joint_at(left ? Bone::kLeftHand : Bone::kRightHand)).norm();
+      tl += 0.5 * (s.knee - joint_at(left ? Bone::kLeftThigh : Bone::kRightThigh)).norm();
+      sl += 0.5 * (s.ankle - joint_at(left ? Bone::kLeftShank : Bone::kRightShank)).norm();
+    }
+    b.shoulder_half_width = shw;
+    b.shoulder_height = std::max(0.01, sh);
+    b.upper_arm_length = ua;
+    b.forearm_length = fa;
+    b.hand_length = hand;
+    b.thigh_length = tl;
+    b.shank_length = sl;
   }
   return fit;
 }
