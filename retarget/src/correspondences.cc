@@ -4,6 +4,7 @@
 #include <limits>
 #include <map>
 #include <sstream>
+#include <stdexcept>
 
 #include <nlohmann/json.hpp>
 
@@ -172,8 +173,12 @@ void ValidateCorrespondences(const Correspondences& c, const Mesh& template_refe
   }
 }
 
-Correspondences NearestTriangleCorrespondences(const Mesh& template_reference, const Mesh& target,
-                                               const std::vector<int>& template_triangles) {
+namespace {
+
+Correspondences NearestTriangles(const Mesh& template_reference, const Mesh& target,
+                                 const std::vector<int>& template_triangles,
+                                 const std::vector<int>* template_labels,
+                                 const std::vector<int>* target_labels) {
   auto centroids = [](const Mesh& mesh) {
     Eigen::MatrixX3d c(mesh.F.rows(), 3);
     for (int t = 0; t < mesh.F.rows(); ++t) {
@@ -205,14 +210,35 @@ Correspondences NearestTriangleCorrespondences(const Mesh& template_reference, c
     double best_distance = std::numeric_limits<double>::infinity();
     for (int g = 0; g < target_centroids.rows(); ++g) {
       if (used[g]) continue;
+      if (template_labels && (*template_labels)[t] != (*target_labels)[g]) continue;
       const double distance = (target_centroids.row(g) - mapped).squaredNorm();
       if (distance < best_distance) best_distance = distance, best = g;
     }
-    if (best < 0) break;
+    if (best < 0) continue;
     used[best] = 1;
     result.pairs.push_back({t, best, ""});
   }
   return result;
+}
+
+}  // namespace
+
+Correspondences NearestTriangleCorrespondences(const Mesh& template_reference, const Mesh& target,
+                                               const std::vector<int>& template_triangles) {
+  return NearestTriangles(template_reference, target, template_triangles, nullptr, nullptr);
+}
+
+Correspondences NearestTriangleCorrespondences(const Mesh& template_reference, const Mesh& target,
+                                               const std::vector<int>& template_triangles,
+                                               const std::vector<int>& template_labels,
+                                               const std::vector<int>& target_labels) {
+  if (template_labels.size() != static_cast<std::size_t>(template_reference.F.rows()) ||
+      target_labels.size() != static_cast<std::size_t>(target.F.rows())) {
+    throw std::invalid_argument(
+        "NearestTriangleCorrespondences: one label per triangle of each mesh");
+  }
+  return NearestTriangles(template_reference, target, template_triangles, &template_labels,
+                          &target_labels);
 }
 
 }  // namespace scanimate

@@ -376,4 +376,19 @@ Vertices PosePerson(const Person& person, const PoseVector& pose) {
   return out;
 }
 
+std::vector<int> TriangleBones(const Person& person) {
+  const Triangles& F = person.rest_mesh.F;
+  std::vector<int> bones(F.rows());
+  for (Eigen::Index t = 0; t < F.rows(); ++t) {
+    std::array<double, kNumBones> weight{};
+    for (int corner = 0; corner < 3; ++corner) {
+      for (int k = 0; k < SkinWeights::kMaxInfluences; ++k) {
+        weight[person.weights.bones(F(t, corner), k)] += person.weights.weights(F(t, corner), k);
+      }
+    }
+    bones[t] = static_cast<int>(std::max_element(weight.begin(), weight.end()) - weight.begin());
+  }
+  return bones;
+}
+
 }  // namespace scanimate::sim

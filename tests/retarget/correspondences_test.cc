@@ -139,5 +139,31 @@ TEST(NearestTriangleCorrespondences, PairsMatchingPlacesOfScaledShapes) {
   }
 }
 
+TEST(NearestTriangleCorrespondences, LabelsKeepPairsOnTheirOwnPart) {
+  const Mesh template_mesh = sim::MakeTube(0.1, 1.0, 10, 12);
+  const Mesh target = sim::MakeTube(0.2, 3.0, 30, 24);
+  // Label the target's triangles by their half along the tube, the
+  // template's all as the far half: the pairs must land there although the
+  // near half is closer for template triangle 0.
+  auto centroid_x = [](const Mesh& m, int t) {
+    return (m.V(m.F(t, 0), 0) + m.V(m.F(t, 1), 0) + m.V(m.F(t, 2), 0)) / 3.0;
+  };
+  const double target_middle = (target.V.col(0).minCoeff() + target.V.col(0).maxCoeff()) / 2;
+  std::vector<int> target_labels(target.F.rows());
+  for (int t = 0; t < target.F.rows(); ++t)
+    target_labels[t] = centroid_x(target, t) > target_middle ? 1 : 0;
+  const std::vector<int> template_labels(template_mesh.F.rows(), 1);
+  const auto c = NearestTriangleCorrespondences(template_mesh, target, {0, 50, 100},
+                                                template_labels, target_labels);
+  ASSERT_EQ(c.pairs.size(), 3u);
+  for (const auto& pair : c.pairs) EXPECT_EQ(target_labels[pair.target_triangle], 1);
+  // No target triangle has label 2: no pair.
+  const std::vector<int> absent(template_mesh.F.rows(), 2);
+  EXPECT_TRUE(NearestTriangleCorrespondences(template_mesh, target, {0}, absent, target_labels)
+                  .pairs.empty());
+  EXPECT_THROW(NearestTriangleCorrespondences(template_mesh, target, {0}, {1, 2}, target_labels),
+               std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace scanimate

@@ -231,6 +231,29 @@ TEST(PeopleTest, LargeBodyHitsItsTarget) {
   ExpectValidWeights(person);
 }
 
+TEST(PeopleTest, TriangleBonesLabelTheBodyPartsWhereTheyAre) {
+  const Person person = GeneratePerson(Options(PersonPreset::kAverage, 20000));
+  const std::vector<int> bones = TriangleBones(person);
+  ASSERT_EQ(bones.size(), static_cast<std::size_t>(person.rest_mesh.F.rows()));
+  std::array<int, kNumBones> count{};
+  const Skeleton skeleton(person.shape);
+  const auto joints = skeleton.JointPositions(person.rest_pose);
+  for (std::size_t t = 0; t < bones.size(); ++t) {
+    ++count[bones[t]];
+    const Eigen::Vector3d centroid = (person.rest_mesh.V.row(person.rest_mesh.F(t, 0)) +
+                                      person.rest_mesh.V.row(person.rest_mesh.F(t, 1)) +
+                                      person.rest_mesh.V.row(person.rest_mesh.F(t, 2)))
+                                         .transpose() /
+                                     3.0;
+    // Head triangles above the neck joint, left-side limbs at x > 0, feet low.
+    const double neck_y = joints[static_cast<int>(Bone::kHead)].y();
+    EXPECT_TRUE(bones[t] != static_cast<int>(Bone::kHead) || centroid.y() > neck_y - 0.05) << t;
+    EXPECT_TRUE(bones[t] != static_cast<int>(Bone::kLeftHand) || centroid.x() > 0.2) << t;
+    EXPECT_TRUE(bones[t] != static_cast<int>(Bone::kRightFoot) || centroid.y() < 0.2) << t;
+  }
+  for (int bone = 0; bone < kNumBones; ++bone) EXPECT_GT(count[bone], 50) << BoneName(bone);
+}
+
 TEST(PeopleTest, SeedZeroIsDeterministicAndSeedsVary) {
   const Person a = GeneratePerson(Options(PersonPreset::kAverage, 20000));
   const Person b = GeneratePerson(Options(PersonPreset::kAverage, 20000));

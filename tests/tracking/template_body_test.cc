@@ -529,6 +529,27 @@ TEST_F(TemplateLabelsTest, BadFilesNameTheFileAndTheFault) {
               HasSubstr(unwritable.string()));
 }
 
+TEST(TemplateBodyTest, MarkerTrianglesSpreadOverEverySegment) {
+  const TemplateBody body;
+  const std::vector<int> markers = TemplateMarkerTriangles(body.triangle_bone(), 6);
+  ASSERT_EQ(markers.size(), 6u * kNumBones);
+  std::array<std::vector<int>, kNumBones> by_bone;
+  for (int t : markers) by_bone[body.triangle_bone()[t]].push_back(t);
+  const Mesh& mesh = body.zero_pose_mesh();
+  for (int bone = 0; bone < kNumBones; ++bone) {
+    ASSERT_EQ(by_bone[bone].size(), 6u) << BoneName(bone);
+    // Spread: the picks of a segment are not bunched in one place.
+    Eigen::Vector3d lowest = Eigen::Vector3d::Constant(1e9), highest = -lowest;
+    for (int t : by_bone[bone]) {
+      const Eigen::Vector3d c = mesh.V.row(mesh.F(t, 0)).transpose();
+      lowest = lowest.cwiseMin(c);
+      highest = highest.cwiseMax(c);
+    }
+    EXPECT_GT((highest - lowest).maxCoeff(), 0.03) << BoneName(bone);
+  }
+  EXPECT_THROW(TemplateMarkerTriangles(body.triangle_bone(), 0), std::invalid_argument);
+}
+
 TEST(TemplateBodyTest, OptionsAndGirthsAreValidated) {
   std::string why;
   EXPECT_TRUE(TemplateOptions().IsValid(&why)) << why;

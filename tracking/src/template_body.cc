@@ -439,4 +439,22 @@ std::vector<int> ReadTemplateLabels(const std::filesystem::path& path) {
   return triangle_bone;
 }
 
+std::vector<int> TemplateMarkerTriangles(const std::vector<int>& triangle_bone, int per_segment) {
+  if (per_segment < 1)
+    throw std::invalid_argument("TemplateMarkerTriangles: per_segment must be positive");
+  std::array<std::vector<int>, kNumBones> by_bone;
+  for (int t = 0; t < static_cast<int>(triangle_bone.size()); ++t)
+    by_bone.at(triangle_bone[t]).push_back(t);
+  std::vector<int> markers;
+  for (const std::vector<int>& triangles : by_bone) {
+    const std::size_t n = std::min<std::size_t>(per_segment, triangles.size());
+    if (n == 0) continue;
+    const std::size_t stride = triangles.size() / n;
+    // Triangles are listed ring by ring: evenly spaced picks go along the
+    // segment, and a shifting offset within each stride goes around it.
+    for (std::size_t i = 0; i < n; ++i) markers.push_back(triangles[i * stride + (5 * i) % stride]);
+  }
+  return markers;
+}
+
 }  // namespace scanimate

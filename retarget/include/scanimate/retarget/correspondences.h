@@ -40,5 +40,14 @@ void ValidateCorrespondences(const Correspondences& c, const Mesh& template_refe
 // well-aligned meshes; a studio marks real scans by hand or with a tool.
 Correspondences NearestTriangleCorrespondences(const Mesh& template_reference, const Mesh& target,
                                                const std::vector<int>& template_triangles);
+// The same, each template triangle paired only with a target triangle of the
+// same label (e.g. the bone it belongs to), so a thin limb never maps onto
+// the torso beside it. template_labels: #F of the template; target_labels:
+// #F of the target. A template triangle whose label no target triangle has
+// gets no pair.
+Correspondences NearestTriangleCorrespondences(const Mesh& template_reference, const Mesh& target,
+                                               const std::vector<int>& template_triangles,
+                                               const std::vector<int>& template_labels,
+                                               const std::vector<int>& target_labels);
 
 }  // namespace scanimate

@@ -99,6 +99,11 @@ std::array<RigidTransform<double>, kNumBones> SkinningTransforms(const Person& p
 // equals the rest mesh to rounding.
 Vertices PosePerson(const Person& person, const PoseVector& pose);
 
+// The bone each rest-mesh triangle follows most (the largest skin weight
+// summed over its three vertices): #F labels in the template's numbering,
+// for matching against the template's segment labels.
+std::vector<int> TriangleBones(const Person& person);
+
 // ---------------------------------------------------------------------------
 // MakeHuman (../shared/data/makehuman, CC0 assets).
 

@@ -259,4 +259,10 @@ void WriteTemplateLabels(const std::filesystem::path& path, const TemplateBody& 
 // into "bones".
 std::vector<int> ReadTemplateLabels(const std::filesystem::path& path);
 
+// `per_segment` triangles of every segment, spread evenly through its
+// triangle list (so along and around it): marker candidates for suggested
+// correspondences. triangle_bone: the template's labels (#F), as
+// TemplateBody::triangle_bone() or ReadTemplateLabels give them.
+std::vector<int> TemplateMarkerTriangles(const std::vector<int>& triangle_bone, int per_segment);
+
 }  // namespace scanimate
