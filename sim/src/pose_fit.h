@@ -1,0 +1,61 @@
+#pragma once
+// Internal: fits template poses to point and direction targets (Ceres), for
+// the BVH import and the generated walk.
+#include <array>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "scanimate/tracking/skeleton.h"
+
+namespace scanimate::sim::internal {
+
+// Points of the skeleton: bone b's joint is point b, the far end of a leaf
+// bone b (Skeleton::EndPositions) is point kNumBones + b.
+inline constexpr int kNumPoints = 2 * kNumBones;
+
+struct PositionTerm {
+  int point;
+  Eigen::Vector3d target;  // world, metres
+  double weight;           // per metre
+};
+
+// The unit direction from point `from` to point `to` should be `target`.
+struct DirectionTerm {
+  int from;
+  int to;
+  Eigen::Vector3d target;  // unit
+  double weight;
+};
+
+class PoseFitter {
+ public:
+  explicit PoseFitter(const BodyShape& shape);
+
+  std::vector<PositionTerm> positions;
+  std::vector<DirectionTerm> directions;
+  // Pull towards `prior`, per degree of freedom (0: none).
+  PoseVector prior = PoseVector::Zero();
+  PoseVector prior_weight = PoseVector::Zero();
+  // Bounds per degree of freedom (+-infinity: none).
+  PoseVector lower;
+  PoseVector upper;
+  // Bones whose degrees of freedom stay as given.
+  std::array<bool, kNumBones> fixed{};
+
+  // Refines *pose (its start value) and returns the final cost.
+  double Fit(PoseVector* pose) const;
+
+  const BoneOffsets& offsets() const { return offsets_; }
+  const BoneOffsets& end_offsets() const { return end_offsets_; }
+
+ private:
+  BoneOffsets offsets_;
+  BoneOffsets end_offsets_;
+};
+
+// Points of a pose (kNumPoints; ends of non-leaf bones are their joints).
+std::array<Eigen::Vector3d, kNumPoints> SkeletonPoints(const Skeleton& skeleton,
+                                                       const PoseVector& pose);
+
+}  // namespace scanimate::sim::internal
