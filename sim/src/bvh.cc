@@ -441,7 +441,14 @@ void WriteBvh(const fs::path& path, const BvhMotion& motion) {
         throw std::invalid_argument("WriteBvh: joints are not in depth-first order");
     }
   }
-  if (!(motion.frame_time > 0.0)) throw std::invalid_argument("WriteBvh: frame time must be > 0");
+  if (!(motion.frame_time > 0.0) || !std::isfinite(motion.frame_time))
+    throw std::invalid_argument("WriteBvh: frame time must be > 0");
+  if (!motion.frames.allFinite())
+    throw std::invalid_argument("WriteBvh: non-finite channel values");
+  for (const BvhJoint& joint : motion.joints) {
+    if (!joint.offset.allFinite() || !joint.end_offset.allFinite())
+      throw std::invalid_argument("WriteBvh: joint '" + joint.name + "': non-finite offset");
+  }
 
   std::string out = "HIERARCHY\n";
   WriteJoint(motion, children, 0, 0, &out);

@@ -147,12 +147,24 @@ BvhPoint DefaultEnd(const BvhMotion& motion, const std::vector<Eigen::Vector3d>&
 
 // ---------------------------------------------------------------- placement
 
+// How BVH points land in the template's world: rotated into its axes
+// (file units, "aligned"), the frame's floor height subtracted, the
+// start moved over the origin, scaled to metres.
 struct Placement {
   BodyShape shape;
   double scale = 1.0;                                             // metres per file unit
   Eigen::Matrix3d world_from_file = Eigen::Matrix3d::Identity();  // rotation
-  Eigen::Vector3d translation = Eigen::Vector3d::Zero();
-  std::array<int, 2 * kNumBones> point_index{};  // into BvhJointPositions; -1: none
+  std::vector<double> floor_by_frame;                             // aligned floor height per frame
+  Eigen::Vector3d start = Eigen::Vector3d::Zero();  // aligned hips' midpoint of frame 0
+  std::array<int, 2 * kNumBones> point_index{};     // into BvhJointPositions; -1: none
+
+  Eigen::Vector3d Place(const Eigen::Vector3d& file, int frame) const {
+    Eigen::Vector3d aligned = world_from_file * file;
+    aligned.y() -= floor_by_frame[frame];
+    aligned.x() -= start.x();
+    aligned.z() -= start.z();
+    return scale * aligned;
+  }
 };
 
 std::array<int, 2 * kNumBones> ResolvePoints(const BvhMotion& motion, const BvhMapping& mapping) {
@@ -221,12 +233,104 @@ Placement ComputePlacement(const BvhMotion& motion, const BvhMapping& mapping,
                                       length(B(Bone::kRightThigh), B(Bone::kRightShank))));
   raw.shank_length = at_least(Average(length(B(Bone::kLeftShank), B(Bone::kLeftFoot)),
                                       length(B(Bone::kRightShank), B(Bone::kRightFoot))));
-  const double ankle_y = Average(q[B(Bone::kLeftFoot)].y(), q[B(Bone::kRightFoot)].y());
-  raw.ankle_height = at_least(ankle_y - lowest);
-  auto horizontal = [](const Eigen::Vector3d& v) { return std::hypot(v.x(), v.z()); };
+  // The floor and the ankle height from the clip (rest poses often hold the
+  // feet level with the ankles, and capture floors are not level across the
+  // volume: 3 cm over the 5 m of 12_03). A frame's sole sample is, over the
+  // feet whose ankle moves slower than 0.15 heights/s, the lowest of its toe
+  // end and its ankle less the ankle height; the floor of a frame is the
+  // Gaussian (0.25 s) average of the samples around it, frames far from any
+  // taking the nearest estimate (a clip without any: the 5th percentile of
+  // its lower toe ends). The ankle height is the 5th percentile of the
+  // ankles' height above the floor (a flat foot in stance). Three rounds:
+  // toes only, then with the ankles, then without samples more than 1% of
+  // the height above the previous floor. The foot keeps the BVH's
+  // ankle-to-toe distance.
+  const int num_frames = std::max(motion.NumFrames(), 1);
+  struct FootSample {
+    double toe, ankle;
+    bool slow;
+  };
+  std::vector<std::array<FootSample, 2>> feet(num_frames);
+  std::vector<double> lower_toe(num_frames);
+  Eigen::Vector3d previous_ankles[2];
+  for (int f = 0; f < num_frames; ++f) {
+    const std::vector<Eigen::Vector3d> points =
+        BvhJointPositions(motion, motion.NumFrames() > 0 ? f : -1);
+    auto aligned = [&](int point) {
+      return Eigen::Vector3d(placement.world_from_file * points[idx[point]]);
+    };
+    for (int side = 0; side < 2; ++side) {
+      const int foot = side == 0 ? B(Bone::kLeftFoot) : B(Bone::kRightFoot);
+      const Eigen::Vector3d ankle = aligned(foot);
+      feet[f][side] = {
+          aligned(E + foot).y(), ankle.y(),
+          f > 0 && (ankle - previous_ankles[side]).norm() / motion.frame_time < 0.15 * height};
+      previous_ankles[side] = ankle;
+    }
+    lower_toe[f] = std::min(feet[f][0].toe, feet[f][1].toe);
+    if (f == 0) {
+      placement.start = 0.5 * (aligned(B(Bone::kLeftThigh)) + aligned(B(Bone::kRightThigh)));
+    }
+  }
+  auto percentile = [](std::vector<double> values, double fraction) {
+    std::sort(values.begin(), values.end());
+    return values[static_cast<std::size_t>(fraction * static_cast<double>(values.size() - 1))];
+  };
+  placement.floor_by_frame.assign(num_frames, percentile(lower_toe, 0.05));
+  double ankle_height = std::numeric_limits<double>::infinity();
+  auto estimate_ankle_height = [&] {
+    std::vector<double> heights;
+    for (int f = 0; f < num_frames; ++f) {
+      for (const FootSample& foot : feet[f])
+        heights.push_back(foot.ankle - placement.floor_by_frame[f]);
+    }
+    return percentile(heights, 0.05);
+  };
+  const double sigma = 0.25 / motion.frame_time;  // frames
+  const int reach = static_cast<int>(std::ceil(3.0 * sigma));
+  for (int round = 0; round < 3; ++round) {
+    std::vector<double> sample(num_frames, std::numeric_limits<double>::quiet_NaN());
+    for (int f = 0; f < num_frames; ++f) {
+      for (const FootSample& foot : feet[f]) {
+        if (!foot.slow) continue;
+        const double sole = round == 0 ? foot.toe : std::min(foot.toe, foot.ankle - ankle_height);
+        if (round == 2 && sole - placement.floor_by_frame[f] > 0.01 * height) continue;
+        if (std::isnan(sample[f]) || sole < sample[f]) sample[f] = sole;
+      }
+    }
+    std::vector<double> floor(num_frames, std::numeric_limits<double>::quiet_NaN());
+    for (int f = 0; f < num_frames; ++f) {
+      double sum = 0.0, weight = 0.0;
+      for (int g = std::max(0, f - reach); g <= std::min(num_frames - 1, f + reach); ++g) {
+        if (std::isnan(sample[g])) continue;
+        const double w = std::exp(-0.5 * (g - f) * (g - f) / (sigma * sigma));
+        sum += w * sample[g];
+        weight += w;
+      }
+      if (weight > 1e-3) floor[f] = sum / weight;
+    }
+    int last = -1;
+    for (int f = 0; f < num_frames; ++f) {
+      if (!std::isnan(floor[f]))
+        last = f;
+      else if (last >= 0)
+        floor[f] = floor[last];
+    }
+    last = -1;
+    for (int f = num_frames - 1; f >= 0; --f) {
+      if (!std::isnan(floor[f]))
+        last = f;
+      else if (last >= 0)
+        floor[f] = floor[last];
+    }
+    if (last >= 0) placement.floor_by_frame = floor;
+    ankle_height = estimate_ankle_height();
+  }
+  const double foot_reach = Average(length(E + B(Bone::kLeftFoot), B(Bone::kLeftFoot)),
+                                    length(E + B(Bone::kRightFoot), B(Bone::kRightFoot)));
+  raw.ankle_height = std::clamp(ankle_height, min_length, 0.8 * foot_reach);
   raw.foot_length =
-      at_least(Average(horizontal(q[E + B(Bone::kLeftFoot)] - q[B(Bone::kLeftFoot)]),
-                       horizontal(q[E + B(Bone::kRightFoot)] - q[B(Bone::kRightFoot)])));
+      at_least(std::sqrt(foot_reach * foot_reach - raw.ankle_height * raw.ankle_height));
   const BodyShape defaults;
   raw.heel_length = at_least(raw.foot_length * defaults.heel_length / defaults.foot_length);
   raw.hip_half_width =
@@ -253,34 +357,7 @@ Placement ComputePlacement(const BvhMotion& motion, const BvhMapping& mapping,
   if (!placement.shape.IsValid(&why)) throw InputError("BVH import: " + why);
   placement.scale = placement.shape.Height() / raw.Height();
 
-  // Origin: the hips' midpoint of frame 0 over (0, 0); floor: the lowest sole
-  // point of the clip.
-  const double s = placement.scale;
-  const Eigen::Matrix3d& A = placement.world_from_file;
-  double floor = std::numeric_limits<double>::infinity();
-  Eigen::Vector3d start = Eigen::Vector3d::Zero();
-  for (int f = 0; f < std::max(motion.NumFrames(), 1); ++f) {
-    const std::vector<Eigen::Vector3d> points =
-        BvhJointPositions(motion, motion.NumFrames() > 0 ? f : -1);
-    for (int foot : {B(Bone::kLeftFoot), B(Bone::kRightFoot)}) {
-      floor = std::min(floor, s * (A * points[idx[E + foot]]).y());
-      floor = std::min(floor, s * (A * points[idx[foot]]).y() - placement.shape.ankle_height);
-    }
-    if (f == 0) {
-      start =
-          s * A * (0.5 * (points[idx[B(Bone::kLeftThigh)]] + points[idx[B(Bone::kRightThigh)]]));
-    }
-  }
-  placement.translation = Eigen::Vector3d(-start.x(), -floor, -start.z());
   return placement;
-}
-
-int DofIndex(std::string_view name) {
-  const auto& dofs = Dofs();
-  for (int d = 0; d < kNumDofs; ++d) {
-    if (dofs[d].name == name) return d;
-  }
-  throw std::logic_error("motion: no degree of freedom " + std::string(name));
 }
 
 }  // namespace
@@ -470,9 +547,7 @@ BvhMapping ReadBvhMapping(const std::filesystem::path& path) {
 BodyShape BvhBodyShape(const BvhMotion& motion, const BvhMapping& mapping, double height_m) {
   BvhImportOptions options;
   options.performer_height_m = height_m;
-  BvhMotion rest = motion;
-  rest.frames.resize(0, motion.NumChannels());
-  return ComputePlacement(rest, mapping, options).shape;
+  return ComputePlacement(motion, mapping, options).shape;
 }
 
 std::vector<MappedFrame> MapBvhToTemplateWorld(const BvhMotion& motion, const BvhMapping& mapping,
@@ -483,9 +558,7 @@ std::vector<MappedFrame> MapBvhToTemplateWorld(const BvhMotion& motion, const Bv
     const std::vector<Eigen::Vector3d> points = BvhJointPositions(motion, f);
     for (int p = 0; p < 2 * kNumBones; ++p) {
       frames[f][p] = placement.point_index[p] >= 0
-                         ? Eigen::Vector3d(placement.scale * (placement.world_from_file *
-                                                              points[placement.point_index[p]]) +
-                                           placement.translation)
+                         ? placement.Place(points[placement.point_index[p]], f)
                          : Eigen::Vector3d::Zero();
     }
   }
@@ -509,12 +582,9 @@ MotionClip ImportBvh(const BvhMotion& motion, const BvhMapping& mapping,
       fitter.upper[d] = dofs[d].upper;
     }
   }
-  for (std::string_view hinge :
-       {"left_elbow_flexion", "right_elbow_flexion", "left_knee_flexion", "right_knee_flexion"}) {
-    const int d = DofIndex(hinge);
-    fitter.lower[d] = std::max(fitter.lower[d], 0.0);
-  }
   const int E = kNumBones;
+  // A limb bent this much (sine of the angle) has its hinge axis fully weighted.
+  const double kFullBend = std::sin(20.0 * std::numbers::pi / 180.0);
   struct Pair {
     int from, to;
   };
@@ -553,12 +623,33 @@ MotionClip ImportBvh(const BvhMotion& motion, const BvhMapping& mapping,
         throw InputError("BVH import: frame " + std::to_string(f) + ": the BVH points for " +
                          std::string(BoneName(pair.from % E)) + " coincide (a bone of no length)");
       }
-      fitter.directions.push_back({pair.from, pair.to, v.normalized(), 1.0});
+      // Hands and feet have two degrees of freedom and no twist below them:
+      // where their direction and the limb's position disagree, the limb wins.
+      const bool extremity = pair.to >= E;
+      fitter.directions.push_back({pair.from, pair.to, v.normalized(), extremity ? 0.3 : 1.0});
+    }
+    // The hinges' axes: the normal of the plane of the two limb segments,
+    // weighted by how much the limb bends (none when straight).
+    fitter.axes.clear();
+    for (Bone hinge :
+         {Bone::kLeftForearm, Bone::kRightForearm, Bone::kLeftShank, Bone::kRightShank}) {
+      const int lower = B(hinge);
+      const int upper = kBoneParent[lower];
+      const int next = lower + 1;  // hand or foot
+      const Eigen::Vector3d a = (target[lower] - target[upper]).normalized();
+      const Eigen::Vector3d b = (target[next] - target[lower]).normalized();
+      const Eigen::Vector3d normal = a.cross(b);
+      const double bend = normal.norm();
+      if (bend < 1e-3) continue;
+      const Eigen::Vector3d axis = dofs[FirstDof(lower)].axis;
+      fitter.axes.push_back({upper, axis, normal / bend, 0.5 * std::min(1.0, bend / kFullBend)});
     }
     fitter.positions.clear();
     for (int point : position_points) {
       const bool hip = point == B(Bone::kLeftThigh) || point == B(Bone::kRightThigh);
-      fitter.positions.push_back({point, target[point], hip ? 10.0 : 2.0});
+      const bool wrist_or_ankle = point == B(Bone::kLeftHand) || point == B(Bone::kRightHand) ||
+                                  point == B(Bone::kLeftFoot) || point == B(Bone::kRightFoot);
+      fitter.positions.push_back({point, target[point], hip ? 10.0 : wrist_or_ankle ? 5.0 : 2.0});
     }
     if (f == 0) {
       // Start: facing along the hips, standing over them; try the arms up
@@ -587,6 +678,8 @@ MotionClip ImportBvh(const BvhMotion& motion, const BvhMapping& mapping,
     for (int d = 0; d < kNumDofs; ++d)
       fitter.prior_weight[d] = dofs[d].kind == DofKind::kRotation ? options.smoothness : 0.0;
     fitter.Fit(&pose);
+    if (!pose.allFinite())
+      throw InputError("BVH import: frame " + std::to_string(f) + ": the fit diverged");
     clip.poses.push_back(pose);
   }
   return clip;

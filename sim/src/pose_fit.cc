@@ -41,6 +41,12 @@ struct FitCost {
       const Eigen::Matrix<T, 3, 1> e = (v / norm - term.target.cast<T>()) * T(term.weight);
       for (int k = 0; k < 3; ++k) *r++ = e[k];
     }
+    for (const AxisTerm& term : fitter->axes) {
+      const Eigen::Matrix<T, 3, 1> e =
+          (world[term.bone].rotation * term.axis.cast<T>() - term.target.cast<T>()) *
+          T(term.weight);
+      for (int k = 0; k < 3; ++k) *r++ = e[k];
+    }
     for (int d = 0; d < kNumDofs; ++d)
       *r++ = (pose[d] - T(fitter->prior[d])) * T(fitter->prior_weight[d]);
     return true;
@@ -57,7 +63,8 @@ PoseFitter::PoseFitter(const BodyShape& shape)
 
 double PoseFitter::Fit(PoseVector* pose) const {
   for (int d = 0; d < kNumDofs; ++d) (*pose)[d] = std::clamp((*pose)[d], lower[d], upper[d]);
-  const int num_residuals = 3 * static_cast<int>(positions.size() + directions.size()) + kNumDofs;
+  const int num_residuals =
+      3 * static_cast<int>(positions.size() + directions.size() + axes.size()) + kNumDofs;
   auto* cost =
       new ceres::AutoDiffCostFunction<FitCost, ceres::DYNAMIC, 6, 3, 3, 3, 3, 1, 2, 3, 1, 2, 3, 1,
                                       2, 3, 1, 2>(new FitCost{this}, num_residuals);
@@ -78,14 +85,15 @@ double PoseFitter::Fit(PoseVector* pose) const {
   }
   ceres::Solver::Options options;
   options.linear_solver_type = ceres::DENSE_QR;
-  options.max_num_iterations = 50;
-  options.function_tolerance = 1e-12;
-  options.gradient_tolerance = 1e-12;
-  options.parameter_tolerance = 1e-12;
+  options.max_num_iterations = 10;
+  options.function_tolerance = 1e-6;
+  options.gradient_tolerance = 1e-10;
+  options.parameter_tolerance = 1e-8;
   options.logging_type = ceres::SILENT;
   options.num_threads = 1;
   ceres::Solver::Summary summary;
   ceres::Solve(options, &problem, &summary);
+  total_iterations += static_cast<long>(summary.iterations.size());
   return summary.final_cost;
 }
 

@@ -28,12 +28,21 @@ struct DirectionTerm {
   double weight;
 };
 
+// Bone `bone`'s frame maps its unit `axis` to the unit world `target`.
+struct AxisTerm {
+  int bone;
+  Eigen::Vector3d axis;
+  Eigen::Vector3d target;
+  double weight;
+};
+
 class PoseFitter {
  public:
   explicit PoseFitter(const BodyShape& shape);
 
   std::vector<PositionTerm> positions;
   std::vector<DirectionTerm> directions;
+  std::vector<AxisTerm> axes;
   // Pull towards `prior`, per degree of freedom (0: none).
   PoseVector prior = PoseVector::Zero();
   PoseVector prior_weight = PoseVector::Zero();
@@ -45,6 +54,8 @@ class PoseFitter {
 
   // Refines *pose (its start value) and returns the final cost.
   double Fit(PoseVector* pose) const;
+  // Solver iterations of all Fit calls so far.
+  mutable long total_iterations = 0;
 
   const BoneOffsets& offsets() const { return offsets_; }
   const BoneOffsets& end_offsets() const { return end_offsets_; }

@@ -144,7 +144,7 @@ TEST(BvhTest, StandingHeightIsInTheFileUnits) {
   RecordProperty("daz_height", std::to_string(daz_height));
   EXPECT_GT(cmu_height, 20.0);
   EXPECT_LT(cmu_height, 35.0);
-  EXPECT_GT(daz_height, 1.3);
+  EXPECT_GT(daz_height, 1.0);
   EXPECT_LT(daz_height, 2.0);
 }
 

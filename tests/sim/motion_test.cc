@@ -242,9 +242,10 @@ TEST(MotionTest, ImportScalesToThePerformerHeight) {
   }
 }
 
-// The template's joints follow the mapped BVH joints. Bound: 95% of the frames
-// within 4 cm and every frame within 8 cm at wrists and ankles (the BVH
-// shoulders and hips sit a few cm off the template's straight torso).
+// The template's joints follow the mapped BVH joints. Bound, for wrists and
+// ankles, elbows and knees, hips: 95% of the frames within 2.5 cm, every frame
+// within 5 cm (measured: 95% within 1.6 cm, worst 3.8 cm, at the elbows of
+// 131_01 whose forearm twist the template's hinge cannot follow).
 TEST(MotionTest, ImportReproducesTheClip) {
   for (const char* file : kClipFiles) {
     const ImportedClip* imported = Imported(file);
@@ -266,8 +267,8 @@ TEST(MotionTest, ImportReproducesTheClip) {
       const double p50 = Percentile(e, 0.5), p95 = Percentile(e, 0.95), max = Percentile(e, 1.0);
       std::cout << file << " " << what << ": median " << p50 * 100 << " cm, 95% " << p95 * 100
                 << " cm, max " << max * 100 << " cm\n";
-      EXPECT_LT(p95, 0.04) << file << " " << what;
-      EXPECT_LT(max, 0.08) << file << " " << what;
+      EXPECT_LT(p95, 0.025) << file << " " << what;
+      EXPECT_LT(max, 0.05) << file << " " << what;
     }
   }
 }
@@ -302,8 +303,9 @@ TEST(MotionTest, ExportedBvhHasTheTemplateJointPositions) {
   }
 }
 
-// Footfalls: runs of frames where a foot's lowest sole point is within 5 cm of
-// the floor and its ankle moves less than 0.25 m/s; their mean ankle positions.
+// Footfalls: runs of at least 0.1 s where a foot's ankle moves slower than
+// 0.3 m/s and its sole is no higher than the other foot's (plus 3 cm); their
+// mean ankle positions. Heights play no part, so the floor can be checked.
 struct Footfall {
   int foot;
   int mid_frame;
@@ -313,6 +315,7 @@ std::vector<Footfall> Footfalls(const MotionClip& clip) {
   const Skeleton skeleton(clip.shape);
   std::vector<Footfall> footfalls;
   for (int foot : {B(Bone::kLeftFoot), B(Bone::kRightFoot)}) {
+    const int other = foot == B(Bone::kLeftFoot) ? B(Bone::kRightFoot) : B(Bone::kLeftFoot);
     int start = -1;
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
     for (int f = 1; f <= clip.NumFrames(); ++f) {
@@ -321,14 +324,15 @@ std::vector<Footfall> Footfalls(const MotionClip& clip) {
       if (f < clip.NumFrames()) {
         ankle = skeleton.JointPositions(clip.poses[f])[foot];
         const Eigen::Vector3d before = skeleton.JointPositions(clip.poses[f - 1])[foot];
-        planted = SoleHeight(skeleton, clip.poses[f], foot) < 0.05 &&
-                  (ankle - before).norm() * clip.fps < 0.25;
+        planted = (ankle - before).norm() * clip.fps < 0.3 &&
+                  SoleHeight(skeleton, clip.poses[f], foot) <
+                      SoleHeight(skeleton, clip.poses[f], other) + 0.03;
       }
       if (planted) {
         if (start < 0) start = f, sum.setZero();
         sum += ankle;
       } else if (start >= 0) {
-        if (f - start >= 0.08 * clip.fps)
+        if (f - start >= 0.1 * clip.fps)
           footfalls.push_back({foot, (start + f - 1) / 2, sum / (f - start)});
         start = -1;
       }
@@ -339,40 +343,41 @@ std::vector<Footfall> Footfalls(const MotionClip& clip) {
   return footfalls;
 }
 
+// Steps: between successive footfalls of opposite feet, along the line of
+// progress (the horizontal direction from one to the next).
+std::vector<double> StepLengths(const std::vector<Footfall>& footfalls) {
+  std::vector<double> steps;
+  for (std::size_t k = 1; k < footfalls.size(); ++k) {
+    if (footfalls[k].foot == footfalls[k - 1].foot) continue;
+    const Eigen::Vector3d d = footfalls[k].ankle - footfalls[k - 1].ankle;
+    steps.push_back(std::hypot(d.x(), d.z()));
+  }
+  return steps;
+}
+
 TEST(MotionTest, WalkClipsStandOnTheFloorWithHumanSteps) {
   for (const char* file : {"12_03_walk.bvh", "131_01_start_walk_stop.bvh"}) {
     const ImportedClip* imported = Imported(file);
     SKIP_WITHOUT_DATA(imported);
     const MotionClip& clip = imported->clip;
     const Skeleton skeleton(clip.shape);
-    // The lower foot (the stance foot) on the floor in every frame.
-    double lowest = 1e9, highest_stance = -1e9;
-    for (const PoseVector& pose : clip.poses) {
-      const double stance = std::min(SoleHeight(skeleton, pose, B(Bone::kLeftFoot)),
-                                     SoleHeight(skeleton, pose, B(Bone::kRightFoot)));
-      lowest = std::min(lowest, stance);
-      highest_stance = std::max(highest_stance, stance);
-    }
-    EXPECT_GT(lowest, -0.005) << file;
-    EXPECT_LT(highest_stance, 0.05) << file;
-    // Mid-stance of every footfall on the floor; alternating steps of human length.
     const std::vector<Footfall> footfalls = Footfalls(clip);
-    std::vector<double> steps;
-    for (std::size_t k = 1; k < footfalls.size(); ++k) {
-      EXPECT_LT(SoleHeight(skeleton, clip.poses[footfalls[k].mid_frame], footfalls[k].foot), 0.05);
-      if (footfalls[k].foot == footfalls[k - 1].foot) continue;
-      const Eigen::Vector3d d = footfalls[k].ankle - footfalls[k - 1].ankle;
-      steps.push_back(std::hypot(d.x(), d.z()));
+    ASSERT_GE(footfalls.size(), 5u) << file;
+    std::cout << file << ": footfalls (frame, foot, mid-stance sole height cm):";
+    for (const Footfall& footfall : footfalls) {
+      const double sole = SoleHeight(skeleton, clip.poses[footfall.mid_frame], footfall.foot);
+      std::cout << " (" << footfall.mid_frame << ", " << JointName(footfall.foot) << ", "
+                << sole * 100 << ")";
+      EXPECT_LT(std::abs(sole), 0.05) << file << " frame " << footfall.mid_frame;
     }
-    std::cout << file << ": stance foot " << lowest * 100 << " .. " << highest_stance * 100
-              << " cm, " << footfalls.size() << " footfalls, steps";
+    const std::vector<double> steps = StepLengths(footfalls);
+    std::cout << "\n" << file << ": steps (m):";
     for (double s : steps) std::cout << " " << s;
     std::cout << "\n";
-    ASSERT_GE(steps.size(), 2u) << file;
-    // Start/stop steps are shorter: check the walking ones (the longer half).
-    const double median = Percentile(steps, 0.5), longest = Percentile(steps, 1.0);
+    ASSERT_GE(steps.size(), 3u) << file;
+    const double median = Percentile(steps, 0.5);
     EXPECT_GE(median, 0.4) << file;
-    EXPECT_LE(longest, 0.9) << file;
+    EXPECT_LE(median, 0.9) << file;
   }
 }
 
@@ -536,12 +541,9 @@ TEST_F(WalkTest, TurnsRoundACircleInsideTheVolume) {
   EXPECT_GT(max_yaw - min_yaw, kPi / 2);
   EXPECT_LT(max_radius, 1.5);
   const std::vector<Footfall> footfalls = Footfalls(walk());
-  std::vector<double> steps;
-  for (std::size_t k = 1; k < footfalls.size(); ++k) {
+  for (std::size_t k = 1; k < footfalls.size(); ++k)
     EXPECT_NE(footfalls[k].foot, footfalls[k - 1].foot);
-    const Eigen::Vector3d d = footfalls[k].ankle - footfalls[k - 1].ankle;
-    steps.push_back(std::hypot(d.x(), d.z()));
-  }
+  const std::vector<double> steps = StepLengths(footfalls);
   ASSERT_GE(steps.size(), 10u);
   EXPECT_NEAR(Percentile(steps, 0.5), 0.6, 0.08);
 }

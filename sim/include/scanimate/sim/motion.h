@@ -89,8 +89,10 @@ struct BvhImportOptions {
 };
 
 // Template proportions from the BVH's rest-pose bone lengths (in the clip's
-// up/left/forward frame), scaled so that Height() is `height_m`. Lengths the
-// BVH does not define well (heel, a root below the hips) come from the
+// up/left/forward frame), scaled so that Height() is `height_m`. The ankle
+// height is the 5th percentile over the clip of the ankles' height above the
+// floor (a flat foot), the foot keeps the BVH's ankle-to-toe distance. Lengths
+// the BVH does not define well (heel, a root below the hips) come from the
 // template's default proportions; none is below 1% of the height.
 BodyShape BvhBodyShape(const BvhMotion& motion, const BvhMapping& mapping, double height_m);
 
@@ -98,9 +100,10 @@ BodyShape BvhBodyShape(const BvhMotion& motion, const BvhMapping& mapping, doubl
 // ImportBvh places them: scaled (template height / BVH standing height along
 // the chain), rotated so the rest pose's up is +y and its left (left hip minus
 // right hip) is +x, the hips' midpoint of frame 0 over the origin and the
-// lowest sole point of the clip (toe ends, ankles less the ankle height) on
-// the floor. Per frame: each bone's near-end joint ([bone]) and, for the
-// leaf bones, their far end ([kNumBones + bone]; other entries are zero).
+// floor at y = 0: per frame, the height of the planted toe ends within
+// about a second (capture floors are not level across the volume). Per frame: each bone's near-end
+// joint
+// ([bone]) and, for the leaf bones, their far end ([kNumBones + bone]; other entries are zero).
 using MappedFrame = std::array<Eigen::Vector3d, 2 * kNumBones>;
 std::vector<MappedFrame> MapBvhToTemplateWorld(const BvhMotion& motion, const BvhMapping& mapping,
                                                const BvhImportOptions& options = {});
