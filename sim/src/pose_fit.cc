@@ -93,7 +93,6 @@ double PoseFitter::Fit(PoseVector* pose) const {
   options.num_threads = 1;
   ceres::Solver::Summary summary;
   ceres::Solve(options, &problem, &summary);
-  total_iterations += static_cast<long>(summary.iterations.size());
   return summary.final_cost;
 }
 

@@ -54,8 +54,6 @@ class PoseFitter {
 
   // Refines *pose (its start value) and returns the final cost.
   double Fit(PoseVector* pose) const;
-  // Solver iterations of all Fit calls so far.
-  mutable long total_iterations = 0;
 
   const BoneOffsets& offsets() const { return offsets_; }
   const BoneOffsets& end_offsets() const { return end_offsets_; }

@@ -242,6 +242,22 @@ TEST(MotionTest, ImportScalesToThePerformerHeight) {
   }
 }
 
+TEST(MotionTest, ImportCanClampToTheJointLimits) {
+  if (!fs::exists(Mocap("60_10_salsa.bvh"))) GTEST_SKIP() << "shared data absent";
+  BvhMotion motion = ReadBvh(Mocap("60_10_salsa.bvh"));
+  motion.frames.conservativeResize(60, Eigen::NoChange);
+  BvhImportOptions options;
+  options.clamp_to_limits = true;
+  const MotionClip clip = ImportBvh(motion, DetectBvhMapping(motion), options);
+  for (const PoseVector& pose : clip.poses)
+    EXPECT_LT((ClampToLimits(pose) - pose).cwiseAbs().maxCoeff(), 1e-9);
+  options.performer_height_m = 0.0;
+  std::string why;
+  EXPECT_FALSE(options.IsValid(&why));
+  EXPECT_NE(why.find("performer_height_m"), std::string::npos) << why;
+  EXPECT_THROW(ImportBvh(motion, DetectBvhMapping(motion), options), std::invalid_argument);
+}
+
 // The template's joints follow the mapped BVH joints. Bound, for wrists and
 // ankles, elbows and knees, hips: 95% of the frames within 2.5 cm, every frame
 // within 5 cm (measured: 95% within 1.6 cm, worst 3.8 cm, at the elbows of
