@@ -77,9 +77,9 @@ struct BvhImportOptions {
   // When set, this shape is used instead of one derived from the BVH's bone
   // lengths; the clip is scaled to its Height().
   std::optional<BodyShape> shape;
-  // Clamp every angle to the template's joint limits (Dofs()). The hinges
-  // (elbows, knees) are always kept at flexion >= 0: a hinge bent backwards
-  // with its limb twisted half a turn is the same set of positions.
+  // Clamp every angle to the template's joint limits (Dofs()). Without it
+  // the angles are free; the hinges (elbows, knees) still bend the right way
+  // because the fit matches their axes to the plane of the BVH limb.
   bool clamp_to_limits = false;
   // Weight of the pull towards the previous frame's pose (per radian, against
   // unit bone directions), which fixes twists the positions leave free.
@@ -110,10 +110,12 @@ std::vector<MappedFrame> MapBvhToTemplateWorld(const BvhMotion& motion, const Bv
 
 // Fits the template skeleton to every frame of the clip: the pose whose bone
 // directions (joint to child joint, the pelvis's left-right and up axes, the
-// chest's shoulder line) and joint positions best match the mapped BVH
-// points (Ceres, each frame started from the previous one). The clip keeps
-// its own heading; its frame rate is the BVH's. Throws InputError when a
-// mapped joint is not in the BVH or a bone has no length.
+// chest's shoulder line), elbow and knee axes (normal to the BVH limb's
+// plane) and joint positions best match the mapped BVH points (Ceres, each
+// frame started from the previous one; docs/motion.md gives the weights).
+// The clip keeps its own heading; its frame rate is the BVH's. Throws
+// InputError when a mapped joint is not in the BVH, a bone has no length or
+// a fit diverges.
 MotionClip ImportBvh(const BvhMotion& motion, const BvhMapping& mapping,
                      const BvhImportOptions& options = {});
 
