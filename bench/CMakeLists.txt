@@ -9,3 +9,15 @@ if(SCANIMATE_BUILD_TESTS)
   set_tests_properties(bench_retarget_quick PROPERTIES TIMEOUT 300
     PASS_REGULAR_EXPRESSION "\\{\"triangles\": \\[[0-9]+\\], \"fast_ms\": .*\"peak_rss_mb\": [0-9.]+\\}")
 endif()
+
+add_executable(bench_render render_bench.cc)
+target_link_libraries(bench_render PRIVATE scanimate::sim scanimate::core opencv_imgcodecs)
+
+if(SCANIMATE_BUILD_TESTS)
+  # Smoke test: renders a few frame sets and ends in its JSON line (skipped
+  # with exit code 77... no: it fails when no EGL display exists, so it is
+  # labelled "gl").
+  add_test(NAME bench_render_quick COMMAND bench_render --quick)
+  set_tests_properties(bench_render_quick PROPERTIES TIMEOUT 300 LABELS gl
+    PASS_REGULAR_EXPRESSION "\\{\"views\": [0-9]+, \"width\": [0-9]+, \"height\": [0-9]+, \"triangles\": [0-9]+, \"fps\": [0-9.]+\\}")
+endif()

@@ -6,6 +6,11 @@ find_package(CLI11 REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(tinyobjloader REQUIRED)
 find_package(GTest REQUIRED)
+# Camera model and calibration files (core), calibration boards (sim).
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d aruco)
+# The headless studio renderer: EGL (surfaceless Mesa platform); GL entry
+# points are loaded through eglGetProcAddress, so no libGL is linked.
+find_package(OpenGL REQUIRED COMPONENTS EGL)
 include(GoogleTest)
 
 # SuiteSparse 5.12 ships no CMake package: find CHOLMOD by hand.

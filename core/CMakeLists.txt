@@ -1,4 +1,4 @@
 scanimate_add_library(core
-  SOURCES src/mesh.cc src/mesh_io.cc src/mesh_check.cc src/pc2.cc src/progress.cc
+  SOURCES src/mesh.cc src/mesh_io.cc src/mesh_check.cc src/pc2.cc src/progress.cc src/camera.cc
   PUBLIC_DEPS Eigen3::Eigen
-  PRIVATE_DEPS tinyobjloader::tinyobjloader)
+  PRIVATE_DEPS tinyobjloader::tinyobjloader opencv_core)

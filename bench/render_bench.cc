@@ -1,0 +1,145 @@
+// Studio renderer benchmark: every view of the default 8-camera rig (colour +
+// silhouette, read back to the CPU) of a ~50 K-triangle stand-in performer (a
+// standing tube, deformed every frame by SmoothWarp) over the studio.
+// Prints figures and, as the last line on standard output, one JSON object.
+// Never fails on time.
+//
+//   bench_render [--quick] [--frames N] [--width W --height H] [--triangles N]
+//                [--bayer] [--images DIR]
+//
+// --quick: 10 frames (the smoke test). --images DIR: writes the first
+// frame's views as PNG files.
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <exception>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/imgcodecs.hpp>
+
+#include "scanimate/core/mesh.h"
+#include "scanimate/sim/renderer.h"
+#include "scanimate/sim/rig.h"
+#include "scanimate/sim/shapes.h"
+
+namespace scanimate {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double SecondsSince(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+int Run(int argc, char** argv) {
+  int frames = 50, width = 640, height = 480, triangles = 50000;
+  bool bayer = false;
+  std::string images_folder;
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    auto next = [&]() -> std::string {
+      if (i + 1 >= argc) throw std::invalid_argument(arg + " needs a value");
+      return argv[++i];
+    };
+    if (arg == "--quick") {
+      frames = 10;
+    } else if (arg == "--frames") {
+      frames = std::stoi(next());
+    } else if (arg == "--width") {
+      width = std::stoi(next());
+    } else if (arg == "--height") {
+      height = std::stoi(next());
+    } else if (arg == "--triangles") {
+      triangles = std::stoi(next());
+    } else if (arg == "--bayer") {
+      bayer = true;
+    } else if (arg == "--images") {
+      images_folder = next();
+    } else {
+      std::fprintf(stderr, "bench_render: unknown argument %s\n", arg.c_str());
+      return 2;
+    }
+  }
+  std::string why;
+  if (!sim::HeadlessOpenGlAvailable(&why)) {
+    std::fprintf(stderr, "bench_render: %s\n", why.c_str());
+    return 1;
+  }
+  sim::RigOptions rig_options;
+  rig_options.width = width;
+  rig_options.height = height;
+  const Calibration rig = sim::MakeRig(rig_options);
+  sim::StudioOptions studio;
+  studio.bayer = bayer;
+
+  // A standing tube: axis along +y from the floor, rotated +90 degrees about z.
+  Mesh performer = sim::MakeTubeWithTriangles(0.22, 1.75, triangles);
+  for (Eigen::Index v = 0; v < performer.V.rows(); ++v) {
+    const double x = performer.V(v, 0), y = performer.V(v, 1);
+    performer.V(v, 0) = -y;
+    performer.V(v, 1) = x;
+  }
+  constexpr int kPoses = 25;
+  std::vector<Vertices> poses;
+  for (int p = 0; p < kPoses; ++p)
+    poses.push_back(sim::SmoothWarp(performer.V, p / (kPoses - 1.0)));
+
+  const auto setup_start = Clock::now();
+  sim::StudioRenderer renderer(rig, studio);
+  renderer.SetPerformer(performer.F, performer.V);
+  const double setup_s = SecondsSince(setup_start);
+
+  std::vector<sim::CameraImages> images;
+  for (int warm = 0; warm < 3; ++warm) renderer.Render(poses[warm], {1.0, 0}, &images);
+  if (!images_folder.empty()) {
+    std::filesystem::create_directories(images_folder);
+    for (std::size_t c = 0; c < images.size(); ++c) {
+      const std::string base = images_folder + "/" + rig.cameras[c].name;
+      cv::imwrite(base + "_colour.png", images[c].colour);
+      cv::imwrite(base + "_silhouette.png", images[c].silhouette);
+    }
+  }
+  std::vector<double> frame_ms;
+  const auto start = Clock::now();
+  for (int f = 0; f < frames; ++f) {
+    const auto frame_start = Clock::now();
+    sim::FrameConditions conditions;
+    conditions.noise_seed = static_cast<uint32_t>(f);
+    conditions.light_gain = 1.0 + 0.05 * ((f % 7) - 3) / 3.0;
+    renderer.Render(poses[f % kPoses], conditions, &images);
+    frame_ms.push_back(1e3 * SecondsSince(frame_start));
+  }
+  const double total_s = SecondsSince(start);
+  std::sort(frame_ms.begin(), frame_ms.end());
+  const double fps = frames / total_s;
+  std::printf("device:            %s\n", renderer.DeviceDescription().c_str());
+  std::printf("views:             %zu x %dx%d, bayer %s\n", rig.cameras.size(), width, height,
+              bayer ? "on" : "off");
+  std::printf("performer:         %ld triangles, %ld vertices\n",
+              static_cast<long>(performer.F.rows()), static_cast<long>(performer.V.rows()));
+  std::printf("set-up:            %.0f ms\n", 1e3 * setup_s);
+  std::printf("frame sets:        %d in %.2f s\n", frames, total_s);
+  std::printf("frame set time:    median %.1f ms, p95 %.1f ms\n", frame_ms[frame_ms.size() / 2],
+              frame_ms[std::min(frame_ms.size() - 1, frame_ms.size() * 95 / 100)]);
+  std::printf("frame sets/s:      %.1f  (views/s %.0f)\n", fps, fps * rig.cameras.size());
+  std::printf(
+      "{\"views\": %zu, \"width\": %d, \"height\": %d, \"triangles\": %ld, \"fps\": %.2f}\n",
+      rig.cameras.size(), width, height, static_cast<long>(performer.F.rows()), fps);
+  return 0;
+}
+
+}  // namespace
+}  // namespace scanimate
+
+int main(int argc, char** argv) {
+  try {
+    return scanimate::Run(argc, argv);
+  } catch (const std::exception& error) {
+    std::fprintf(stderr, "bench_render: %s\n", error.what());
+    return 2;
+  }
+}

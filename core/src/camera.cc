@@ -1,0 +1,294 @@
+#include "scanimate/core/camera.h"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <set>
+#include <stdexcept>
+#include <string>
+#include <system_error>
+
+#include <Eigen/Dense>
+#include <opencv2/core.hpp>
+
+#include "scanimate/core/error.h"
+
+namespace scanimate {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr int kFormatVersion = 1;
+
+[[noreturn]] void Fail(const fs::path& file, const std::string& what) {
+  throw InputError(file.string() + ": " + what);
+}
+
+// Writes `bytes` to a temporary file beside `path`, syncs it and renames it
+// over `path`. On failure the temporary file is removed.
+void WriteFileAtomically(const fs::path& path, const std::string& bytes) {
+  static std::atomic<int> counter{0};
+  fs::path temporary = path;
+  temporary += ".tmp-" + std::to_string(getpid()) + "-" + std::to_string(counter++);
+  const int fd = ::open(temporary.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+  if (fd < 0) {
+    Fail(path, "cannot create temporary file " + temporary.filename().string() + ": " +
+                   std::strerror(errno));
+  }
+  auto fail = [&](const char* what) {
+    const int error = errno;
+    ::close(fd);
+    ::unlink(temporary.c_str());
+    Fail(path, std::string(what) + ": " + std::strerror(error));
+  };
+  std::size_t written = 0;
+  while (written < bytes.size()) {
+    const ssize_t n = ::write(fd, bytes.data() + written, bytes.size() - written);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      fail("write error");
+    }
+    written += static_cast<std::size_t>(n);
+  }
+  if (::fsync(fd) != 0) fail("cannot flush to disk");
+  if (::close(fd) != 0) {
+    const int error = errno;
+    ::unlink(temporary.c_str());
+    Fail(path, std::string("write error on close: ") + std::strerror(error));
+  }
+  std::error_code ec;
+  fs::rename(temporary, path, ec);
+  if (ec) {
+    ::unlink(temporary.c_str());
+    Fail(path, "cannot rename the temporary file into place: " + ec.message());
+  }
+}
+
+// Empty when the camera is usable; otherwise "KEY: problem" with the key of
+// the calibration file at fault.
+std::string CameraProblem(const Camera& camera) {
+  if (camera.name.empty()) return "name: empty";
+  const CameraIntrinsics& in = camera.intrinsics;
+  if (in.width <= 0 || in.height <= 0) {
+    return "image_width/image_height: must be positive, got " + std::to_string(in.width) + "x" +
+           std::to_string(in.height);
+  }
+  if (!(std::isfinite(in.fx) && std::isfinite(in.fy) && in.fx > 0 && in.fy > 0)) {
+    return "K: focal lengths must be positive and finite";
+  }
+  if (!(std::isfinite(in.cx) && std::isfinite(in.cy))) return "K: principal point not finite";
+  for (double d : in.distortion) {
+    if (!std::isfinite(d)) return "distortion: not finite";
+  }
+  const Eigen::Matrix3d& R = camera.rotation_cam_from_world;
+  if (!R.allFinite()) return "R: not finite";
+  if ((R * R.transpose() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-6 ||
+      R.determinant() < 0) {
+    return "R: not a rotation (R R^T != I or det R < 0)";
+  }
+  if (!camera.translation_cam_from_world.allFinite()) return "t: not finite";
+  return "";
+}
+
+cv::Mat ToCv(const Eigen::MatrixXd& m) {
+  cv::Mat out(static_cast<int>(m.rows()), static_cast<int>(m.cols()), CV_64F);
+  for (int r = 0; r < out.rows; ++r) {
+    for (int c = 0; c < out.cols; ++c) out.at<double>(r, c) = m(r, c);
+  }
+  return out;
+}
+
+// Reads a rows x cols double matrix from `node`, or fails naming `key`.
+Eigen::MatrixXd ReadMatrix(const fs::path& file, const cv::FileNode& node, const std::string& key,
+                           int rows, int cols) {
+  if (node.empty() || node.isNone()) Fail(file, "missing key " + key);
+  cv::Mat m;
+  try {
+    node >> m;
+  } catch (const cv::Exception& error) {
+    Fail(file, key + ": not a matrix (" + error.msg + ")");
+  }
+  if (m.empty()) Fail(file, key + ": not an opencv-matrix");
+  if (m.channels() != 1 || m.rows * m.cols != rows * cols ||
+      (m.rows != rows && !(rows == 1 || cols == 1))) {
+    Fail(file, key + ": expected a " + std::to_string(rows) + "x" + std::to_string(cols) +
+                   " matrix, got " + std::to_string(m.rows) + "x" + std::to_string(m.cols) + "x" +
+                   std::to_string(m.channels()));
+  }
+  m = m.reshape(1, rows);
+  cv::Mat d;
+  m.convertTo(d, CV_64F);
+  Eigen::MatrixXd out(rows, cols);
+  for (int r = 0; r < rows; ++r) {
+    for (int c = 0; c < cols; ++c) out(r, c) = d.at<double>(r, c);
+  }
+  if (!out.allFinite()) Fail(file, key + ": not finite");
+  return out;
+}
+
+int ReadInt(const fs::path& file, const cv::FileNode& node, const std::string& key) {
+  if (node.empty() || node.isNone()) Fail(file, "missing key " + key);
+  if (!node.isInt()) Fail(file, key + ": expected an integer");
+  return static_cast<int>(node);
+}
+
+std::string ReadString(const fs::path& file, const cv::FileNode& node, const std::string& key) {
+  if (node.empty() || node.isNone()) Fail(file, "missing key " + key);
+  if (!node.isString()) Fail(file, key + ": expected a string");
+  return static_cast<std::string>(node);
+}
+
+}  // namespace
+
+Eigen::Vector3d Camera::CentreInWorld() const {
+  return -rotation_cam_from_world.transpose() * translation_cam_from_world;
+}
+
+Eigen::Vector2d Camera::DistortAndProject(const Eigen::Vector2d& normalised) const {
+  const auto& d = intrinsics.distortion;
+  const double x = normalised.x(), y = normalised.y();
+  const double r2 = x * x + y * y;
+  const double radial = 1 + ((d[4] * r2 + d[1]) * r2 + d[0]) * r2;
+  const double xd = x * radial + 2 * d[2] * x * y + d[3] * (r2 + 2 * x * x);
+  const double yd = y * radial + d[2] * (r2 + 2 * y * y) + 2 * d[3] * x * y;
+  return {intrinsics.fx * xd + intrinsics.cx, intrinsics.fy * yd + intrinsics.cy};
+}
+
+bool Camera::Project(const Eigen::Vector3d& world, Eigen::Vector2d* pixel) const {
+  const Eigen::Vector3d c = rotation_cam_from_world * world + translation_cam_from_world;
+  if (!(c.z() > 0)) return false;
+  *pixel = DistortAndProject(Eigen::Vector2d(c.x() / c.z(), c.y() / c.z()));
+  return true;
+}
+
+void WriteCalibration(const fs::path& file, const Calibration& calibration) {
+  std::set<std::string> names;
+  for (std::size_t i = 0; i < calibration.cameras.size(); ++i) {
+    const Camera& camera = calibration.cameras[i];
+    const std::string problem = CameraProblem(camera);
+    if (!problem.empty()) {
+      throw std::invalid_argument("WriteCalibration: camera " + std::to_string(i) + " " + problem);
+    }
+    if (!names.insert(camera.name).second) {
+      throw std::invalid_argument("WriteCalibration: duplicate camera name " + camera.name);
+    }
+  }
+  std::string text;
+  try {
+    cv::FileStorage fs(
+        ".yaml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
+    fs << "version" << kFormatVersion;
+    fs << "camera_count" << static_cast<int>(calibration.cameras.size());
+    fs << "camera_names"
+       << "[";
+    for (const Camera& camera : calibration.cameras) fs << camera.name;
+    fs << "]";
+    fs << "cameras"
+       << "[";
+    for (const Camera& camera : calibration.cameras) {
+      const CameraIntrinsics& in = camera.intrinsics;
+      Eigen::Matrix3d K;
+      K << in.fx, 0, in.cx, 0, in.fy, in.cy, 0, 0, 1;
+      Eigen::Matrix<double, 1, 5> distortion;
+      for (int k = 0; k < 5; ++k) distortion(k) = in.distortion[k];
+      fs << "{";
+      fs << "name" << camera.name;
+      fs << "image_width" << in.width;
+      fs << "image_height" << in.height;
+      fs << "K" << ToCv(K);
+      fs << "distortion" << ToCv(distortion);
+      fs << "R" << ToCv(camera.rotation_cam_from_world);
+      fs << "t" << ToCv(camera.translation_cam_from_world);
+      fs << "}";
+    }
+    fs << "]";
+    text = fs.releaseAndGetString();
+  } catch (const cv::Exception& error) {
+    Fail(file, "cannot format the calibration: " + error.msg);
+  }
+  WriteFileAtomically(file, text);
+}
+
+Calibration ReadCalibration(const fs::path& file) {
+  std::error_code ec;
+  if (!fs::exists(file, ec)) Fail(file, "no such file");
+  if (fs::is_directory(file, ec)) Fail(file, "is a directory, not a file");
+  cv::FileStorage fs;
+  try {
+    if (!fs.open(file.string(), cv::FileStorage::READ | cv::FileStorage::FORMAT_YAML)) {
+      Fail(file, "cannot open as OpenCV FileStorage YAML");
+    }
+  } catch (const cv::Exception& error) {
+    Fail(file, "not readable as OpenCV FileStorage YAML (truncated or malformed): " + error.msg);
+  }
+  Calibration calibration;
+  try {
+    const cv::FileNode version = fs["version"];
+    if (!version.empty() && !version.isNone()) {
+      if (!version.isInt() || static_cast<int>(version) != kFormatVersion) {
+        Fail(file, "version: unsupported (this build reads version " +
+                       std::to_string(kFormatVersion) + ")");
+      }
+    }
+    const int count = ReadInt(file, fs["camera_count"], "camera_count");
+    if (count < 0) Fail(file, "camera_count: negative");
+    const cv::FileNode cameras = fs["cameras"];
+    if (cameras.empty() || cameras.isNone()) Fail(file, "missing key cameras");
+    if (!cameras.isSeq()) Fail(file, "cameras: expected a sequence");
+    if (static_cast<int>(cameras.size()) != count) {
+      Fail(file, "cameras: holds " + std::to_string(cameras.size()) +
+                     " cameras but camera_count is " + std::to_string(count) +
+                     " (truncated file?)");
+    }
+    const cv::FileNode names = fs["camera_names"];
+    if (names.empty() || names.isNone()) Fail(file, "missing key camera_names");
+    if (!names.isSeq() || static_cast<int>(names.size()) != count) {
+      Fail(file, "camera_names: expected a sequence of camera_count names");
+    }
+    std::set<std::string> seen;
+    for (int i = 0; i < count; ++i) {
+      const cv::FileNode node = cameras[i];
+      const std::string prefix = "cameras[" + std::to_string(i) + "].";
+      if (!node.isMap()) Fail(file, prefix.substr(0, prefix.size() - 1) + ": expected a map");
+      Camera camera;
+      camera.name = ReadString(file, node["name"], prefix + "name");
+      const std::string listed =
+          ReadString(file, names[i], "camera_names[" + std::to_string(i) + "]");
+      if (listed != camera.name) {
+        Fail(file, prefix + "name: '" + camera.name + "' but camera_names[" + std::to_string(i) +
+                       "] is '" + listed + "'");
+      }
+      if (!seen.insert(camera.name).second) {
+        Fail(file, prefix + "name: duplicate camera name '" + camera.name + "'");
+      }
+      CameraIntrinsics& in = camera.intrinsics;
+      in.width = ReadInt(file, node["image_width"], prefix + "image_width");
+      in.height = ReadInt(file, node["image_height"], prefix + "image_height");
+      const Eigen::MatrixXd K = ReadMatrix(file, node["K"], prefix + "K", 3, 3);
+      if (K(0, 1) != 0 || K(1, 0) != 0 || K(2, 0) != 0 || K(2, 1) != 0 || K(2, 2) != 1) {
+        Fail(file, prefix + "K: expected [fx 0 cx; 0 fy cy; 0 0 1] (no skew)");
+      }
+      in.fx = K(0, 0);
+      in.fy = K(1, 1);
+      in.cx = K(0, 2);
+      in.cy = K(1, 2);
+      const Eigen::MatrixXd distortion =
+          ReadMatrix(file, node["distortion"], prefix + "distortion", 1, 5);
+      for (int k = 0; k < 5; ++k) in.distortion[k] = distortion(0, k);
+      camera.rotation_cam_from_world = ReadMatrix(file, node["R"], prefix + "R", 3, 3);
+      camera.translation_cam_from_world = ReadMatrix(file, node["t"], prefix + "t", 3, 1);
+      const std::string problem = CameraProblem(camera);
+      if (!problem.empty()) Fail(file, prefix + problem);
+      calibration.cameras.push_back(std::move(camera));
+    }
+  } catch (const cv::Exception& error) {
+    Fail(file, "malformed: " + error.msg);
+  }
+  return calibration;
+}
+
+}  // namespace scanimate

@@ -1,0 +1,1028 @@
+#include "scanimate/sim/renderer.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Dense>
+#include <opencv2/imgproc.hpp>
+
+#include "egl_context.h"
+#include "gl_functions.h"
+#include "scanimate/core/error.h"
+#include "studio_shaders.h"
+
+namespace scanimate::sim {
+namespace {
+
+using namespace gl;  // NOLINT: the GL entry points
+
+constexpr int kMaxCameras = 64;
+constexpr double kStudioCellM = 0.25;  // studio tessellation (lens distortion is per vertex)
+
+// ---------------------------------------------------------------------------
+// GL helpers.
+
+GLuint CompileShader(GLenum type, const std::vector<const char*>& sources) {
+  const GLuint shader = glCreateShader(type);
+  glShaderSource(shader, static_cast<GLsizei>(sources.size()), sources.data(), nullptr);
+  glCompileShader(shader);
+  GLint ok = 0;
+  glGetShaderiv(shader, GL_COMPILE_STATUS, &ok);
+  if (!ok) {
+    char log[4096];
+    glGetShaderInfoLog(shader, sizeof log, nullptr, log);
+    glDeleteShader(shader);
+    throw std::runtime_error(std::string("StudioRenderer: shader compilation failed: ") + log);
+  }
+  return shader;
+}
+
+GLuint LinkProgram(const std::vector<const char*>& vertex,
+                   const std::vector<const char*>& fragment) {
+  const GLuint vs = CompileShader(GL_VERTEX_SHADER, vertex);
+  const GLuint fs = CompileShader(GL_FRAGMENT_SHADER, fragment);
+  const GLuint program = glCreateProgram();
+  glAttachShader(program, vs);
+  glAttachShader(program, fs);
+  glLinkProgram(program);
+  glDeleteShader(vs);
+  glDeleteShader(fs);
+  GLint ok = 0;
+  glGetProgramiv(program, GL_LINK_STATUS, &ok);
+  if (!ok) {
+    char log[4096];
+    glGetProgramInfoLog(program, sizeof log, nullptr, log);
+    glDeleteProgram(program);
+    throw std::runtime_error(std::string("StudioRenderer: shader link failed: ") + log);
+  }
+  return program;
+}
+
+void CheckGl(const char* where) {
+  const GLenum error = glGetError();
+  if (error != GL_NO_ERROR) {
+    char code[16];
+    std::snprintf(code, sizeof code, "0x%04x", error);
+    throw std::runtime_error(std::string("StudioRenderer: OpenGL error ") + code + " in " + where);
+  }
+}
+
+GLuint MakeTexture(const cv::Mat& bgr, bool repeat) {
+  cv::Mat image = bgr.isContinuous() ? bgr : bgr.clone();
+  const int levels = 1 + static_cast<int>(std::floor(std::log2(std::max(image.cols, image.rows))));
+  GLuint texture = 0;
+  glGenTextures(1, &texture);
+  glBindTexture(GL_TEXTURE_2D, texture);
+  glTexStorage2D(GL_TEXTURE_2D, levels, GL_RGBA8, image.cols, image.rows);
+  glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+  glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, image.cols, image.rows, GL_BGR, GL_UNSIGNED_BYTE,
+                  image.data);
+  glGenerateMipmap(GL_TEXTURE_2D);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_NEAREST);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  const GLint wrap = repeat ? GL_REPEAT : GL_CLAMP_TO_EDGE;
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, wrap);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, wrap);
+  return texture;
+}
+
+// Column-major float copy of a 4x4 matrix for glUniformMatrix4fv.
+std::array<float, 16> ToGl(const Eigen::Matrix4d& m) {
+  std::array<float, 16> out;
+  for (int c = 0; c < 4; ++c) {
+    for (int r = 0; r < 4; ++r) out[c * 4 + r] = static_cast<float>(m(r, c));
+  }
+  return out;
+}
+
+// A static textured mesh: position, normal, uv interleaved, and indices.
+struct TexturedMesh {
+  GLuint vao = 0, vbo = 0, ibo = 0;
+  GLsizei index_count = 0;
+};
+
+TexturedMesh UploadTextured(const std::vector<float>& vertices,
+                            const std::vector<GLuint>& indices) {
+  TexturedMesh mesh;
+  glGenVertexArrays(1, &mesh.vao);
+  glBindVertexArray(mesh.vao);
+  glGenBuffers(1, &mesh.vbo);
+  glBindBuffer(GL_ARRAY_BUFFER, mesh.vbo);
+  glBufferData(GL_ARRAY_BUFFER, vertices.size() * sizeof(float), vertices.data(), GL_STATIC_DRAW);
+  glGenBuffers(1, &mesh.ibo);
+  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, mesh.ibo);
+  glBufferData(GL_ELEMENT_ARRAY_BUFFER, indices.size() * sizeof(GLuint), indices.data(),
+               GL_STATIC_DRAW);
+  const GLsizei stride = 8 * sizeof(float);
+  glEnableVertexAttribArray(0);
+  glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, stride, nullptr);
+  glEnableVertexAttribArray(1);
+  glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, stride,
+                        reinterpret_cast<void*>(3 * sizeof(float)));
+  glEnableVertexAttribArray(2);
+  glVertexAttribPointer(2, 2, GL_FLOAT, GL_FALSE, stride,
+                        reinterpret_cast<void*>(6 * sizeof(float)));
+  glBindVertexArray(0);
+  mesh.index_count = static_cast<GLsizei>(indices.size());
+  return mesh;
+}
+
+void DeleteTextured(TexturedMesh* mesh) {
+  glDeleteVertexArrays(1, &mesh->vao);
+  glDeleteBuffers(1, &mesh->vbo);
+  glDeleteBuffers(1, &mesh->ibo);
+  *mesh = TexturedMesh{};
+}
+
+// A rectangle of the studio, `nu` x `nv` cells: corner + a*u + b*v, u and v in
+// [0,1], normal n, texture coordinates (u * tu, v * tv) (+ offset).
+void AddGrid(const Eigen::Vector3d& corner, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+             const Eigen::Vector3d& n, int nu, int nv, const Eigen::Vector2d& uv0,
+             const Eigen::Vector2d& uv1, std::vector<float>* vertices,
+             std::vector<GLuint>* indices) {
+  const GLuint base = static_cast<GLuint>(vertices->size() / 8);
+  for (int j = 0; j <= nv; ++j) {
+    for (int i = 0; i <= nu; ++i) {
+      const double u = static_cast<double>(i) / nu, v = static_cast<double>(j) / nv;
+      const Eigen::Vector3d p = corner + u * a + v * b;
+      const Eigen::Vector2d t =
+          uv0 + Eigen::Vector2d(u * (uv1.x() - uv0.x()), v * (uv1.y() - uv0.y()));
+      for (double x : {p.x(), p.y(), p.z(), n.x(), n.y(), n.z(), t.x(), t.y()}) {
+        vertices->push_back(static_cast<float>(x));
+      }
+    }
+  }
+  for (int j = 0; j < nv; ++j) {
+    for (int i = 0; i < nu; ++i) {
+      const GLuint p = base + j * (nu + 1) + i, q = p + 1, r = p + (nu + 1), s = r + 1;
+      indices->insert(indices->end(), {p, q, r, q, s, r});
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------
+// Procedural studio textures (seeded).
+
+// Floor: square tiles, `tiles` x `tiles` per texture, grout lines, per-tile
+// tone, fine speckle.
+cv::Mat MakeFloorTexture(uint32_t seed, int tiles) {
+  constexpr int kSize = 1024;
+  cv::RNG rng(seed * 2654435761u + 17);
+  cv::Mat texture(kSize, kSize, CV_8UC3);
+  const int tile_px = kSize / tiles;
+  for (int ty = 0; ty < tiles; ++ty) {
+    for (int tx = 0; tx < tiles; ++tx) {
+      const double tone = rng.uniform(0.75, 1.0);
+      const cv::Scalar colour(150 * tone, 175 * tone, 190 * tone);  // BGR: warm stone
+      texture(cv::Rect(tx * tile_px, ty * tile_px, tile_px, tile_px)).setTo(colour);
+    }
+  }
+  cv::Mat blotch(32, 32, CV_32FC1);
+  rng.fill(blotch, cv::RNG::NORMAL, 0, 14);
+  cv::resize(blotch, blotch, texture.size(), 0, 0, cv::INTER_CUBIC);
+  cv::Mat speckle(kSize, kSize, CV_32FC1);
+  rng.fill(speckle, cv::RNG::NORMAL, 0, 10);
+  cv::GaussianBlur(speckle, speckle, cv::Size(3, 3), 0.8);
+  cv::Mat variation = blotch + speckle;
+  cv::Mat channels[3];
+  cv::split(texture, channels);
+  for (cv::Mat& channel : channels) {
+    cv::Mat f;
+    channel.convertTo(f, CV_32F);
+    f += variation;
+    f.convertTo(channel, CV_8U);
+  }
+  cv::merge(channels, 3, texture);
+  const int grout = std::max(2, tile_px / 64);
+  for (int k = 0; k < tiles; ++k) {
+    const int x = k * tile_px;
+    texture(cv::Rect(x, 0, grout, kSize)).setTo(cv::Scalar(70, 80, 85));
+    texture(cv::Rect(0, x, kSize, grout)).setTo(cv::Scalar(70, 80, 85));
+  }
+  return texture;
+}
+
+// Walls: painted panels with soft blotches, panel seams, a skirting board at
+// the bottom (v = 1 is the floor) and a few coloured posters.
+cv::Mat MakeWallTexture(uint32_t seed) {
+  constexpr int kWidth = 1024, kHeight = 512;  // 8 m x 4 m
+  cv::RNG rng(seed * 2246822519u + 91);
+  cv::Mat texture(kHeight, kWidth, CV_8UC3, cv::Scalar(175, 165, 150));  // BGR: grey-blue paint
+  cv::Mat blotch(16, 32, CV_32FC1);
+  rng.fill(blotch, cv::RNG::NORMAL, 0, 12);
+  cv::resize(blotch, blotch, texture.size(), 0, 0, cv::INTER_CUBIC);
+  cv::Mat speckle(kHeight, kWidth, CV_32FC1);
+  rng.fill(speckle, cv::RNG::NORMAL, 0, 5);
+  cv::Mat variation = blotch + speckle;
+  cv::Mat channels[3];
+  cv::split(texture, channels);
+  for (cv::Mat& channel : channels) {
+    cv::Mat f;
+    channel.convertTo(f, CV_32F);
+    f += variation;
+    f.convertTo(channel, CV_8U);
+  }
+  cv::merge(channels, 3, texture);
+  for (int x = 0; x < kWidth; x += 154) {  // seams every 1.2 m
+    texture(cv::Rect(x, 0, 2, kHeight)).setTo(cv::Scalar(120, 115, 105));
+  }
+  for (int k = 0; k < 3; ++k) {  // posters
+    const int w = rng.uniform(60, 140), h = rng.uniform(80, 160);
+    const int x = rng.uniform(0, kWidth - w), y = rng.uniform(60, 300);
+    const cv::Scalar colour(rng.uniform(30, 230), rng.uniform(30, 230), rng.uniform(30, 230));
+    texture(cv::Rect(x, y, w, h)).setTo(colour);
+    cv::rectangle(texture, cv::Rect(x + 8, y + 8, w - 16, h / 3),
+                  cv::Scalar(255, 255, 255) - colour, cv::FILLED);
+  }
+  texture(cv::Rect(0, kHeight - 13, kWidth, 13)).setTo(cv::Scalar(60, 70, 80));  // skirting
+  return texture;
+}
+
+// ---------------------------------------------------------------------------
+// Camera data for the shaders.
+
+// std140 layout of CameraData (studio_shaders.h).
+struct CameraBlock {
+  float cam_from_world[16];
+  float focal_centre[4];
+  float k1_k2_p1_p2[4];
+  float k3_r2valid_w_h[4];
+  float centre_outer[4];
+};
+static_assert(sizeof(CameraBlock) == 128);
+
+// The squared normalised radius up to which the distortion is drawn exactly
+// (monotonic, reaching 1.25 x past the image corners), and the radial
+// factor there. Throws InputError when the distortion folds over first.
+std::pair<double, double> ValidRadius(const Camera& camera) {
+  const CameraIntrinsics& in = camera.intrinsics;
+  const auto& d = in.distortion;
+  double corner = 0;
+  for (double u : {-0.5, in.width - 0.5}) {
+    for (double v : {-0.5, in.height - 0.5}) {
+      corner = std::max(corner, std::hypot((u - in.cx) / in.fx, (v - in.cy) / in.fy));
+    }
+  }
+  auto distorted = [&](double r) {
+    const double r2 = r * r;
+    return r * (1 + ((d[4] * r2 + d[1]) * r2 + d[0]) * r2);
+  };
+  const double target = 1.25 * corner;
+  const double step = corner / 1000;
+  double previous = 0;
+  for (double r = step; r < 50 * corner; r += step) {
+    const double value = distorted(r);
+    if (value <= previous) {
+      throw InputError("camera " + camera.name +
+                       ": lens distortion folds over before the image corners; cannot render it");
+    }
+    if (value >= target) return {r * r, value / r};
+    previous = value;
+  }
+  throw InputError("camera " + camera.name + ": lens distortion never reaches the image corners");
+}
+
+CameraBlock MakeCameraBlock(const Camera& camera) {
+  CameraBlock block{};
+  Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+  m.topLeftCorner<3, 3>() = camera.rotation_cam_from_world;
+  m.topRightCorner<3, 1>() = camera.translation_cam_from_world;
+  const std::array<float, 16> gl_m = ToGl(m);
+  std::copy(gl_m.begin(), gl_m.end(), block.cam_from_world);
+  const CameraIntrinsics& in = camera.intrinsics;
+  const auto [r2_valid, outer] = ValidRadius(camera);
+  const Eigen::Vector3d centre = camera.CentreInWorld();
+  const double values[4][4] = {
+      {in.fx, in.fy, in.cx, in.cy},
+      {in.distortion[0], in.distortion[1], in.distortion[2], in.distortion[3]},
+      {in.distortion[4], r2_valid, double(in.width), double(in.height)},
+      {centre.x(), centre.y(), centre.z(), outer}};
+  float* targets[4] = {block.focal_centre, block.k1_k2_p1_p2, block.k3_r2valid_w_h,
+                       block.centre_outer};
+  for (int i = 0; i < 4; ++i) {
+    for (int k = 0; k < 4; ++k) targets[i][k] = static_cast<float>(values[i][k]);
+  }
+  return block;
+}
+
+uint32_t HashSeed(uint32_t v) {  // the shader's Pcg
+  const uint32_t state = v * 747796405u + 2891336453u;
+  const uint32_t word = ((state >> ((state >> 28u) + 4u)) ^ state) * 277803737u;
+  return (word >> 22u) ^ word;
+}
+
+struct Program {
+  GLuint id = 0;
+  GLint camera_index = -1, shadow_map = -1, shadow_from_world = -1, shadows_on = -1,
+        shadow_kernel = -1, shadow_bias = -1, to_light = -1, key_light = -1, ambient_light = -1,
+        noise_sigma = -1, noise_key = -1, world_from_model = -1, albedo = -1, rest_min = -1,
+        rest_max = -1;
+
+  void Locate() {
+    auto at = [&](const char* name) { return glGetUniformLocation(id, name); };
+    camera_index = at("camera_index");
+    shadow_map = at("shadow_map");
+    shadow_from_world = at("shadow_from_world");
+    shadows_on = at("shadows_on");
+    shadow_kernel = at("shadow_kernel");
+    shadow_bias = at("shadow_bias");
+    to_light = at("to_light");
+    key_light = at("key_light");
+    ambient_light = at("ambient_light");
+    noise_sigma = at("noise_sigma");
+    noise_key = at("noise_key");
+    world_from_model = at("world_from_model");
+    albedo = at("albedo");
+    rest_min = at("rest_min");
+    rest_max = at("rest_max");
+    const GLuint block = glGetUniformBlockIndex(id, "Cameras");
+    if (block != GL_INVALID_INDEX) glUniformBlockBinding(id, block, 0);
+  }
+};
+
+struct Prop {
+  TexturedMesh mesh;
+  GLuint texture = 0;
+  Eigen::Isometry3d world_from_prop = Eigen::Isometry3d::Identity();
+  bool visible = false;
+  Eigen::Matrix<double, Eigen::Dynamic, 3> corners;  // bounding box corners, prop frame
+};
+
+}  // namespace
+
+// ---------------------------------------------------------------------------
+
+bool StudioOptions::IsValid(std::string* why) const {
+  auto fail = [&](const std::string& reason) {
+    if (why) *why = "StudioOptions: " + reason;
+    return false;
+  };
+  if (!(studio_half_size_m >= 1 && studio_half_size_m <= 50)) {
+    return fail("studio_half_size_m must be in [1, 50]");
+  }
+  if (!(wall_height_m >= 1 && wall_height_m <= 20)) return fail("wall_height_m must be in [1, 20]");
+  if (!(tile_size_m >= 0.05 && tile_size_m <= 5)) return fail("tile_size_m must be in [0.05, 5]");
+  if (!light_direction.allFinite() || light_direction.norm() < 1e-9) {
+    return fail("light_direction must be a finite non-zero vector");
+  }
+  if (!(light_intensity >= 0 && light_intensity <= 10)) {
+    return fail("light_intensity must be in [0, 10]");
+  }
+  if (!(ambient >= 0 && ambient <= 10)) return fail("ambient must be in [0, 10]");
+  if (!(sensor_noise_sigma >= 0 && sensor_noise_sigma <= 50)) {
+    return fail("sensor_noise_sigma must be in [0, 50] levels");
+  }
+  if (!(shadow_softness_m >= 0 && shadow_softness_m <= 1)) {
+    return fail("shadow_softness_m must be in [0, 1]");
+  }
+  if (shadow_map_size < 64 || shadow_map_size > 8192) {
+    return fail("shadow_map_size must be in 64..8192");
+  }
+  return true;
+}
+
+struct StudioRenderer::Impl {
+  EglContext egl;
+  StudioOptions options;
+  std::vector<Camera> cameras;
+  // Atlas: every camera's view in one framebuffer, camera i at viewport_[i].
+  std::vector<std::array<int, 2>> viewport_origin;
+  int atlas_width = 0, atlas_height = 0;
+  GLuint atlas_fbo = 0, atlas_colour = 0, atlas_depth = 0, pack_buffer = 0;
+  GLuint shadow_fbo = 0, shadow_texture = 0;
+  GLuint camera_ubo = 0;
+  Program performer_program, textured_program, shadow_program;
+  GLint shadow_clip_from_model = -1;
+  TexturedMesh floor, walls;
+  GLuint floor_texture = 0, wall_texture = 0;
+  // Performer.
+  GLuint performer_vao = 0, performer_dynamic = 0, performer_rest = 0, performer_ibo = 0;
+  Triangles performer_F;
+  Eigen::Index performer_vertices = 0;
+  std::vector<float> performer_upload;  // per vertex position + normal
+  Eigen::Vector3d rest_min = Eigen::Vector3d::Zero(), rest_max = Eigen::Vector3d::Zero();
+  std::vector<Prop> props;
+
+  Impl(const Calibration& rig, const StudioOptions& studio_options);
+  ~Impl();
+  void BuildStudio();
+  void UploadPerformer(const Vertices& posed_V, Eigen::Vector3d* lo, Eigen::Vector3d* hi);
+  Eigen::Matrix4d ShadowClipFromWorld(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) const;
+  void Draw(bool with_performer, const FrameConditions& conditions,
+            std::vector<CameraImages>* images, const Vertices* posed_V);
+  void SetFrameUniforms(const Program& program, const FrameConditions& conditions,
+                        const Eigen::Matrix4d& shadow_from_world, bool shadows_on,
+                        const Eigen::Vector2d& kernel) const;
+  void ReadBack(std::vector<CameraImages>* images);
+};
+
+StudioRenderer::Impl::Impl(const Calibration& rig, const StudioOptions& studio_options)
+    : options(studio_options), cameras(rig.cameras) {
+  GLint max_size = 0;
+  glGetIntegerv(GL_MAX_TEXTURE_SIZE, &max_size);
+  int cell_width = 0, cell_height = 0;
+  for (const Camera& camera : cameras) {
+    cell_width = std::max(cell_width, camera.intrinsics.width);
+    cell_height = std::max(cell_height, camera.intrinsics.height);
+  }
+  // The most compact grid of cells that fits the largest texture.
+  const int n = static_cast<int>(cameras.size());
+  int best_columns = 0;
+  long best_area = std::numeric_limits<long>::max();
+  for (int columns = 1; columns <= n; ++columns) {
+    const int rows = (n + columns - 1) / columns;
+    if (columns * cell_width > max_size || rows * cell_height > max_size) continue;
+    const long area = static_cast<long>(columns * cell_width) * (rows * cell_height) +
+                      std::abs(columns * cell_width - rows * cell_height);
+    if (area < best_area) {
+      best_area = area;
+      best_columns = columns;
+    }
+  }
+  if (best_columns == 0) {
+    throw InputError("StudioRenderer: " + std::to_string(n) + " views of " +
+                     std::to_string(cell_width) + "x" + std::to_string(cell_height) +
+                     " do not fit one framebuffer of at most " + std::to_string(max_size));
+  }
+  atlas_width = best_columns * cell_width;
+  atlas_height = ((n + best_columns - 1) / best_columns) * cell_height;
+  for (int i = 0; i < n; ++i) {
+    viewport_origin.push_back({(i % best_columns) * cell_width, (i / best_columns) * cell_height});
+  }
+
+  std::vector<CameraBlock> blocks(kMaxCameras);
+  for (int i = 0; i < n; ++i) blocks[i] = MakeCameraBlock(cameras[i]);
+  glGenBuffers(1, &camera_ubo);
+  glBindBuffer(GL_UNIFORM_BUFFER, camera_ubo);
+  glBufferData(GL_UNIFORM_BUFFER, blocks.size() * sizeof(CameraBlock), blocks.data(),
+               GL_STATIC_DRAW);
+  glBindBufferBase(GL_UNIFORM_BUFFER, 0, camera_ubo);
+
+  // Framebuffers.
+  glGenTextures(1, &atlas_colour);
+  glBindTexture(GL_TEXTURE_2D, atlas_colour);
+  glTexStorage2D(GL_TEXTURE_2D, 1, GL_RGBA8, atlas_width, atlas_height);
+  glGenTextures(1, &atlas_depth);
+  glBindTexture(GL_TEXTURE_2D, atlas_depth);
+  glTexStorage2D(GL_TEXTURE_2D, 1, GL_DEPTH_COMPONENT24, atlas_width, atlas_height);
+  glGenFramebuffers(1, &atlas_fbo);
+  glBindFramebuffer(GL_FRAMEBUFFER, atlas_fbo);
+  glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, atlas_colour, 0);
+  glFramebufferTexture2D(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_TEXTURE_2D, atlas_depth, 0);
+  if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
+    throw std::runtime_error("StudioRenderer: the view atlas framebuffer is incomplete");
+  }
+  glGenBuffers(1, &pack_buffer);
+  glBindBuffer(GL_PIXEL_PACK_BUFFER, pack_buffer);
+  glBufferData(GL_PIXEL_PACK_BUFFER, static_cast<GLsizeiptr>(atlas_width) * atlas_height * 4,
+               nullptr, GL_STREAM_READ);
+  glBindBuffer(GL_PIXEL_PACK_BUFFER, 0);
+
+  glGenTextures(1, &shadow_texture);
+  glBindTexture(GL_TEXTURE_2D, shadow_texture);
+  glTexStorage2D(GL_TEXTURE_2D, 1, GL_DEPTH_COMPONENT32F, options.shadow_map_size,
+                 options.shadow_map_size);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_BORDER);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_BORDER);
+  const float border[4] = {1, 1, 1, 1};
+  glTexParameterfv(GL_TEXTURE_2D, GL_TEXTURE_BORDER_COLOR, border);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_COMPARE_MODE, GL_COMPARE_REF_TO_TEXTURE);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_COMPARE_FUNC, GL_LEQUAL);
+  glGenFramebuffers(1, &shadow_fbo);
+  glBindFramebuffer(GL_FRAMEBUFFER, shadow_fbo);
+  glFramebufferTexture2D(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_TEXTURE_2D, shadow_texture, 0);
+  glDrawBuffer(GL_NONE);
+  glReadBuffer(GL_NONE);
+  if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
+    throw std::runtime_error("StudioRenderer: the shadow map framebuffer is incomplete");
+  }
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+
+  // Programs.
+  using namespace shaders;  // NOLINT
+  performer_program.id =
+      LinkProgram({kCommon, kProject, kPerformerVertex}, {kCommon, kShade, kPerformerFragment});
+  performer_program.Locate();
+  textured_program.id =
+      LinkProgram({kCommon, kProject, kTexturedVertex}, {kCommon, kShade, kTexturedFragment});
+  textured_program.Locate();
+  shadow_program.id = LinkProgram({kShadowVertex}, {kShadowFragment});
+  shadow_clip_from_model = glGetUniformLocation(shadow_program.id, "clip_from_model");
+
+  BuildStudio();
+
+  glGenVertexArrays(1, &performer_vao);
+  glGenBuffers(1, &performer_dynamic);
+  glGenBuffers(1, &performer_rest);
+  glGenBuffers(1, &performer_ibo);
+  glBindVertexArray(performer_vao);
+  glBindBuffer(GL_ARRAY_BUFFER, performer_dynamic);
+  glEnableVertexAttribArray(0);
+  glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), nullptr);
+  glEnableVertexAttribArray(1);
+  glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float),
+                        reinterpret_cast<void*>(3 * sizeof(float)));
+  glBindBuffer(GL_ARRAY_BUFFER, performer_rest);
+  glEnableVertexAttribArray(2);
+  glVertexAttribPointer(2, 3, GL_FLOAT, GL_FALSE, 3 * sizeof(float), nullptr);
+  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, performer_ibo);
+  glBindVertexArray(0);
+
+  // Image v down is framebuffer y up (no flip on readback), which mirrors
+  // the winding: a triangle counter-clockwise seen from outside is clockwise
+  // in the framebuffer when it faces the camera.
+  glFrontFace(GL_CW);
+  glEnable(GL_DEPTH_TEST);
+  glDepthFunc(GL_LESS);
+  CheckGl("set-up");
+}
+
+void StudioRenderer::Impl::BuildStudio() {
+  const double s = options.studio_half_size_m, h = options.wall_height_m;
+  const int cells = std::max(1, static_cast<int>(std::ceil(2 * s / kStudioCellM)));
+  const int high = std::max(1, static_cast<int>(std::ceil(h / kStudioCellM)));
+  // The floor texture holds 8 x 8 tiles.
+  const double floor_repeat = 8 * options.tile_size_m;
+  {
+    std::vector<float> vertices;
+    std::vector<GLuint> indices;
+    AddGrid({-s, 0, -s}, {2 * s, 0, 0}, {0, 0, 2 * s}, {0, 1, 0}, cells, cells,
+            {-s / floor_repeat, -s / floor_repeat}, {s / floor_repeat, s / floor_repeat}, &vertices,
+            &indices);
+    floor = UploadTextured(vertices, indices);
+  }
+  {
+    // Four walls facing inwards; texture 8 m x 4 m, v = 1 at the floor.
+    const double wall_u = 8.0, wall_v = 4.0;
+    std::vector<float> vertices;
+    std::vector<GLuint> indices;
+    const Eigen::Vector3d up(0, h, 0);
+    const std::array<Eigen::Vector3d, 4> corners = {
+        Eigen::Vector3d(-s, 0, -s), Eigen::Vector3d(s, 0, -s), Eigen::Vector3d(s, 0, s),
+        Eigen::Vector3d(-s, 0, s)};
+    for (int w = 0; w < 4; ++w) {
+      const Eigen::Vector3d a = corners[w], b = corners[(w + 1) % 4];
+      const Eigen::Vector3d along = b - a;
+      const Eigen::Vector3d inward = Eigen::Vector3d(0, 1, 0).cross(along).normalized();
+      // Rows from the top (v = 1 - h / wall_v) down to the floor (v = 1).
+      AddGrid(a + up, along, -up, inward, cells, high, {w * 2 * s / wall_u, 1 - h / wall_v},
+              {(w + 1) * 2 * s / wall_u, 1.0}, &vertices, &indices);
+    }
+    walls = UploadTextured(vertices, indices);
+  }
+  floor_texture = MakeTexture(MakeFloorTexture(options.texture_seed, 8), true);
+  wall_texture = MakeTexture(MakeWallTexture(options.texture_seed), true);
+}
+
+StudioRenderer::Impl::~Impl() {
+  try {
+    egl.MakeCurrent();
+  } catch (...) {
+    return;
+  }
+  for (Prop& prop : props) {
+    DeleteTextured(&prop.mesh);
+    glDeleteTextures(1, &prop.texture);
+  }
+  DeleteTextured(&floor);
+  DeleteTextured(&walls);
+  const GLuint textures[] = {floor_texture, wall_texture, atlas_colour, atlas_depth,
+                             shadow_texture};
+  glDeleteTextures(5, textures);
+  const GLuint buffers[] = {pack_buffer, camera_ubo, performer_dynamic, performer_rest,
+                            performer_ibo};
+  glDeleteBuffers(5, buffers);
+  glDeleteVertexArrays(1, &performer_vao);
+  const GLuint framebuffers[] = {atlas_fbo, shadow_fbo};
+  glDeleteFramebuffers(2, framebuffers);
+  glDeleteProgram(performer_program.id);
+  glDeleteProgram(textured_program.id);
+  glDeleteProgram(shadow_program.id);
+}
+
+void StudioRenderer::Impl::UploadPerformer(const Vertices& posed_V, Eigen::Vector3d* lo,
+                                           Eigen::Vector3d* hi) {
+  const Eigen::Index n = posed_V.rows();
+  performer_upload.assign(static_cast<std::size_t>(n) * 6, 0.0f);
+  float* data = performer_upload.data();
+  for (Eigen::Index v = 0; v < n; ++v) {
+    for (int k = 0; k < 3; ++k) data[6 * v + k] = static_cast<float>(posed_V(v, k));
+  }
+  // Area-weighted vertex normals (outward for counter-clockwise triangles).
+  for (Eigen::Index f = 0; f < performer_F.rows(); ++f) {
+    const int a = performer_F(f, 0), b = performer_F(f, 1), c = performer_F(f, 2);
+    const Eigen::Vector3f pa(data + 6 * a), pb(data + 6 * b), pc(data + 6 * c);
+    const Eigen::Vector3f normal = (pb - pa).cross(pc - pa);
+    for (int v : {a, b, c}) {
+      Eigen::Map<Eigen::Vector3f>(data + 6 * v + 3) += normal;
+    }
+  }
+  Eigen::Vector3d low = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector3d high = -low;
+  for (Eigen::Index v = 0; v < n; ++v) {
+    Eigen::Map<Eigen::Vector3f> normal(data + 6 * v + 3);
+    const float length = normal.norm();
+    if (length > 0) normal /= length;
+    low = low.cwiseMin(posed_V.row(v).transpose());
+    high = high.cwiseMax(posed_V.row(v).transpose());
+  }
+  *lo = low;
+  *hi = high;
+  glBindBuffer(GL_ARRAY_BUFFER, performer_dynamic);
+  // Orphan the previous frame's storage so the upload never waits for it.
+  glBufferData(GL_ARRAY_BUFFER, performer_upload.size() * sizeof(float), nullptr, GL_STREAM_DRAW);
+  glBufferSubData(GL_ARRAY_BUFFER, 0, performer_upload.size() * sizeof(float),
+                  performer_upload.data());
+}
+
+// An orthographic projection along the light that holds the casters' box
+// (lo, hi) across and the whole studio in depth.
+Eigen::Matrix4d StudioRenderer::Impl::ShadowClipFromWorld(const Eigen::Vector3d& lo,
+                                                          const Eigen::Vector3d& hi) const {
+  const Eigen::Vector3d z = options.light_direction.normalized();
+  const Eigen::Vector3d helper =
+      std::abs(z.y()) < 0.9 ? Eigen::Vector3d(0, 1, 0) : Eigen::Vector3d(1, 0, 0);
+  const Eigen::Vector3d x = helper.cross(z).normalized();
+  const Eigen::Vector3d y = z.cross(x);
+  Eigen::Matrix3d light_from_world;
+  light_from_world << x.transpose(), y.transpose(), z.transpose();
+  Eigen::Vector3d box_lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector3d box_hi = -box_lo;
+  for (int c = 0; c < 8; ++c) {
+    const Eigen::Vector3d corner((c & 1) ? hi.x() : lo.x(), (c & 2) ? hi.y() : lo.y(),
+                                 (c & 4) ? hi.z() : lo.z());
+    const Eigen::Vector3d p = light_from_world * corner;
+    box_lo = box_lo.cwiseMin(p);
+    box_hi = box_hi.cwiseMax(p);
+  }
+  // Depth: from the casters' front to the far side of the studio.
+  const double s = options.studio_half_size_m, h = options.wall_height_m;
+  double far = box_hi.z();
+  for (int c = 0; c < 8; ++c) {
+    const Eigen::Vector3d corner((c & 1) ? s : -s, (c & 2) ? h : 0.0, (c & 4) ? s : -s);
+    far = std::max(far, (light_from_world * corner).z());
+  }
+  const double margin = 0.05 + options.shadow_softness_m;
+  box_lo.head<2>() -= Eigen::Vector2d::Constant(margin);
+  box_hi.head<2>() += Eigen::Vector2d::Constant(margin);
+  const double near = box_lo.z() - 0.1;
+  far += 0.1;
+  Eigen::Matrix4d ortho = Eigen::Matrix4d::Identity();
+  ortho(0, 0) = 2 / (box_hi.x() - box_lo.x());
+  ortho(0, 3) = -(box_hi.x() + box_lo.x()) / (box_hi.x() - box_lo.x());
+  ortho(1, 1) = 2 / (box_hi.y() - box_lo.y());
+  ortho(1, 3) = -(box_hi.y() + box_lo.y()) / (box_hi.y() - box_lo.y());
+  ortho(2, 2) = 2 / (far - near);
+  ortho(2, 3) = -(far + near) / (far - near);
+  Eigen::Matrix4d view = Eigen::Matrix4d::Identity();
+  view.topLeftCorner<3, 3>() = light_from_world;
+  return ortho * view;
+}
+
+void StudioRenderer::Impl::SetFrameUniforms(const Program& program,
+                                            const FrameConditions& conditions,
+                                            const Eigen::Matrix4d& shadow_from_world,
+                                            bool shadows_on, const Eigen::Vector2d& kernel) const {
+  glUseProgram(program.id);
+  const std::array<float, 16> m = ToGl(shadow_from_world);
+  glUniformMatrix4fv(program.shadow_from_world, 1, GL_FALSE, m.data());
+  glUniform1i(program.shadow_map, 1);
+  glUniform1i(program.albedo, 0);
+  glUniform1i(program.shadows_on, shadows_on ? 1 : 0);
+  glUniform2f(program.shadow_kernel, float(kernel.x()), float(kernel.y()));
+  const Eigen::Vector3d to_light = -options.light_direction.normalized();
+  glUniform3f(program.to_light, float(to_light.x()), float(to_light.y()), float(to_light.z()));
+  glUniform1f(program.key_light, float(options.light_intensity * conditions.light_gain));
+  glUniform1f(program.ambient_light, float(options.ambient * conditions.light_gain));
+  glUniform1f(program.noise_sigma, float(options.sensor_noise_sigma / 255.0));
+  glUniform1ui(program.noise_key, HashSeed(conditions.noise_seed ^ 0x5bd1e995u));
+  glUniform1f(program.shadow_bias, 0.0005f);
+}
+
+void StudioRenderer::Impl::Draw(bool with_performer, const FrameConditions& conditions,
+                                std::vector<CameraImages>* images, const Vertices* posed_V) {
+  if (!(std::isfinite(conditions.light_gain) && conditions.light_gain > 0)) {
+    throw std::invalid_argument("FrameConditions: light_gain must be positive and finite");
+  }
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector3d hi = -lo;
+  const bool performer = with_performer && performer_F.rows() > 0;
+  if (performer) UploadPerformer(*posed_V, &lo, &hi);
+  bool any_caster = performer;
+  if (with_performer) {
+    for (const Prop& prop : props) {
+      if (!prop.visible) continue;
+      any_caster = true;
+      for (Eigen::Index c = 0; c < prop.corners.rows(); ++c) {
+        const Eigen::Vector3d p = prop.world_from_prop * prop.corners.row(c).transpose();
+        lo = lo.cwiseMin(p);
+        hi = hi.cwiseMax(p);
+      }
+    }
+  }
+
+  // Shadow pass: once per frame, shared by every view.
+  Eigen::Matrix4d shadow_clip = Eigen::Matrix4d::Identity();
+  Eigen::Vector2d kernel = Eigen::Vector2d::Zero();
+  if (any_caster) {
+    shadow_clip = ShadowClipFromWorld(lo, hi);
+    kernel = Eigen::Vector2d(shadow_clip(0, 0), shadow_clip(1, 1)) * 0.5 *
+             options.shadow_softness_m;  // metres -> [0,1] shadow map units
+    glBindFramebuffer(GL_FRAMEBUFFER, shadow_fbo);
+    glViewport(0, 0, options.shadow_map_size, options.shadow_map_size);
+    glClear(GL_DEPTH_BUFFER_BIT);
+    glDisable(GL_CULL_FACE);
+    glEnable(GL_POLYGON_OFFSET_FILL);
+    glPolygonOffset(1.5f, 2.0f);
+    glUseProgram(shadow_program.id);
+    if (performer) {
+      const std::array<float, 16> m = ToGl(shadow_clip);
+      glUniformMatrix4fv(shadow_clip_from_model, 1, GL_FALSE, m.data());
+      glBindVertexArray(performer_vao);
+      glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(performer_F.size()), GL_UNSIGNED_INT,
+                     nullptr);
+    }
+    for (const Prop& prop : props) {
+      if (!prop.visible) continue;
+      const std::array<float, 16> m = ToGl(shadow_clip * prop.world_from_prop.matrix());
+      glUniformMatrix4fv(shadow_clip_from_model, 1, GL_FALSE, m.data());
+      glBindVertexArray(prop.mesh.vao);
+      glDrawElements(GL_TRIANGLES, prop.mesh.index_count, GL_UNSIGNED_INT, nullptr);
+    }
+    glDisable(GL_POLYGON_OFFSET_FILL);
+  }
+  Eigen::Matrix4d to_unit = Eigen::Matrix4d::Identity();
+  to_unit.topLeftCorner<3, 3>() *= 0.5;
+  to_unit.topRightCorner<3, 1>().setConstant(0.5);
+  const Eigen::Matrix4d shadow_from_world = to_unit * shadow_clip;
+
+  // Views.
+  glBindFramebuffer(GL_FRAMEBUFFER, atlas_fbo);
+  glViewport(0, 0, atlas_width, atlas_height);
+  glClearColor(0, 0, 0, 0);
+  glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+  glActiveTexture(GL_TEXTURE1);
+  glBindTexture(GL_TEXTURE_2D, shadow_texture);
+  glActiveTexture(GL_TEXTURE0);
+  for (const Program* program : {&performer_program, &textured_program}) {
+    SetFrameUniforms(*program, conditions, shadow_from_world, any_caster, kernel);
+  }
+  if (performer) {
+    glUseProgram(performer_program.id);
+    glUniform3f(performer_program.rest_min, float(rest_min.x()), float(rest_min.y()),
+                float(rest_min.z()));
+    glUniform3f(performer_program.rest_max, float(rest_max.x()), float(rest_max.y()),
+                float(rest_max.z()));
+  }
+  const std::array<float, 16> identity = ToGl(Eigen::Matrix4d::Identity());
+  for (std::size_t i = 0; i < cameras.size(); ++i) {
+    glViewport(viewport_origin[i][0], viewport_origin[i][1], cameras[i].intrinsics.width,
+               cameras[i].intrinsics.height);
+    // Nearest first, so the studio behind the performer is depth-rejected early.
+    if (performer) {
+      glUseProgram(performer_program.id);
+      glUniform1i(performer_program.camera_index, static_cast<GLint>(i));
+      glEnable(GL_CULL_FACE);
+      glBindVertexArray(performer_vao);
+      glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(performer_F.size()), GL_UNSIGNED_INT,
+                     nullptr);
+      glDisable(GL_CULL_FACE);
+    }
+    glUseProgram(textured_program.id);
+    glUniform1i(textured_program.camera_index, static_cast<GLint>(i));
+    if (with_performer) {
+      for (const Prop& prop : props) {
+        if (!prop.visible) continue;
+        const std::array<float, 16> m = ToGl(prop.world_from_prop.matrix());
+        glUniformMatrix4fv(textured_program.world_from_model, 1, GL_FALSE, m.data());
+        glBindTexture(GL_TEXTURE_2D, prop.texture);
+        glBindVertexArray(prop.mesh.vao);
+        glDrawElements(GL_TRIANGLES, prop.mesh.index_count, GL_UNSIGNED_INT, nullptr);
+      }
+    }
+    glUniformMatrix4fv(textured_program.world_from_model, 1, GL_FALSE, identity.data());
+    glBindTexture(GL_TEXTURE_2D, floor_texture);
+    glBindVertexArray(floor.vao);
+    glDrawElements(GL_TRIANGLES, floor.index_count, GL_UNSIGNED_INT, nullptr);
+    glBindTexture(GL_TEXTURE_2D, wall_texture);
+    glBindVertexArray(walls.vao);
+    glDrawElements(GL_TRIANGLES, walls.index_count, GL_UNSIGNED_INT, nullptr);
+  }
+  glBindVertexArray(0);
+  ReadBack(images);
+  CheckGl("Render");
+}
+
+// One readback of the whole atlas (BGRA, through a pixel pack buffer), then
+// each view split into colour, silhouette (alpha) and the Bayer mosaic.
+void StudioRenderer::Impl::ReadBack(std::vector<CameraImages>* images) {
+  images->resize(cameras.size());
+  glBindBuffer(GL_PIXEL_PACK_BUFFER, pack_buffer);
+  glPixelStorei(GL_PACK_ALIGNMENT, 4);
+  glReadPixels(0, 0, atlas_width, atlas_height, GL_BGRA, GL_UNSIGNED_BYTE, nullptr);
+  const auto* atlas = static_cast<const uint8_t*>(
+      glMapBufferRange(GL_PIXEL_PACK_BUFFER, 0,
+                       static_cast<GLsizeiptr>(atlas_width) * atlas_height * 4, GL_MAP_READ_BIT));
+  if (atlas == nullptr) {
+    glBindBuffer(GL_PIXEL_PACK_BUFFER, 0);
+    throw std::runtime_error("StudioRenderer: cannot map the readback buffer");
+  }
+  for (std::size_t i = 0; i < cameras.size(); ++i) {
+    const int width = cameras[i].intrinsics.width, height = cameras[i].intrinsics.height;
+    CameraImages& out = (*images)[i];
+    out.colour.create(height, width, CV_8UC3);
+    out.silhouette.create(height, width, CV_8UC1);
+    if (options.bayer) {
+      out.bayer.create(height, width, CV_8UC1);
+    } else {
+      out.bayer.release();
+    }
+    for (int y = 0; y < height; ++y) {
+      const uint8_t* src =
+          atlas + (static_cast<std::size_t>(viewport_origin[i][1] + y) * atlas_width +
+                   viewport_origin[i][0]) *
+                      4;
+      uint8_t* colour = out.colour.ptr<uint8_t>(y);
+      uint8_t* silhouette = out.silhouette.ptr<uint8_t>(y);
+      for (int x = 0; x < width; ++x) {
+        colour[3 * x + 0] = src[4 * x + 0];
+        colour[3 * x + 1] = src[4 * x + 1];
+        colour[3 * x + 2] = src[4 * x + 2];
+        silhouette[x] = src[4 * x + 3] >= 128 ? 255 : 0;
+      }
+      if (options.bayer) {
+        // BGGR: even rows B G B G, odd rows G R G R (channel 0 B, 1 G, 2 R).
+        uint8_t* bayer = out.bayer.ptr<uint8_t>(y);
+        const int first = (y % 2 == 0) ? 0 : 1, second = (y % 2 == 0) ? 1 : 2;
+        for (int x = 0; x + 1 < width; x += 2) {
+          bayer[x] = src[4 * x + first];
+          bayer[x + 1] = src[4 * (x + 1) + second];
+        }
+        if (width % 2 == 1) bayer[width - 1] = src[4 * (width - 1) + first];
+      }
+    }
+  }
+  glUnmapBuffer(GL_PIXEL_PACK_BUFFER);
+  glBindBuffer(GL_PIXEL_PACK_BUFFER, 0);
+}
+
+// ---------------------------------------------------------------------------
+
+StudioRenderer::StudioRenderer(const Calibration& rig, const StudioOptions& options) {
+  std::string why;
+  if (!options.IsValid(&why)) throw std::invalid_argument(why);
+  if (rig.cameras.empty()) throw std::invalid_argument("StudioRenderer: the rig has no cameras");
+  if (rig.cameras.size() > static_cast<std::size_t>(kMaxCameras)) {
+    throw std::invalid_argument("StudioRenderer: at most 64 cameras");
+  }
+  for (const Camera& camera : rig.cameras) {
+    const CameraIntrinsics& in = camera.intrinsics;
+    if (in.width <= 0 || in.height <= 0 || in.width > 8192 || in.height > 8192 ||
+        !(in.fx > 0 && in.fy > 0)) {
+      throw InputError("camera " + camera.name + ": unusable intrinsics for rendering");
+    }
+  }
+  impl_ = std::make_unique<Impl>(rig, options);
+}
+
+StudioRenderer::~StudioRenderer() = default;
+StudioRenderer::StudioRenderer(StudioRenderer&&) noexcept = default;
+StudioRenderer& StudioRenderer::operator=(StudioRenderer&&) noexcept = default;
+
+void StudioRenderer::SetPerformer(const Triangles& F, const Vertices& rest_V) {
+  if (!impl_) throw std::logic_error("StudioRenderer: used after move");
+  const Eigen::Index n = rest_V.rows();
+  if (n == 0 || F.rows() == 0) throw std::invalid_argument("SetPerformer: empty mesh");
+  if (F.minCoeff() < 0 || F.maxCoeff() >= n) {
+    throw std::invalid_argument("SetPerformer: triangle index out of range");
+  }
+  if (!rest_V.allFinite()) throw std::invalid_argument("SetPerformer: rest_V not finite");
+  Impl& impl = *impl_;
+  impl.egl.MakeCurrent();
+  impl.performer_F = F;
+  impl.performer_vertices = n;
+  impl.rest_min = rest_V.colwise().minCoeff().transpose();
+  impl.rest_max = rest_V.colwise().maxCoeff().transpose();
+  const Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor> rest = rest_V.cast<float>();
+  glBindVertexArray(0);
+  glBindBuffer(GL_ARRAY_BUFFER, impl.performer_rest);
+  glBufferData(GL_ARRAY_BUFFER, rest.size() * sizeof(float), rest.data(), GL_STATIC_DRAW);
+  glBindBuffer(GL_ARRAY_BUFFER, impl.performer_dynamic);
+  glBufferData(GL_ARRAY_BUFFER, n * 6 * sizeof(float), nullptr, GL_STREAM_DRAW);
+  glBindVertexArray(impl.performer_vao);
+  const Eigen::Matrix<GLuint, Eigen::Dynamic, 3, Eigen::RowMajor> indices = F.cast<GLuint>();
+  glBufferData(GL_ELEMENT_ARRAY_BUFFER, indices.size() * sizeof(GLuint), indices.data(),
+               GL_STATIC_DRAW);
+  glBindVertexArray(0);
+  CheckGl("SetPerformer");
+}
+
+int StudioRenderer::AddProp(const Mesh& mesh, const Eigen::Matrix<double, Eigen::Dynamic, 2>& uv,
+                            const cv::Mat& texture_bgr) {
+  if (!impl_) throw std::logic_error("StudioRenderer: used after move");
+  const Eigen::Index n = mesh.V.rows();
+  if (n == 0 || mesh.F.rows() == 0) throw std::invalid_argument("AddProp: empty mesh");
+  if (uv.rows() != n) throw std::invalid_argument("AddProp: uv must have one row per vertex");
+  if (mesh.F.minCoeff() < 0 || mesh.F.maxCoeff() >= n) {
+    throw std::invalid_argument("AddProp: triangle index out of range");
+  }
+  if (texture_bgr.empty() || texture_bgr.type() != CV_8UC3) {
+    throw std::invalid_argument("AddProp: texture_bgr must be a non-empty CV_8UC3 image");
+  }
+  Impl& impl = *impl_;
+  impl.egl.MakeCurrent();
+  // Area-weighted vertex normals in the prop frame.
+  Vertices normals = Vertices::Zero(n, 3);
+  for (Eigen::Index f = 0; f < mesh.F.rows(); ++f) {
+    const Eigen::Vector3d a = mesh.V.row(mesh.F(f, 0)), b = mesh.V.row(mesh.F(f, 1)),
+                          c = mesh.V.row(mesh.F(f, 2));
+    const Eigen::RowVector3d normal = (b - a).cross(c - a).transpose();
+    for (int k = 0; k < 3; ++k) normals.row(mesh.F(f, k)) += normal;
+  }
+  std::vector<float> vertices;
+  vertices.reserve(n * 8);
+  for (Eigen::Index v = 0; v < n; ++v) {
+    const Eigen::RowVector3d normal = normals.row(v).normalized();
+    for (double x : {mesh.V(v, 0), mesh.V(v, 1), mesh.V(v, 2), normal.x(), normal.y(), normal.z(),
+                     uv(v, 0), uv(v, 1)}) {
+      vertices.push_back(static_cast<float>(x));
+    }
+  }
+  std::vector<GLuint> indices(mesh.F.data(), mesh.F.data() + mesh.F.size());
+  glBindVertexArray(0);
+  Prop prop;
+  prop.mesh = UploadTextured(vertices, indices);
+  prop.texture = MakeTexture(texture_bgr, false);
+  const Eigen::Vector3d lo = mesh.V.colwise().minCoeff(), hi = mesh.V.colwise().maxCoeff();
+  prop.corners.resize(8, 3);
+  for (int c = 0; c < 8; ++c) {
+    prop.corners.row(c) << ((c & 1) ? hi.x() : lo.x()), ((c & 2) ? hi.y() : lo.y()),
+        ((c & 4) ? hi.z() : lo.z());
+  }
+  impl.props.push_back(std::move(prop));
+  CheckGl("AddProp");
+  return static_cast<int>(impl.props.size()) - 1;
+}
+
+void StudioRenderer::SetPropPose(int prop, const Eigen::Isometry3d& world_from_prop, bool visible) {
+  if (!impl_) throw std::logic_error("StudioRenderer: used after move");
+  if (prop < 0 || prop >= static_cast<int>(impl_->props.size())) {
+    throw std::out_of_range("SetPropPose: no prop " + std::to_string(prop));
+  }
+  if (!world_from_prop.matrix().allFinite()) {
+    throw std::invalid_argument("SetPropPose: pose not finite");
+  }
+  impl_->props[prop].world_from_prop = world_from_prop;
+  impl_->props[prop].visible = visible;
+}
+
+void StudioRenderer::Render(const Vertices& posed_V, const FrameConditions& conditions,
+                            std::vector<CameraImages>* images) {
+  if (!impl_) throw std::logic_error("StudioRenderer: used after move");
+  if (impl_->performer_F.rows() > 0 && posed_V.rows() != impl_->performer_vertices) {
+    throw std::invalid_argument("Render: posed_V has " + std::to_string(posed_V.rows()) +
+                                " vertices, the performer " +
+                                std::to_string(impl_->performer_vertices));
+  }
+  if (!posed_V.allFinite()) throw std::invalid_argument("Render: posed_V not finite");
+  impl_->egl.MakeCurrent();
+  impl_->Draw(true, conditions, images, &posed_V);
+}
+
+void StudioRenderer::RenderBackground(const FrameConditions& conditions,
+                                      std::vector<CameraImages>* images) {
+  if (!impl_) throw std::logic_error("StudioRenderer: used after move");
+  impl_->egl.MakeCurrent();
+  impl_->Draw(false, conditions, images, nullptr);
+}
+
+std::string StudioRenderer::DeviceDescription() const {
+  if (!impl_) return "";
+  impl_->egl.MakeCurrent();
+  auto text = [](GLenum name) {
+    const GLubyte* s = glGetString(name);
+    return s ? std::string(reinterpret_cast<const char*>(s)) : std::string("?");
+  };
+  return text(GL_RENDERER) + " | " + text(GL_VERSION);
+}
+
+bool HeadlessOpenGlAvailable(std::string* why) {
+  try {
+    EglContext context;
+  } catch (const std::exception& error) {
+    if (why) *why = error.what();
+    return false;
+  }
+  return true;
+}
+
+}  // namespace scanimate::sim
