@@ -13,6 +13,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <exception>
 #include <filesystem>
 #include <string>
@@ -105,6 +106,7 @@ int Run(int argc, char** argv) {
   }
   std::vector<double> frame_ms;
   const auto start = Clock::now();
+  const std::clock_t cpu_start = std::clock();
   for (int f = 0; f < frames; ++f) {
     const auto frame_start = Clock::now();
     sim::FrameConditions conditions;
@@ -114,6 +116,7 @@ int Run(int argc, char** argv) {
     frame_ms.push_back(1e3 * SecondsSince(frame_start));
   }
   const double total_s = SecondsSince(start);
+  const double cpu_s = static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC;
   std::sort(frame_ms.begin(), frame_ms.end());
   const double fps = frames / total_s;
   std::printf("device:            %s\n", renderer.DeviceDescription().c_str());
@@ -125,6 +128,10 @@ int Run(int argc, char** argv) {
   std::printf("frame sets:        %d in %.2f s\n", frames, total_s);
   std::printf("frame set time:    median %.1f ms, p95 %.1f ms\n", frame_ms[frame_ms.size() / 2],
               frame_ms[std::min(frame_ms.size() - 1, frame_ms.size() * 95 / 100)]);
+  std::printf(
+      "CPU per frame set:  %.1f ms (all threads; the machine's other load shows in the wall "
+      "time)\n",
+      1e3 * cpu_s / frames);
   std::printf("frame sets/s:      %.1f  (views/s %.0f)\n", fps, fps * rig.cameras.size());
   std::printf(
       "{\"views\": %zu, \"width\": %d, \"height\": %d, \"triangles\": %ld, \"fps\": %.2f}\n",

@@ -75,6 +75,7 @@ namespace scanimate::sim::gl {
   X(PFNGLGETUNIFORMBLOCKINDEXPROC, glGetUniformBlockIndex)       \
   X(PFNGLUNIFORMBLOCKBINDINGPROC, glUniformBlockBinding)         \
   X(PFNGLUNIFORM1IPROC, glUniform1i)                             \
+  X(PFNGLUNIFORM2IPROC, glUniform2i)                             \
   X(PFNGLUNIFORM1UIPROC, glUniform1ui)                           \
   X(PFNGLUNIFORM1FPROC, glUniform1f)                             \
   X(PFNGLUNIFORM2FPROC, glUniform2f)                             \
@@ -82,6 +83,8 @@ namespace scanimate::sim::gl {
   X(PFNGLUNIFORM4FPROC, glUniform4f)                             \
   X(PFNGLUNIFORMMATRIX4FVPROC, glUniformMatrix4fv)               \
   X(PFNGLDRAWELEMENTSPROC, glDrawElements)                       \
+  X(PFNGLDRAWARRAYSPROC, glDrawArrays)                           \
+  X(PFNGLDRAWBUFFERSPROC, glDrawBuffers)                         \
   X(PFNGLFENCESYNCPROC, glFenceSync)                             \
   X(PFNGLCLIENTWAITSYNCPROC, glClientWaitSync)                   \
   X(PFNGLDELETESYNCPROC, glDeleteSync)

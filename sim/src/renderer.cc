@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <limits>
 #include <stdexcept>
@@ -320,19 +323,20 @@ uint32_t HashSeed(uint32_t v) {  // the shader's Pcg
 
 struct Program {
   GLuint id = 0;
-  GLint camera_index = -1, shadow_map = -1, shadow_from_world = -1, shadows_on = -1,
-        shadow_kernel = -1, shadow_bias = -1, to_light = -1, key_light = -1, ambient_light = -1,
-        noise_sigma = -1, noise_key = -1, world_from_model = -1, albedo = -1, rest_min = -1,
-        rest_max = -1;
+  GLint camera_index = -1, shadow_moments = -1, shadow_from_world = -1, shadows_on = -1,
+        source = -1, step_texels = -1, radius = -1, to_light = -1, key_light = -1,
+        ambient_light = -1, noise_sigma = -1, noise_key = -1, world_from_model = -1, albedo = -1,
+        rest_min = -1, rest_max = -1, studio_albedo_cosine = -1, studio_offset_position = -1;
 
   void Locate() {
     auto at = [&](const char* name) { return glGetUniformLocation(id, name); };
     camera_index = at("camera_index");
-    shadow_map = at("shadow_map");
+    shadow_moments = at("shadow_moments");
     shadow_from_world = at("shadow_from_world");
     shadows_on = at("shadows_on");
-    shadow_kernel = at("shadow_kernel");
-    shadow_bias = at("shadow_bias");
+    source = at("source");
+    step_texels = at("step_texels");
+    radius = at("radius");
     to_light = at("to_light");
     key_light = at("key_light");
     ambient_light = at("ambient_light");
@@ -342,6 +346,8 @@ struct Program {
     albedo = at("albedo");
     rest_min = at("rest_min");
     rest_max = at("rest_max");
+    studio_albedo_cosine = at("studio_albedo_cosine");
+    studio_offset_position = at("studio_offset_position");
     const GLuint block = glGetUniformBlockIndex(id, "Cameras");
     if (block != GL_INVALID_INDEX) glUniformBlockBinding(id, block, 0);
   }
@@ -382,8 +388,8 @@ bool StudioOptions::IsValid(std::string* why) const {
   if (!(shadow_softness_m >= 0 && shadow_softness_m <= 1)) {
     return fail("shadow_softness_m must be in [0, 1]");
   }
-  if (shadow_map_size < 64 || shadow_map_size > 8192) {
-    return fail("shadow_map_size must be in 64..8192");
+  if (shadow_map_size < 64 || shadow_map_size > 4096) {
+    return fail("shadow_map_size must be in 64..4096");
   }
   return true;
 }
@@ -396,12 +402,14 @@ struct StudioRenderer::Impl {
   std::vector<std::array<int, 2>> viewport_origin;
   int atlas_width = 0, atlas_height = 0;
   GLuint atlas_fbo = 0, atlas_colour = 0, atlas_depth = 0, pack_buffer = 0;
-  GLuint shadow_fbo = 0, shadow_texture = 0;
+  // Variance shadow map: moments rendered into shadow_moments[0], blurred
+  // through [1] back into [0].
+  GLuint shadow_depth = 0, shadow_moments[2] = {0, 0}, shadow_fbo[3] = {0, 0, 0};
   GLuint camera_ubo = 0;
-  Program performer_program, textured_program, shadow_program;
+  Program performer_program, textured_program, background_program, shadow_program, blur_program;
   GLint shadow_clip_from_model = -1;
-  TexturedMesh floor, walls;
-  GLuint floor_texture = 0, wall_texture = 0;
+  // The static studio per view, in atlas layout (rendered once).
+  GLuint studio_albedo_cosine = 0, studio_offset_position = 0, empty_vao = 0;
   // Performer.
   GLuint performer_vao = 0, performer_dynamic = 0, performer_rest = 0, performer_ibo = 0;
   Triangles performer_F;
@@ -412,14 +420,13 @@ struct StudioRenderer::Impl {
 
   Impl(const Calibration& rig, const StudioOptions& studio_options);
   ~Impl();
-  void BuildStudio();
+  void RenderStudioGbuffer();
   void UploadPerformer(const Vertices& posed_V, Eigen::Vector3d* lo, Eigen::Vector3d* hi);
   Eigen::Matrix4d ShadowClipFromWorld(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) const;
   void Draw(bool with_performer, const FrameConditions& conditions,
             std::vector<CameraImages>* images, const Vertices* posed_V);
   void SetFrameUniforms(const Program& program, const FrameConditions& conditions,
-                        const Eigen::Matrix4d& shadow_from_world, bool shadows_on,
-                        const Eigen::Vector2d& kernel) const;
+                        const Eigen::Matrix4d& shadow_from_world, bool shadows_on) const;
   void ReadBack(std::vector<CameraImages>* images);
 };
 
@@ -485,25 +492,32 @@ StudioRenderer::Impl::Impl(const Calibration& rig, const StudioOptions& studio_o
                nullptr, GL_STREAM_READ);
   glBindBuffer(GL_PIXEL_PACK_BUFFER, 0);
 
-  glGenTextures(1, &shadow_texture);
-  glBindTexture(GL_TEXTURE_2D, shadow_texture);
-  glTexStorage2D(GL_TEXTURE_2D, 1, GL_DEPTH_COMPONENT32F, options.shadow_map_size,
-                 options.shadow_map_size);
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_BORDER);
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_BORDER);
-  const float border[4] = {1, 1, 1, 1};
-  glTexParameterfv(GL_TEXTURE_2D, GL_TEXTURE_BORDER_COLOR, border);
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_COMPARE_MODE, GL_COMPARE_REF_TO_TEXTURE);
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_COMPARE_FUNC, GL_LEQUAL);
-  glGenFramebuffers(1, &shadow_fbo);
-  glBindFramebuffer(GL_FRAMEBUFFER, shadow_fbo);
-  glFramebufferTexture2D(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_TEXTURE_2D, shadow_texture, 0);
-  glDrawBuffer(GL_NONE);
-  glReadBuffer(GL_NONE);
-  if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
-    throw std::runtime_error("StudioRenderer: the shadow map framebuffer is incomplete");
+  const int shadow_size = options.shadow_map_size;
+  glGenTextures(1, &shadow_depth);
+  glBindTexture(GL_TEXTURE_2D, shadow_depth);
+  glTexStorage2D(GL_TEXTURE_2D, 1, GL_DEPTH_COMPONENT24, shadow_size, shadow_size);
+  glGenTextures(2, shadow_moments);
+  for (GLuint texture : shadow_moments) {
+    glBindTexture(GL_TEXTURE_2D, texture);
+    glTexStorage2D(GL_TEXTURE_2D, 1, GL_RG32F, shadow_size, shadow_size);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_BORDER);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_BORDER);
+    const float border[4] = {1, 1, 1, 1};  // beyond the casters: far, lit
+    glTexParameterfv(GL_TEXTURE_2D, GL_TEXTURE_BORDER_COLOR, border);
+  }
+  glGenFramebuffers(3, shadow_fbo);
+  const GLuint targets[3] = {shadow_moments[0], shadow_moments[1], shadow_moments[0]};
+  for (int k = 0; k < 3; ++k) {
+    glBindFramebuffer(GL_FRAMEBUFFER, shadow_fbo[k]);
+    glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, targets[k], 0);
+    if (k == 0) {
+      glFramebufferTexture2D(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_TEXTURE_2D, shadow_depth, 0);
+    }
+    if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
+      throw std::runtime_error("StudioRenderer: a shadow map framebuffer is incomplete");
+    }
   }
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
 
@@ -515,10 +529,15 @@ StudioRenderer::Impl::Impl(const Calibration& rig, const StudioOptions& studio_o
   textured_program.id =
       LinkProgram({kCommon, kProject, kTexturedVertex}, {kCommon, kShade, kTexturedFragment});
   textured_program.Locate();
+  background_program.id = LinkProgram({kBackgroundVertex}, {kCommon, kShade, kBackgroundFragment});
+  background_program.Locate();
   shadow_program.id = LinkProgram({kShadowVertex}, {kShadowFragment});
   shadow_clip_from_model = glGetUniformLocation(shadow_program.id, "clip_from_model");
+  blur_program.id = LinkProgram({kBackgroundVertex}, {kBlurFragment});
+  blur_program.Locate();
 
-  BuildStudio();
+  glGenVertexArrays(1, &empty_vao);
+  RenderStudioGbuffer();
 
   glGenVertexArrays(1, &performer_vao);
   glGenBuffers(1, &performer_dynamic);
@@ -546,7 +565,8 @@ StudioRenderer::Impl::Impl(const Calibration& rig, const StudioOptions& studio_o
   CheckGl("set-up");
 }
 
-void StudioRenderer::Impl::BuildStudio() {
+void StudioRenderer::Impl::RenderStudioGbuffer() {
+  TexturedMesh floor, walls;
   const double s = options.studio_half_size_m, h = options.wall_height_m;
   const int cells = std::max(1, static_cast<int>(std::ceil(2 * s / kStudioCellM)));
   const int high = std::max(1, static_cast<int>(std::ceil(h / kStudioCellM)));
@@ -579,8 +599,69 @@ void StudioRenderer::Impl::BuildStudio() {
     }
     walls = UploadTextured(vertices, indices);
   }
-  floor_texture = MakeTexture(MakeFloorTexture(options.texture_seed, 8), true);
-  wall_texture = MakeTexture(MakeWallTexture(options.texture_seed), true);
+  const GLuint floor_texture = MakeTexture(MakeFloorTexture(options.texture_seed, 8), true);
+  const GLuint wall_texture = MakeTexture(MakeWallTexture(options.texture_seed), true);
+
+  glGenTextures(1, &studio_albedo_cosine);
+  glBindTexture(GL_TEXTURE_2D, studio_albedo_cosine);
+  glTexStorage2D(GL_TEXTURE_2D, 1, GL_RGBA8, atlas_width, atlas_height);
+  glGenTextures(1, &studio_offset_position);
+  glBindTexture(GL_TEXTURE_2D, studio_offset_position);
+  glTexStorage2D(GL_TEXTURE_2D, 1, GL_RGBA16F, atlas_width, atlas_height);
+  for (GLuint texture : {studio_albedo_cosine, studio_offset_position}) {
+    glBindTexture(GL_TEXTURE_2D, texture);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+  }
+  GLuint fbo = 0;
+  glGenFramebuffers(1, &fbo);
+  glBindFramebuffer(GL_FRAMEBUFFER, fbo);
+  glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, studio_albedo_cosine,
+                         0);
+  glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT1, GL_TEXTURE_2D,
+                         studio_offset_position, 0);
+  glFramebufferTexture2D(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_TEXTURE_2D, atlas_depth, 0);
+  const GLenum buffers[2] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1};
+  glDrawBuffers(2, buffers);
+  if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
+    throw std::runtime_error("StudioRenderer: the studio G-buffer framebuffer is incomplete");
+  }
+  Program gbuffer;
+  gbuffer.id = LinkProgram({shaders::kCommon, shaders::kProject, shaders::kTexturedVertex},
+                           {shaders::kCommon, shaders::kShade, shaders::kStudioGbufferFragment});
+  gbuffer.Locate();
+  glUseProgram(gbuffer.id);
+  const Eigen::Vector3d to_light = -options.light_direction.normalized();
+  glUniform3f(gbuffer.to_light, float(to_light.x()), float(to_light.y()), float(to_light.z()));
+  glUniform1i(gbuffer.albedo, 0);
+  const std::array<float, 16> identity = ToGl(Eigen::Matrix4d::Identity());
+  glUniformMatrix4fv(gbuffer.world_from_model, 1, GL_FALSE, identity.data());
+  glViewport(0, 0, atlas_width, atlas_height);
+  glClearColor(0.1f, 0.1f, 0.1f, 0.0f);  // nothing there (above the walls): dark, unlit
+  glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+  glEnable(GL_DEPTH_TEST);
+  glActiveTexture(GL_TEXTURE0);
+  for (std::size_t i = 0; i < cameras.size(); ++i) {
+    glViewport(viewport_origin[i][0], viewport_origin[i][1], cameras[i].intrinsics.width,
+               cameras[i].intrinsics.height);
+    glUniform1i(gbuffer.camera_index, static_cast<GLint>(i));
+    glBindTexture(GL_TEXTURE_2D, floor_texture);
+    glBindVertexArray(floor.vao);
+    glDrawElements(GL_TRIANGLES, floor.index_count, GL_UNSIGNED_INT, nullptr);
+    glBindTexture(GL_TEXTURE_2D, wall_texture);
+    glBindVertexArray(walls.vao);
+    glDrawElements(GL_TRIANGLES, walls.index_count, GL_UNSIGNED_INT, nullptr);
+  }
+  glFinish();
+  glBindVertexArray(0);
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  glDeleteFramebuffers(1, &fbo);
+  glDeleteProgram(gbuffer.id);
+  DeleteTextured(&floor);
+  DeleteTextured(&walls);
+  glDeleteTextures(1, &floor_texture);
+  glDeleteTextures(1, &wall_texture);
+  CheckGl("studio G-buffer");
 }
 
 StudioRenderer::Impl::~Impl() {
@@ -593,20 +674,22 @@ StudioRenderer::Impl::~Impl() {
     DeleteTextured(&prop.mesh);
     glDeleteTextures(1, &prop.texture);
   }
-  DeleteTextured(&floor);
-  DeleteTextured(&walls);
-  const GLuint textures[] = {floor_texture, wall_texture, atlas_colour, atlas_depth,
-                             shadow_texture};
-  glDeleteTextures(5, textures);
+  const GLuint textures[] = {studio_albedo_cosine, studio_offset_position, atlas_colour,
+                             atlas_depth,          shadow_depth,           shadow_moments[0],
+                             shadow_moments[1]};
+  glDeleteTextures(7, textures);
   const GLuint buffers[] = {pack_buffer, camera_ubo, performer_dynamic, performer_rest,
                             performer_ibo};
   glDeleteBuffers(5, buffers);
   glDeleteVertexArrays(1, &performer_vao);
-  const GLuint framebuffers[] = {atlas_fbo, shadow_fbo};
-  glDeleteFramebuffers(2, framebuffers);
+  glDeleteVertexArrays(1, &empty_vao);
+  glDeleteFramebuffers(1, &atlas_fbo);
+  glDeleteFramebuffers(3, shadow_fbo);
   glDeleteProgram(performer_program.id);
   glDeleteProgram(textured_program.id);
+  glDeleteProgram(background_program.id);
   glDeleteProgram(shadow_program.id);
+  glDeleteProgram(blur_program.id);
 }
 
 void StudioRenderer::Impl::UploadPerformer(const Vertices& posed_V, Eigen::Vector3d* lo,
@@ -638,8 +721,6 @@ void StudioRenderer::Impl::UploadPerformer(const Vertices& posed_V, Eigen::Vecto
   *lo = low;
   *hi = high;
   glBindBuffer(GL_ARRAY_BUFFER, performer_dynamic);
-  // Orphan the previous frame's storage so the upload never waits for it.
-  glBufferData(GL_ARRAY_BUFFER, performer_upload.size() * sizeof(float), nullptr, GL_STREAM_DRAW);
   glBufferSubData(GL_ARRAY_BUFFER, 0, performer_upload.size() * sizeof(float),
                   performer_upload.data());
 }
@@ -691,21 +772,21 @@ Eigen::Matrix4d StudioRenderer::Impl::ShadowClipFromWorld(const Eigen::Vector3d&
 void StudioRenderer::Impl::SetFrameUniforms(const Program& program,
                                             const FrameConditions& conditions,
                                             const Eigen::Matrix4d& shadow_from_world,
-                                            bool shadows_on, const Eigen::Vector2d& kernel) const {
+                                            bool shadows_on) const {
   glUseProgram(program.id);
   const std::array<float, 16> m = ToGl(shadow_from_world);
   glUniformMatrix4fv(program.shadow_from_world, 1, GL_FALSE, m.data());
-  glUniform1i(program.shadow_map, 1);
   glUniform1i(program.albedo, 0);
+  glUniform1i(program.shadow_moments, 1);
+  glUniform1i(program.studio_albedo_cosine, 2);
+  glUniform1i(program.studio_offset_position, 3);
   glUniform1i(program.shadows_on, shadows_on ? 1 : 0);
-  glUniform2f(program.shadow_kernel, float(kernel.x()), float(kernel.y()));
   const Eigen::Vector3d to_light = -options.light_direction.normalized();
   glUniform3f(program.to_light, float(to_light.x()), float(to_light.y()), float(to_light.z()));
   glUniform1f(program.key_light, float(options.light_intensity * conditions.light_gain));
   glUniform1f(program.ambient_light, float(options.ambient * conditions.light_gain));
   glUniform1f(program.noise_sigma, float(options.sensor_noise_sigma / 255.0));
   glUniform1ui(program.noise_key, HashSeed(conditions.noise_seed ^ 0x5bd1e995u));
-  glUniform1f(program.shadow_bias, 0.0005f);
 }
 
 void StudioRenderer::Impl::Draw(bool with_performer, const FrameConditions& conditions,
@@ -713,6 +794,16 @@ void StudioRenderer::Impl::Draw(bool with_performer, const FrameConditions& cond
   if (!(std::isfinite(conditions.light_gain) && conditions.light_gain > 0)) {
     throw std::invalid_argument("FrameConditions: light_gain must be positive and finite");
   }
+  static const bool profile = getenv("XPROFILE") != nullptr;
+  auto t0 = std::chrono::steady_clock::now();
+  auto mark = [&](const char* what) {
+    if (!profile) return;
+    glFinish();
+    auto t1 = std::chrono::steady_clock::now();
+    std::fprintf(stderr, "%s %.1f ms  ", what,
+                 std::chrono::duration<double, std::milli>(t1 - t0).count());
+    t0 = t1;
+  };
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
   Eigen::Vector3d hi = -lo;
   const bool performer = with_performer && performer_F.rows() > 0;
@@ -732,17 +823,14 @@ void StudioRenderer::Impl::Draw(bool with_performer, const FrameConditions& cond
 
   // Shadow pass: once per frame, shared by every view.
   Eigen::Matrix4d shadow_clip = Eigen::Matrix4d::Identity();
-  Eigen::Vector2d kernel = Eigen::Vector2d::Zero();
   if (any_caster) {
     shadow_clip = ShadowClipFromWorld(lo, hi);
-    kernel = Eigen::Vector2d(shadow_clip(0, 0), shadow_clip(1, 1)) * 0.5 *
-             options.shadow_softness_m;  // metres -> [0,1] shadow map units
-    glBindFramebuffer(GL_FRAMEBUFFER, shadow_fbo);
-    glViewport(0, 0, options.shadow_map_size, options.shadow_map_size);
-    glClear(GL_DEPTH_BUFFER_BIT);
+    const int size = options.shadow_map_size;
+    glBindFramebuffer(GL_FRAMEBUFFER, shadow_fbo[0]);
+    glViewport(0, 0, size, size);
+    glClearColor(1, 1, 0, 0);
+    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
     glDisable(GL_CULL_FACE);
-    glEnable(GL_POLYGON_OFFSET_FILL);
-    glPolygonOffset(1.5f, 2.0f);
     glUseProgram(shadow_program.id);
     if (performer) {
       const std::array<float, 16> m = ToGl(shadow_clip);
@@ -758,8 +846,30 @@ void StudioRenderer::Impl::Draw(bool with_performer, const FrameConditions& cond
       glBindVertexArray(prop.mesh.vao);
       glDrawElements(GL_TRIANGLES, prop.mesh.index_count, GL_UNSIGNED_INT, nullptr);
     }
-    glDisable(GL_POLYGON_OFFSET_FILL);
+    // Soften: box blur along x then y, radius = softness in texels.
+    const double texel_m =
+        2.0 / std::min(shadow_clip.row(0).head<3>().norm(), shadow_clip.row(1).head<3>().norm()) /
+        size;
+    const int radius =
+        std::clamp(static_cast<int>(std::lround(options.shadow_softness_m / texel_m)), 0, 12);
+    if (radius > 0) {
+      glDisable(GL_DEPTH_TEST);
+      glUseProgram(blur_program.id);
+      glUniform1i(blur_program.source, 1);
+      glUniform1i(blur_program.radius, radius);
+      glBindVertexArray(empty_vao);
+      glActiveTexture(GL_TEXTURE1);
+      for (int pass = 0; pass < 2; ++pass) {
+        glBindFramebuffer(GL_FRAMEBUFFER, shadow_fbo[pass + 1]);
+        glBindTexture(GL_TEXTURE_2D, shadow_moments[pass]);
+        glUniform2i(blur_program.step_texels, pass == 0 ? 1 : 0, pass == 0 ? 0 : 1);
+        glDrawArrays(GL_TRIANGLES, 0, 3);
+      }
+      glActiveTexture(GL_TEXTURE0);
+      glEnable(GL_DEPTH_TEST);
+    }
   }
+  mark("upload+shadow");
   Eigen::Matrix4d to_unit = Eigen::Matrix4d::Identity();
   to_unit.topLeftCorner<3, 3>() *= 0.5;
   to_unit.topRightCorner<3, 1>().setConstant(0.5);
@@ -768,13 +878,12 @@ void StudioRenderer::Impl::Draw(bool with_performer, const FrameConditions& cond
   // Views.
   glBindFramebuffer(GL_FRAMEBUFFER, atlas_fbo);
   glViewport(0, 0, atlas_width, atlas_height);
-  glClearColor(0, 0, 0, 0);
-  glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+  glClear(GL_DEPTH_BUFFER_BIT);  // the background pass writes every pixel
   glActiveTexture(GL_TEXTURE1);
-  glBindTexture(GL_TEXTURE_2D, shadow_texture);
+  glBindTexture(GL_TEXTURE_2D, shadow_moments[0]);
   glActiveTexture(GL_TEXTURE0);
-  for (const Program* program : {&performer_program, &textured_program}) {
-    SetFrameUniforms(*program, conditions, shadow_from_world, any_caster, kernel);
+  for (const Program* program : {&performer_program, &textured_program, &background_program}) {
+    SetFrameUniforms(*program, conditions, shadow_from_world, any_caster);
   }
   if (performer) {
     glUseProgram(performer_program.id);
@@ -783,7 +892,11 @@ void StudioRenderer::Impl::Draw(bool with_performer, const FrameConditions& cond
     glUniform3f(performer_program.rest_max, float(rest_max.x()), float(rest_max.y()),
                 float(rest_max.z()));
   }
-  const std::array<float, 16> identity = ToGl(Eigen::Matrix4d::Identity());
+  glActiveTexture(GL_TEXTURE2);
+  glBindTexture(GL_TEXTURE_2D, studio_albedo_cosine);
+  glActiveTexture(GL_TEXTURE3);
+  glBindTexture(GL_TEXTURE_2D, studio_offset_position);
+  glActiveTexture(GL_TEXTURE0);
   for (std::size_t i = 0; i < cameras.size(); ++i) {
     glViewport(viewport_origin[i][0], viewport_origin[i][1], cameras[i].intrinsics.width,
                cameras[i].intrinsics.height);
@@ -809,16 +922,20 @@ void StudioRenderer::Impl::Draw(bool with_performer, const FrameConditions& cond
         glDrawElements(GL_TRIANGLES, prop.mesh.index_count, GL_UNSIGNED_INT, nullptr);
       }
     }
-    glUniformMatrix4fv(textured_program.world_from_model, 1, GL_FALSE, identity.data());
-    glBindTexture(GL_TEXTURE_2D, floor_texture);
-    glBindVertexArray(floor.vao);
-    glDrawElements(GL_TRIANGLES, floor.index_count, GL_UNSIGNED_INT, nullptr);
-    glBindTexture(GL_TEXTURE_2D, wall_texture);
-    glBindVertexArray(walls.vao);
-    glDrawElements(GL_TRIANGLES, walls.index_count, GL_UNSIGNED_INT, nullptr);
+    // The studio behind everything drawn so far, from its G-buffer.
+    glUseProgram(background_program.id);
+    glDepthMask(GL_FALSE);
+    glBindVertexArray(empty_vao);
+    glDrawArrays(GL_TRIANGLES, 0, 3);
+    glDepthMask(GL_TRUE);
+    // Hand this view to the rasteriser threads while the next one is set up.
+    glFlush();
   }
   glBindVertexArray(0);
+  mark("background");
   ReadBack(images);
+  mark("readback");
+  if (profile) std::fprintf(stderr, "\n");
   CheckGl("Render");
 }
 

@@ -56,30 +56,26 @@ vec4 ProjectToClip(vec3 world) {
 )";
 
 inline constexpr const char* kShade = R"(
-uniform sampler2DShadow shadow_map;
+uniform sampler2D shadow_moments; // blurred (depth, depth^2) seen from the key light
 uniform mat4 shadow_from_world;   // world -> [0,1]^3 of the shadow map
 uniform int shadows_on;
-uniform vec2 shadow_kernel;       // PCF radius in shadow map units
-uniform float shadow_bias;        // in shadow depth units
 uniform vec3 to_light;            // unit vector towards the key light
 uniform float key_light;          // intensity * gain
 uniform float ambient_light;      // ambient * gain
 uniform float noise_sigma;        // in [0,1] units
 uniform uint noise_key;           // hash of the noise seed
 
-const vec2 kPoisson[8] = vec2[](
-  vec2(-0.613, 0.617), vec2(0.170, -0.040), vec2(-0.299, -0.792), vec2(0.645, 0.493),
-  vec2(-0.651, -0.207), vec2(0.421, -0.620), vec2(-0.052, 0.982), vec2(0.959, -0.113));
-
-float Visibility(vec3 world, vec3 n) {
-  if (shadows_on == 0) return 1.0;
-  vec3 s = (shadow_from_world * vec4(world + 0.01 * n, 1.0)).xyz;
-  if (s.x < 0.0 || s.y < 0.0 || s.x > 1.0 || s.y > 1.0 || s.z > 1.0) return 1.0;
-  float sum = 0.0;
-  for (int i = 0; i < 8; ++i) {
-    sum += texture(shadow_map, vec3(s.xy + kPoisson[i] * shadow_kernel, s.z - shadow_bias));
-  }
-  return sum * 0.125;
+// Key-light visibility in [0,1] of a world point (already moved a little off
+// its surface along the normal): a variance shadow map, one filtered fetch
+// for any softness (llvmpipe runs both sides of every branch, so the cost
+// per pixel must be small everywhere).
+float VisibilityAt(vec3 offset_world) {
+  vec3 s = (shadow_from_world * vec4(offset_world, 1.0)).xyz;
+  vec2 m = texture(shadow_moments, s.xy).xy;
+  float d = s.z - m.x;
+  float variance = max(m.y - m.x * m.x, 4e-7);
+  float p = clamp((variance / (variance + d * d) - 0.3) / 0.7, 0.0, 1.0);  // less light bleeding
+  return (d <= 0.0 || shadows_on == 0) ? 1.0 : p;
 }
 
 vec3 Shade(vec3 albedo, vec3 world, vec3 normal) {
@@ -87,7 +83,7 @@ vec3 Shade(vec3 albedo, vec3 world, vec3 normal) {
   if (dot(n, cameras[camera_index].centre_outer.xyz - world) < 0.0) n = -n;
   float ndl = dot(n, to_light);
   float direct = 0.0;
-  if (ndl > 0.0) direct = key_light * ndl * Visibility(world, n);
+  if (ndl > 0.0) direct = key_light * ndl * VisibilityAt(world + 0.01 * n);
   return albedo * (ambient_light + direct);
 }
 
@@ -97,17 +93,17 @@ uint Pcg(uint v) {
   return (word >> 22u) ^ word;
 }
 
-// Gaussian-like (Irwin-Hall of four bytes) noise per channel, a function of
-// the framebuffer pixel and the seed only.
+// Gaussian-like noise per channel (Irwin-Hall sum of four bytes of a hash),
+// a function of the framebuffer pixel and the seed only.
+float Bytes(uint h) {
+  return float((h & 255u) + ((h >> 8u) & 255u) + ((h >> 16u) & 255u) + (h >> 24u)) - 510.0;
+}
 vec3 AddNoise(vec3 colour) {
-  if (noise_sigma <= 0.0) return colour;
   uvec2 q = uvec2(gl_FragCoord.xy);
-  uint h = Pcg(q.x ^ Pcg(q.y ^ noise_key));
-  vec3 n;
-  for (int c = 0; c < 3; ++c) {
-    h = Pcg(h + uint(c));
-    n[c] = float((h & 255u) + ((h >> 8u) & 255u) + ((h >> 16u) & 255u) + (h >> 24u)) - 510.0;
-  }
+  uint h = Pcg((q.y << 16u) ^ q.x ^ noise_key);
+  uint h2 = h * 0x9E3779B9u;
+  uint h3 = (h2 ^ (h2 >> 15u)) * 0x85EBCA6Bu;
+  vec3 n = vec3(Bytes(h), Bytes(h2 ^ (h2 >> 13u)), Bytes(h3 ^ (h3 >> 16u)));
   return colour + n * (noise_sigma / 147.8);
 }
 )";
@@ -137,7 +133,9 @@ layout(location = 0) out vec4 frag;
 
 float Hash(vec3 p) {
   uvec3 q = uvec3(ivec3(floor(p)) + 1048576);
-  return float(Pcg(q.x ^ Pcg(q.y ^ Pcg(q.z)))) * (1.0 / 4294967296.0);
+  uint h = (q.x * 73856093u) ^ (q.y * 19349663u) ^ (q.z * 83492791u);
+  h = (h ^ (h >> 15u)) * 0x2C1B3C6Du;
+  return float(h >> 8u) * (1.0 / 16777216.0);
 }
 
 vec3 Clothing(vec3 p) {
@@ -197,6 +195,49 @@ void main() {
 }
 )";
 
+// The static studio as each camera sees it, rendered once: albedo and the
+// key light's cosine (unshadowed), and the world position moved 1 cm off the
+// surface along its normal for the shadow lookup.
+inline constexpr const char* kStudioGbufferFragment = R"(
+in vec3 world_position;
+in vec3 world_normal;
+in vec2 texture_uv;
+uniform sampler2D albedo;
+layout(location = 0) out vec4 albedo_cosine;
+layout(location = 1) out vec4 offset_position;
+void main() {
+  vec3 n = normalize(world_normal);
+  if (dot(n, cameras[camera_index].centre_outer.xyz - world_position) < 0.0) n = -n;
+  albedo_cosine = vec4(texture(albedo, texture_uv).rgb, max(dot(n, to_light), 0.0));
+  offset_position = vec4(world_position + 0.01 * n, 1.0);
+}
+)";
+
+// Every frame, one quad over the whole atlas behind everything drawn so far:
+// the studio from its G-buffer, shadowed, lit, with sensor noise.
+inline constexpr const char* kBackgroundVertex = R"(
+#version 450 core
+void main() {
+  vec2 corner = vec2(float((gl_VertexID & 1) * 4 - 1), float((gl_VertexID & 2) * 2 - 1));
+  gl_Position = vec4(corner, 0.99999, 1.0);
+}
+)";
+
+inline constexpr const char* kBackgroundFragment = R"(
+uniform sampler2D studio_albedo_cosine;
+uniform sampler2D studio_offset_position;
+layout(location = 0) out vec4 frag;
+void main() {
+  ivec2 p = ivec2(gl_FragCoord.xy);
+  vec4 a = texelFetch(studio_albedo_cosine, p, 0);
+  float direct = 0.0;
+  if (a.w > 0.0) {
+    direct = key_light * a.w * VisibilityAt(texelFetch(studio_offset_position, p, 0).xyz);
+  }
+  frag = vec4(AddNoise(a.rgb * (ambient_light + direct)), 0.0);
+}
+)";
+
 inline constexpr const char* kShadowVertex = R"(
 #version 450 core
 layout(location = 0) in vec3 position;  // model frame
@@ -206,7 +247,29 @@ void main() { gl_Position = clip_from_model * vec4(position, 1.0); }
 
 inline constexpr const char* kShadowFragment = R"(
 #version 450 core
-void main() {}
+layout(location = 0) out vec2 moments;
+void main() {
+  float d = gl_FragCoord.z;
+  moments = vec2(d, d * d);
+}
+)";
+
+// Box blur of the shadow moments along one axis.
+inline constexpr const char* kBlurFragment = R"(
+#version 450 core
+uniform sampler2D source;
+uniform ivec2 step_texels;
+uniform int radius;
+layout(location = 0) out vec2 moments;
+void main() {
+  ivec2 p = ivec2(gl_FragCoord.xy);
+  ivec2 last = textureSize(source, 0) - 1;
+  vec2 sum = vec2(0.0);
+  for (int i = -radius; i <= radius; ++i) {
+    sum += texelFetch(source, clamp(p + i * step_texels, ivec2(0), last), 0).xy;
+  }
+  moments = sum / float(2 * radius + 1);
+}
 )";
 
 }  // namespace scanimate::sim::shaders

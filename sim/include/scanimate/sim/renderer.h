@@ -31,8 +31,8 @@ struct StudioOptions {
   double light_intensity = 0.75;                        // key light (directional), times albedo
   double ambient = 0.35;                                // uniform ambient light, times albedo
   double sensor_noise_sigma = 2.0;  // Gaussian sensor noise in 8-bit levels (0 = none)
-  double shadow_softness_m = 0.03;  // PCF kernel radius on the receiver
-  int shadow_map_size = 1024;       // texels per side (fitted to the shadow casters every frame)
+  double shadow_softness_m = 0.04;  // shadow edge blur (variance shadow map, box-filtered)
+  int shadow_map_size = 256;  // texels per side, fitted to the shadow casters every frame
   bool bayer = false;               // also produce the BGGR mosaic of every colour image
   bool IsValid(std::string* why) const;
 };
