@@ -18,6 +18,7 @@ namespace scanimate::sim::gl {
   X(PFNGLCLEARPROC, glClear)                                     \
   X(PFNGLCLEARCOLORPROC, glClearColor)                           \
   X(PFNGLCLEARDEPTHPROC, glClearDepth)                           \
+  X(PFNGLSCISSORPROC, glScissor)                                 \
   X(PFNGLVIEWPORTPROC, glViewport)                               \
   X(PFNGLDEPTHFUNCPROC, glDepthFunc)                             \
   X(PFNGLDEPTHMASKPROC, glDepthMask)                             \

@@ -326,7 +326,8 @@ struct Program {
   GLint camera_index = -1, shadow_moments = -1, shadow_from_world = -1, shadows_on = -1,
         source = -1, step_texels = -1, radius = -1, to_light = -1, key_light = -1,
         ambient_light = -1, noise_sigma = -1, noise_key = -1, world_from_model = -1, albedo = -1,
-        rest_min = -1, rest_max = -1, studio_albedo_cosine = -1, studio_offset_position = -1;
+        rest_min = -1, rest_max = -1, studio_lit = -1, studio_direct = -1,
+        studio_offset_position = -1, studio_gain = -1;
 
   void Locate() {
     auto at = [&](const char* name) { return glGetUniformLocation(id, name); };
@@ -346,8 +347,10 @@ struct Program {
     albedo = at("albedo");
     rest_min = at("rest_min");
     rest_max = at("rest_max");
-    studio_albedo_cosine = at("studio_albedo_cosine");
+    studio_lit = at("studio_lit");
+    studio_direct = at("studio_direct");
     studio_offset_position = at("studio_offset_position");
+    studio_gain = at("studio_gain");
     const GLuint block = glGetUniformBlockIndex(id, "Cameras");
     if (block != GL_INVALID_INDEX) glUniformBlockBinding(id, block, 0);
   }
@@ -406,10 +409,11 @@ struct StudioRenderer::Impl {
   // through [1] back into [0].
   GLuint shadow_depth = 0, shadow_moments[2] = {0, 0}, shadow_fbo[3] = {0, 0, 0};
   GLuint camera_ubo = 0;
-  Program performer_program, textured_program, background_program, shadow_program, blur_program;
+  Program performer_program, textured_program, background_lit_program, background_shadow_program,
+      shadow_program, blur_program;
   GLint shadow_clip_from_model = -1;
   // The static studio per view, in atlas layout (rendered once).
-  GLuint studio_albedo_cosine = 0, studio_offset_position = 0, empty_vao = 0;
+  GLuint studio_lit = 0, studio_direct = 0, studio_offset_position = 0, empty_vao = 0;
   // Performer.
   GLuint performer_vao = 0, performer_dynamic = 0, performer_rest = 0, performer_ibo = 0;
   Triangles performer_F;
@@ -423,6 +427,8 @@ struct StudioRenderer::Impl {
   void RenderStudioGbuffer();
   void UploadPerformer(const Vertices& posed_V, Eigen::Vector3d* lo, Eigen::Vector3d* hi);
   Eigen::Matrix4d ShadowClipFromWorld(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) const;
+  std::array<int, 4> ShadowRectangle(const Camera& camera, const Eigen::Vector3d& lo,
+                                     const Eigen::Vector3d& hi) const;
   void Draw(bool with_performer, const FrameConditions& conditions,
             std::vector<CameraImages>* images, const Vertices* posed_V);
   void SetFrameUniforms(const Program& program, const FrameConditions& conditions,
@@ -523,14 +529,18 @@ StudioRenderer::Impl::Impl(const Calibration& rig, const StudioOptions& studio_o
 
   // Programs.
   using namespace shaders;  // NOLINT
-  performer_program.id =
-      LinkProgram({kCommon, kProject, kPerformerVertex}, {kCommon, kShade, kPerformerFragment});
+  performer_program.id = LinkProgram({kCommon, kShade, kProject, kPerformerVertex},
+                                     {kCommon, kNoise, kPerformerFragment});
   performer_program.Locate();
-  textured_program.id =
-      LinkProgram({kCommon, kProject, kTexturedVertex}, {kCommon, kShade, kTexturedFragment});
+  textured_program.id = LinkProgram({kCommon, kProject, kTexturedVertex},
+                                    {kCommon, kShade, kNoise, kTexturedFragment});
   textured_program.Locate();
-  background_program.id = LinkProgram({kBackgroundVertex}, {kCommon, kShade, kBackgroundFragment});
-  background_program.Locate();
+  background_lit_program.id =
+      LinkProgram({kBackgroundVertex}, {kCommon, kShade, kNoise, kBackgroundLitFragment});
+  background_lit_program.Locate();
+  background_shadow_program.id =
+      LinkProgram({kBackgroundVertex}, {kCommon, kShade, kNoise, kBackgroundShadowFragment});
+  background_shadow_program.Locate();
   shadow_program.id = LinkProgram({kShadowVertex}, {kShadowFragment});
   shadow_clip_from_model = glGetUniformLocation(shadow_program.id, "clip_from_model");
   blur_program.id = LinkProgram({kBackgroundVertex}, {kBlurFragment});
@@ -602,13 +612,16 @@ void StudioRenderer::Impl::RenderStudioGbuffer() {
   const GLuint floor_texture = MakeTexture(MakeFloorTexture(options.texture_seed, 8), true);
   const GLuint wall_texture = MakeTexture(MakeWallTexture(options.texture_seed), true);
 
-  glGenTextures(1, &studio_albedo_cosine);
-  glBindTexture(GL_TEXTURE_2D, studio_albedo_cosine);
+  glGenTextures(1, &studio_lit);
+  glBindTexture(GL_TEXTURE_2D, studio_lit);
+  glTexStorage2D(GL_TEXTURE_2D, 1, GL_RGBA8, atlas_width, atlas_height);
+  glGenTextures(1, &studio_direct);
+  glBindTexture(GL_TEXTURE_2D, studio_direct);
   glTexStorage2D(GL_TEXTURE_2D, 1, GL_RGBA8, atlas_width, atlas_height);
   glGenTextures(1, &studio_offset_position);
   glBindTexture(GL_TEXTURE_2D, studio_offset_position);
-  glTexStorage2D(GL_TEXTURE_2D, 1, GL_RGBA16F, atlas_width, atlas_height);
-  for (GLuint texture : {studio_albedo_cosine, studio_offset_position}) {
+  glTexStorage2D(GL_TEXTURE_2D, 1, GL_RGBA32F, atlas_width, atlas_height);
+  for (GLuint texture : {studio_lit, studio_direct, studio_offset_position}) {
     glBindTexture(GL_TEXTURE_2D, texture);
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
@@ -616,13 +629,13 @@ void StudioRenderer::Impl::RenderStudioGbuffer() {
   GLuint fbo = 0;
   glGenFramebuffers(1, &fbo);
   glBindFramebuffer(GL_FRAMEBUFFER, fbo);
-  glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, studio_albedo_cosine,
-                         0);
-  glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT1, GL_TEXTURE_2D,
+  glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, studio_lit, 0);
+  glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT1, GL_TEXTURE_2D, studio_direct, 0);
+  glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT2, GL_TEXTURE_2D,
                          studio_offset_position, 0);
   glFramebufferTexture2D(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_TEXTURE_2D, atlas_depth, 0);
-  const GLenum buffers[2] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1};
-  glDrawBuffers(2, buffers);
+  const GLenum buffers[3] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2};
+  glDrawBuffers(3, buffers);
   if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
     throw std::runtime_error("StudioRenderer: the studio G-buffer framebuffer is incomplete");
   }
@@ -633,11 +646,13 @@ void StudioRenderer::Impl::RenderStudioGbuffer() {
   glUseProgram(gbuffer.id);
   const Eigen::Vector3d to_light = -options.light_direction.normalized();
   glUniform3f(gbuffer.to_light, float(to_light.x()), float(to_light.y()), float(to_light.z()));
+  glUniform1f(gbuffer.key_light, float(options.light_intensity));
+  glUniform1f(gbuffer.ambient_light, float(options.ambient));
   glUniform1i(gbuffer.albedo, 0);
   const std::array<float, 16> identity = ToGl(Eigen::Matrix4d::Identity());
   glUniformMatrix4fv(gbuffer.world_from_model, 1, GL_FALSE, identity.data());
   glViewport(0, 0, atlas_width, atlas_height);
-  glClearColor(0.1f, 0.1f, 0.1f, 0.0f);  // nothing there (above the walls): dark, unlit
+  glClearColor(0.05f, 0.05f, 0.05f, 0.0f);  // nothing there (above the walls): dark, unlit
   glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
   glEnable(GL_DEPTH_TEST);
   glActiveTexture(GL_TEXTURE0);
@@ -674,10 +689,9 @@ StudioRenderer::Impl::~Impl() {
     DeleteTextured(&prop.mesh);
     glDeleteTextures(1, &prop.texture);
   }
-  const GLuint textures[] = {studio_albedo_cosine, studio_offset_position, atlas_colour,
-                             atlas_depth,          shadow_depth,           shadow_moments[0],
-                             shadow_moments[1]};
-  glDeleteTextures(7, textures);
+  const GLuint textures[] = {studio_lit,  studio_direct, studio_offset_position, atlas_colour,
+                             atlas_depth, shadow_depth,  shadow_moments[0],      shadow_moments[1]};
+  glDeleteTextures(8, textures);
   const GLuint buffers[] = {pack_buffer, camera_ubo, performer_dynamic, performer_rest,
                             performer_ibo};
   glDeleteBuffers(5, buffers);
@@ -687,7 +701,8 @@ StudioRenderer::Impl::~Impl() {
   glDeleteFramebuffers(3, shadow_fbo);
   glDeleteProgram(performer_program.id);
   glDeleteProgram(textured_program.id);
-  glDeleteProgram(background_program.id);
+  glDeleteProgram(background_lit_program.id);
+  glDeleteProgram(background_shadow_program.id);
   glDeleteProgram(shadow_program.id);
   glDeleteProgram(blur_program.id);
 }
@@ -769,6 +784,56 @@ Eigen::Matrix4d StudioRenderer::Impl::ShadowClipFromWorld(const Eigen::Vector3d&
   return ortho * view;
 }
 
+// The image rectangle (x, y, width, height, clamped to the image) holding
+// every studio pixel that the casters in the box (lo, hi) can shadow: the
+// box swept along the light down to the floor, clipped to the room, projected
+// with a margin for the curvature of distorted edges. The whole image when
+// that region reaches behind the camera or the light does not point down.
+std::array<int, 4> StudioRenderer::Impl::ShadowRectangle(const Camera& camera,
+                                                         const Eigen::Vector3d& lo,
+                                                         const Eigen::Vector3d& hi) const {
+  const int width = camera.intrinsics.width, height = camera.intrinsics.height;
+  const std::array<int, 4> whole = {0, 0, width, height};
+  const Eigen::Vector3d light = options.light_direction.normalized();
+  if (light.y() > -0.05) return whole;
+  const double s = options.studio_half_size_m, h = options.wall_height_m;
+  const double margin = 2 * options.shadow_softness_m + 0.05;
+  Eigen::Vector3d region_lo = lo - Eigen::Vector3d::Constant(margin);
+  Eigen::Vector3d region_hi = hi + Eigen::Vector3d::Constant(margin);
+  for (int c = 0; c < 8; ++c) {
+    const Eigen::Vector3d corner((c & 1) ? hi.x() + margin : lo.x() - margin,
+                                 (c & 2) ? hi.y() + margin : lo.y() - margin,
+                                 (c & 4) ? hi.z() + margin : lo.z() - margin);
+    const Eigen::Vector3d on_floor = corner - (corner.y() / light.y()) * light;
+    region_lo = region_lo.cwiseMin(on_floor);
+    region_hi = region_hi.cwiseMax(on_floor);
+  }
+  region_lo = region_lo.cwiseMax(Eigen::Vector3d(-s, 0, -s));
+  region_hi = region_hi.cwiseMin(Eigen::Vector3d(s, h, s));
+  if ((region_lo.array() > region_hi.array()).any()) return {0, 0, 0, 0};
+  double u0 = 1e30, v0 = 1e30, u1 = -1e30, v1 = -1e30;
+  for (int c = 0; c < 8; ++c) {
+    const Eigen::Vector3d corner((c & 1) ? region_hi.x() : region_lo.x(),
+                                 (c & 2) ? region_hi.y() : region_lo.y(),
+                                 (c & 4) ? region_hi.z() : region_lo.z());
+    const Eigen::Vector3d in_camera =
+        camera.rotation_cam_from_world * corner + camera.translation_cam_from_world;
+    if (in_camera.z() < 0.1) return whole;
+    Eigen::Vector2d pixel;
+    camera.Project(corner, &pixel);
+    u0 = std::min(u0, pixel.x());
+    v0 = std::min(v0, pixel.y());
+    u1 = std::max(u1, pixel.x());
+    v1 = std::max(v1, pixel.y());
+  }
+  const double pad = 8 + 0.03 * std::max(width, height);
+  const int x0 = std::clamp(static_cast<int>(std::floor(u0 - pad)), 0, width);
+  const int y0 = std::clamp(static_cast<int>(std::floor(v0 - pad)), 0, height);
+  const int x1 = std::clamp(static_cast<int>(std::ceil(u1 + pad)), 0, width);
+  const int y1 = std::clamp(static_cast<int>(std::ceil(v1 + pad)), 0, height);
+  return {x0, y0, std::max(0, x1 - x0), std::max(0, y1 - y0)};
+}
+
 void StudioRenderer::Impl::SetFrameUniforms(const Program& program,
                                             const FrameConditions& conditions,
                                             const Eigen::Matrix4d& shadow_from_world,
@@ -778,8 +843,10 @@ void StudioRenderer::Impl::SetFrameUniforms(const Program& program,
   glUniformMatrix4fv(program.shadow_from_world, 1, GL_FALSE, m.data());
   glUniform1i(program.albedo, 0);
   glUniform1i(program.shadow_moments, 1);
-  glUniform1i(program.studio_albedo_cosine, 2);
-  glUniform1i(program.studio_offset_position, 3);
+  glUniform1i(program.studio_lit, 2);
+  glUniform1i(program.studio_direct, 3);
+  glUniform1i(program.studio_offset_position, 4);
+  glUniform1f(program.studio_gain, float(1.5 * conditions.light_gain));
   glUniform1i(program.shadows_on, shadows_on ? 1 : 0);
   const Eigen::Vector3d to_light = -options.light_direction.normalized();
   glUniform3f(program.to_light, float(to_light.x()), float(to_light.y()), float(to_light.z()));
@@ -882,7 +949,8 @@ void StudioRenderer::Impl::Draw(bool with_performer, const FrameConditions& cond
   glActiveTexture(GL_TEXTURE1);
   glBindTexture(GL_TEXTURE_2D, shadow_moments[0]);
   glActiveTexture(GL_TEXTURE0);
-  for (const Program* program : {&performer_program, &textured_program, &background_program}) {
+  for (const Program* program : {&performer_program, &textured_program, &background_lit_program,
+                                 &background_shadow_program}) {
     SetFrameUniforms(*program, conditions, shadow_from_world, any_caster);
   }
   if (performer) {
@@ -893,8 +961,10 @@ void StudioRenderer::Impl::Draw(bool with_performer, const FrameConditions& cond
                 float(rest_max.z()));
   }
   glActiveTexture(GL_TEXTURE2);
-  glBindTexture(GL_TEXTURE_2D, studio_albedo_cosine);
+  glBindTexture(GL_TEXTURE_2D, studio_lit);
   glActiveTexture(GL_TEXTURE3);
+  glBindTexture(GL_TEXTURE_2D, studio_direct);
+  glActiveTexture(GL_TEXTURE4);
   glBindTexture(GL_TEXTURE_2D, studio_offset_position);
   glActiveTexture(GL_TEXTURE0);
   for (std::size_t i = 0; i < cameras.size(); ++i) {
@@ -922,14 +992,36 @@ void StudioRenderer::Impl::Draw(bool with_performer, const FrameConditions& cond
         glDrawElements(GL_TRIANGLES, prop.mesh.index_count, GL_UNSIGNED_INT, nullptr);
       }
     }
-    // The studio behind everything drawn so far, from its G-buffer.
-    glUseProgram(background_program.id);
+    // The studio behind everything drawn so far, from its G-buffer: the
+    // shadowing shader only where the casters' shadow can fall.
+    const std::array<int, 4> view = {viewport_origin[i][0], viewport_origin[i][1],
+                                     cameras[i].intrinsics.width, cameras[i].intrinsics.height};
+    std::array<int, 4> shadow = {0, 0, 0, 0};
+    if (any_caster) shadow = ShadowRectangle(cameras[i], lo, hi);
     glDepthMask(GL_FALSE);
+    glEnable(GL_SCISSOR_TEST);
     glBindVertexArray(empty_vao);
-    glDrawArrays(GL_TRIANGLES, 0, 3);
+    const int x0 = shadow[0], y0 = shadow[1], x1 = shadow[0] + shadow[2],
+              y1 = shadow[1] + shadow[3];
+    const int w = view[2], h = view[3];
+    // Image rectangles (x, y, width, height): the shadow one, then the four
+    // bands around it.
+    const std::array<std::array<int, 4>, 5> pieces = {{{x0, y0, x1 - x0, y1 - y0},
+                                                       {0, 0, w, y0},
+                                                       {0, y1, w, h - y1},
+                                                       {0, y0, x0, y1 - y0},
+                                                       {x1, y0, w - x1, y1 - y0}}};
+    for (int k = 0; k < 5; ++k) {
+      const std::array<int, 4>& piece = pieces[k];
+      if (piece[2] <= 0 || piece[3] <= 0) continue;
+      glUseProgram(k == 0 ? background_shadow_program.id : background_lit_program.id);
+      glScissor(view[0] + piece[0], view[1] + piece[1], piece[2], piece[3]);
+      glDrawArrays(GL_TRIANGLES, 0, 3);
+    }
+    glDisable(GL_SCISSOR_TEST);
     glDepthMask(GL_TRUE);
     // Hand this view to the rasteriser threads while the next one is set up.
-    glFlush();
+    if (!getenv("XNOFLUSH")) glFlush();
   }
   glBindVertexArray(0);
   mark("background");
@@ -956,28 +1048,24 @@ void StudioRenderer::Impl::ReadBack(std::vector<CameraImages>* images) {
   for (std::size_t i = 0; i < cameras.size(); ++i) {
     const int width = cameras[i].intrinsics.width, height = cameras[i].intrinsics.height;
     CameraImages& out = (*images)[i];
-    out.colour.create(height, width, CV_8UC3);
-    out.silhouette.create(height, width, CV_8UC1);
     if (options.bayer) {
       out.bayer.create(height, width, CV_8UC1);
     } else {
       out.bayer.release();
     }
-    for (int y = 0; y < height; ++y) {
-      const uint8_t* src =
-          atlas + (static_cast<std::size_t>(viewport_origin[i][1] + y) * atlas_width +
-                   viewport_origin[i][0]) *
-                      4;
-      uint8_t* colour = out.colour.ptr<uint8_t>(y);
-      uint8_t* silhouette = out.silhouette.ptr<uint8_t>(y);
-      for (int x = 0; x < width; ++x) {
-        colour[3 * x + 0] = src[4 * x + 0];
-        colour[3 * x + 1] = src[4 * x + 1];
-        colour[3 * x + 2] = src[4 * x + 2];
-        silhouette[x] = src[4 * x + 3] >= 128 ? 255 : 0;
-      }
-      if (options.bayer) {
-        // BGGR: even rows B G B G, odd rows G R G R (channel 0 B, 1 G, 2 R).
+    // The view's rectangle of the atlas, rows in image order.
+    const cv::Mat bgra(height, width, CV_8UC4,
+                       const_cast<uint8_t*>(atlas) +
+                           (static_cast<std::size_t>(viewport_origin[i][1]) * atlas_width +
+                            viewport_origin[i][0]) *
+                               4,
+                       static_cast<std::size_t>(atlas_width) * 4);
+    cv::cvtColor(bgra, out.colour, cv::COLOR_BGRA2BGR);
+    cv::extractChannel(bgra, out.silhouette, 3);  // the performer writes alpha 1, all else 0
+    if (options.bayer) {
+      // BGGR: even rows B G B G, odd rows G R G R (channel 0 B, 1 G, 2 R).
+      for (int y = 0; y < height; ++y) {
+        const uint8_t* src = bgra.ptr<uint8_t>(y);
         uint8_t* bayer = out.bayer.ptr<uint8_t>(y);
         const int first = (y % 2 == 0) ? 0 : 1, second = (y % 2 == 0) ? 1 : 2;
         for (int x = 0; x + 1 < width; x += 2) {

@@ -62,8 +62,6 @@ uniform int shadows_on;
 uniform vec3 to_light;            // unit vector towards the key light
 uniform float key_light;          // intensity * gain
 uniform float ambient_light;      // ambient * gain
-uniform float noise_sigma;        // in [0,1] units
-uniform uint noise_key;           // hash of the noise seed
 
 // Key-light visibility in [0,1] of a world point (already moved a little off
 // its surface along the normal): a variance shadow map, one filtered fetch
@@ -87,6 +85,11 @@ vec3 Shade(vec3 albedo, vec3 world, vec3 normal) {
   return albedo * (ambient_light + direct);
 }
 
+)";
+
+inline constexpr const char* kNoise = R"(
+uniform float noise_sigma;  // in [0,1] units
+uniform uint noise_key;     // hash of the noise seed
 uint Pcg(uint v) {
   uint state = v * 747796405u + 2891336453u;
   uint word = ((state >> ((state >> 28u) + 4u)) ^ state) * 277803737u;
@@ -112,21 +115,22 @@ inline constexpr const char* kPerformerVertex = R"(
 layout(location = 0) in vec3 position;  // posed, world
 layout(location = 1) in vec3 normal;    // posed, world
 layout(location = 2) in vec3 rest;      // rest-pose position (texture coordinates)
-out vec3 world_position;
-out vec3 world_normal;
 out vec3 rest_position;
+out float lighting;
+// Lit per vertex: the performer's triangles are about a pixel, so per-pixel
+// lighting would look the same and cost far more on llvmpipe; the clothing
+// texture stays per pixel. Back faces are culled, so normals face the camera.
 void main() {
-  world_position = position;
-  world_normal = normal;
   rest_position = rest;
+  vec3 n = normalize(normal);
+  lighting = ambient_light + key_light * max(dot(n, to_light), 0.0) * VisibilityAt(position + 0.01 * n);
   gl_Position = ProjectToClip(position);
 }
 )";
 
 inline constexpr const char* kPerformerFragment = R"(
-in vec3 world_position;
-in vec3 world_normal;
 in vec3 rest_position;
+in float lighting;
 uniform vec3 rest_min;
 uniform vec3 rest_max;
 layout(location = 0) out vec4 frag;
@@ -162,8 +166,7 @@ vec3 Clothing(vec3 p) {
 }
 
 void main() {
-  vec3 colour = Shade(Clothing(rest_position), world_position, world_normal);
-  frag = vec4(AddNoise(colour), 1.0);
+  frag = vec4(AddNoise(Clothing(rest_position) * lighting), 1.0);
 }
 )";
 
@@ -195,26 +198,33 @@ void main() {
 }
 )";
 
-// The static studio as each camera sees it, rendered once: albedo and the
-// key light's cosine (unshadowed), and the world position moved 1 cm off the
-// surface along its normal for the shadow lookup.
+// The static studio as each camera sees it, rendered once: its fully lit
+// colour and the key light's share of it (both / kStudioScale, so 8 bits
+// hold values past 1), and the world position moved 1 cm off the surface
+// along its normal for the shadow lookup.
 inline constexpr const char* kStudioGbufferFragment = R"(
 in vec3 world_position;
 in vec3 world_normal;
 in vec2 texture_uv;
 uniform sampler2D albedo;
-layout(location = 0) out vec4 albedo_cosine;
-layout(location = 1) out vec4 offset_position;
+layout(location = 0) out vec4 lit;
+layout(location = 1) out vec4 direct;
+layout(location = 2) out vec4 offset_position;
+const float kStudioScale = 1.5;
 void main() {
   vec3 n = normalize(world_normal);
   if (dot(n, cameras[camera_index].centre_outer.xyz - world_position) < 0.0) n = -n;
-  albedo_cosine = vec4(texture(albedo, texture_uv).rgb, max(dot(n, to_light), 0.0));
+  vec3 a = texture(albedo, texture_uv).rgb;
+  vec3 d = a * key_light * max(dot(n, to_light), 0.0);
+  lit = vec4((a * ambient_light + d) / kStudioScale, 0.0);
+  direct = vec4(d / kStudioScale, 0.0);
   offset_position = vec4(world_position + 0.01 * n, 1.0);
 }
 )";
 
-// Every frame, one quad over the whole atlas behind everything drawn so far:
-// the studio from its G-buffer, shadowed, lit, with sensor noise.
+// Every frame, per view, a quad behind everything drawn so far: the studio
+// from its G-buffer with sensor noise. Outside the screen rectangle that
+// the casters' shadow can reach: the lit colour only.
 inline constexpr const char* kBackgroundVertex = R"(
 #version 450 core
 void main() {
@@ -223,18 +233,29 @@ void main() {
 }
 )";
 
-inline constexpr const char* kBackgroundFragment = R"(
-uniform sampler2D studio_albedo_cosine;
+inline constexpr const char* kBackgroundLitFragment = R"(
+uniform sampler2D studio_lit;
+uniform float studio_gain;  // light gain * kStudioScale
+layout(location = 0) out vec4 frag;
+void main() {
+  vec3 lit = texelFetch(studio_lit, ivec2(gl_FragCoord.xy), 0).rgb;
+  frag = vec4(AddNoise(lit * studio_gain), 0.0);
+}
+)";
+
+// Inside that rectangle: minus the key light where it is shadowed.
+inline constexpr const char* kBackgroundShadowFragment = R"(
+uniform sampler2D studio_lit;
+uniform sampler2D studio_direct;
 uniform sampler2D studio_offset_position;
+uniform float studio_gain;
 layout(location = 0) out vec4 frag;
 void main() {
   ivec2 p = ivec2(gl_FragCoord.xy);
-  vec4 a = texelFetch(studio_albedo_cosine, p, 0);
-  float direct = 0.0;
-  if (a.w > 0.0) {
-    direct = key_light * a.w * VisibilityAt(texelFetch(studio_offset_position, p, 0).xyz);
-  }
-  frag = vec4(AddNoise(a.rgb * (ambient_light + direct)), 0.0);
+  vec3 lit = texelFetch(studio_lit, p, 0).rgb;
+  vec3 direct = texelFetch(studio_direct, p, 0).rgb;
+  float visibility = VisibilityAt(texelFetch(studio_offset_position, p, 0).xyz);
+  frag = vec4(AddNoise((lit - direct * (1.0 - visibility)) * studio_gain), 0.0);
 }
 )";
 
