@@ -1,1 +1,2 @@
-scanimate_add_test(core_tests SOURCES mesh_io_test.cc mesh_check_test.cc pc2_test.cc DEPS scanimate::core)
+scanimate_add_test(core_tests SOURCES mesh_io_test.cc mesh_check_test.cc pc2_test.cc camera_test.cc
+  DEPS scanimate::core opencv_core opencv_calib3d)
