@@ -6,9 +6,13 @@ find_package(CLI11 REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(tinyobjloader REQUIRED)
 find_package(Ceres REQUIRED)
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
-find_package(yaml-cpp REQUIRED)
 find_package(GTest REQUIRED)
+# Camera model, calibration and session files (core), calibration boards (sim).
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d aruco)
+find_package(yaml-cpp REQUIRED)
+# The headless studio renderer: EGL (surfaceless Mesa platform); GL entry
+# points are loaded through eglGetProcAddress, so no libGL is linked.
+find_package(OpenGL REQUIRED COMPONENTS EGL)
 include(GoogleTest)
 
 # SuiteSparse 5.12 ships no CMake package: find CHOLMOD by hand.
