@@ -17,5 +17,7 @@ using CommandRunner = std::function<int()>;
 
 CommandRunner AddRetargetCommand(CLI::App& app);
 CommandRunner AddExampleCommand(CLI::App& app);
+CommandRunner AddSimCommand(CLI::App& app);
+CommandRunner AddScanCommand(CLI::App& app);
 
 }  // namespace scanimate::app

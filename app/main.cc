@@ -23,6 +23,8 @@ int main(int argc, char** argv) {
   std::map<std::string, CommandRunner> runners;
   runners["retarget"] = AddRetargetCommand(app);
   runners["example"] = AddExampleCommand(app);
+  runners["sim"] = AddSimCommand(app);
+  runners["scan"] = AddScanCommand(app);
 
   try {
     app.parse(argc, argv);

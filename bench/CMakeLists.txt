@@ -21,3 +21,13 @@ if(SCANIMATE_BUILD_TESTS)
   set_tests_properties(bench_render_quick PROPERTIES TIMEOUT 300 LABELS gl
     PASS_REGULAR_EXPRESSION "\\{\"views\": [0-9]+, \"width\": [0-9]+, \"height\": [0-9]+, \"triangles\": [0-9]+, \"fps\": [0-9.]+\\}")
 endif()
+
+# scripts/bench sim: the simulated studio (performer, walk, faults off, all
+# views) at frame rate, side by side with skinning alone and session writing.
+add_executable(bench_sim sim_bench.cc)
+target_link_libraries(bench_sim PRIVATE scanimate::sim scanimate::core)
+if(SCANIMATE_BUILD_TESTS)
+  add_test(NAME bench_sim_quick COMMAND bench_sim --quick)
+  set_tests_properties(bench_sim_quick PROPERTIES TIMEOUT 300 LABELS gl
+    PASS_REGULAR_EXPRESSION "\\{\"views\": [0-9]+, \"width\": [0-9]+, \"height\": [0-9]+, \"triangles\": [0-9]+, \"fps\": [0-9.]+\\}")
+endif()

@@ -143,7 +143,8 @@ struct WalkOptions {
   double fps = 25.0;           // frame rate
   double speed_m_s = 1.0;      // walking speed along the path
   double step_length_m = 0.6;  // distance between successive footprints
-  double turn_radius_m = 1.2;  // the path is a circle this size around the origin
+  double turn_radius_m = 0.8;  // the path is a circle this size around the origin (the
+                               // default rig sees the whole body anywhere on it)
   unsigned seed = 1;           // turn direction, gait phase and small variations
   BodyShape shape;             // the walker
 
