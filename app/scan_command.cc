@@ -2,6 +2,7 @@
 // retargeting, and optionally suggested correspondences from a simulated
 // session's template onto it.
 #include <memory>
+#include <optional>
 
 #include <spdlog/spdlog.h>
 
@@ -27,24 +28,26 @@ int RunScan(const ScanCommandOptions& o) {
   if (o.markers_per_segment < 1 || o.markers_per_segment > 200) {
     throw InputError("--markers-per-segment must be in 1..200");
   }
+  // Open the template's session first: bad input fails before anything is written.
+  std::optional<SessionReader> session;
+  if (!o.template_session.empty()) session.emplace(o.template_session);
   const sim::Person scan = MakePerformer(o.performer);
   std::filesystem::create_directories(o.output_folder);
   const std::filesystem::path scan_file = o.output_folder / "scan.ply";
   WriteMesh(scan_file, scan.rest_mesh, MeshFormat::kPlyBinary);
   spdlog::info("scan: '{}', {:.2f} m, {} triangles, written to {}", scan.name, scan.shape.Height(),
                scan.rest_mesh.F.rows(), scan_file.string());
-  if (o.template_session.empty()) return kExitOk;
+  if (!session) return kExitOk;
 
   // The session's ground-truth template, in its performer's rest pose, with
   // its segment labels: pair marker triangles with scan triangles of the
   // same bone.
-  const SessionReader session(o.template_session);
-  const std::filesystem::path reference_file = session.GroundTruthPath("template_reference.obj");
+  const std::filesystem::path reference_file = session->GroundTruthPath("template_reference.obj");
   const Mesh reference = ReadMesh(reference_file);
   const std::vector<int> labels =
-      ReadTemplateLabels(session.GroundTruthPath("template_labels.json"));
+      ReadTemplateLabels(session->GroundTruthPath("template_labels.json"));
   if (labels.size() != static_cast<std::size_t>(reference.F.rows())) {
-    throw InputError(session.GroundTruthPath("template_labels.json").string() + ": " +
+    throw InputError(session->GroundTruthPath("template_labels.json").string() + ": " +
                      std::to_string(labels.size()) + " labels for the " +
                      std::to_string(reference.F.rows()) + " triangles of " +
                      reference_file.string());

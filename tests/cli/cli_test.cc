@@ -190,29 +190,98 @@ TEST_F(CliTest, BadInputNamesTheFileAndWritesNothing) {
   EXPECT_EQ(CountEntries(out), 0u);
 }
 
-// scripts/demo on its small case, as CI runs it, against this build.
-TEST(Demo, SmallCaseWritesARetargetedAnimation) {
+// `scanimate sim` and `scanimate scan` as a user runs them.
+TEST(SimCommand, WritesASessionAndNamesBadSettings) {
+  const test_support::TempFolder folder("sim");
+  const std::string sim =
+      std::string(SCANIMATE_EXE) + " sim --quiet --width 160 --height 120 --triangles 20000 ";
+  const RunResult ok = RunCommand(sim + "--frames 3 --drop-rate 0.2 --dark 1:0:2 --out " +
+                                  Quote(folder.path() / "session"));
+  ASSERT_EQ(ok.exit_code, 0) << ok.output;
+  EXPECT_THAT(ok.output,
+              AllOf(HasSubstr("3 frame sets x 8 cameras"), HasSubstr("session written to")));
+  EXPECT_TRUE(fs::exists(folder.path() / "session" / "calibration.yaml"));
+  EXPECT_TRUE(fs::exists(folder.path() / "session" / "groundtruth" / "template_poses.pc2"));
+
+  // An existing session is never overwritten.
+  const RunResult again = RunCommand(sim + "--frames 1 --out " + Quote(folder.path() / "session"));
+  EXPECT_EQ(again.exit_code, 2);
+  EXPECT_THAT(again.output, HasSubstr("not empty"));
+
+  struct BadCase {
+    std::string arguments;
+    std::string message;
+  };
+  for (const BadCase& bad : std::vector<BadCase>{
+           {"--dark 9:0", "--dark: camera 9 is not in 0..7"},
+           {"--disconnect 2:5:3", "--disconnect: the frame range of '2:5:3' is empty"},
+           {"--lighting-change 10", "--lighting-change: expected FRAME:GAIN"},
+           {"--drop-rate 2", "drop_probability must be in [0, 1]"},
+           {"--performer nobody", "nobody"},
+           {"--motion /no/such/clip.bvh", "/no/such/clip.bvh"},
+           {"--calibration-board round", "--calibration-board: expected charuco or checkerboard"},
+           {"--cameras 0", "num_cameras"},
+       }) {
+    const RunResult r = RunCommand(sim + bad.arguments + " --out " + Quote(folder.path() / "bad"));
+    EXPECT_EQ(r.exit_code, 2) << bad.arguments << "\n" << r.output;
+    EXPECT_THAT(r.output, HasSubstr(bad.message)) << bad.arguments;
+    EXPECT_FALSE(fs::exists(folder.path() / "bad" / "cam0")) << bad.arguments;
+  }
+}
+
+TEST(ScanCommand, WritesAScanAndValidCorrespondencesFromASessionTemplate) {
+  const test_support::TempFolder folder("scan");
+  const RunResult session =
+      RunCommand(std::string(SCANIMATE_EXE) +
+                 " sim --quiet --width 160 --height 120 --triangles 20000 --frames 1 --out " +
+                 Quote(folder.path() / "session"));
+  ASSERT_EQ(session.exit_code, 0) << session.output;
+  const RunResult r = RunCommand(
+      std::string(SCANIMATE_EXE) + " scan --performer child --triangles 20000 --template " +
+      Quote(folder.path() / "session") + " --out " + Quote(folder.path() / "scan"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const Mesh scan = ReadMesh(folder.path() / "scan" / "scan.ply");
+  const Mesh reference =
+      ReadMesh(folder.path() / "session" / "groundtruth" / "template_reference.obj");
+  const Correspondences c = ReadCorrespondences(folder.path() / "scan" / "correspondences.json");
+  EXPECT_EQ(c.pairs.size(), 6u * 16u);
+  EXPECT_NO_THROW(ValidateCorrespondences(c, reference, scan, "correspondences.json"));
+  // A child is about 1.2 m tall.
+  EXPECT_NEAR(scan.V.col(1).maxCoeff() - scan.V.col(1).minCoeff(), 1.2, 0.05);
+
+  const RunResult missing =
+      RunCommand(std::string(SCANIMATE_EXE) + " scan --triangles 20000 --template " +
+                 Quote(folder.path() / "nowhere") + " --out " + Quote(folder.path() / "scan2"));
+  EXPECT_EQ(missing.exit_code, 2);
+  EXPECT_THAT(missing.output, HasSubstr("nowhere"));
+}
+
+// scripts/demo on its small case, as CI runs it, against this build: a
+// simulated session, a scan and the template motion retargeted onto it.
+TEST(Demo, SmallCaseSimulatesAStudioAndRetargetsOntoAScan) {
   const test_support::TempFolder folder("demo");
   const fs::path out = folder.path();
   const RunResult r =
       RunCommand("SCANIMATE_BUILD_DIR='" + std::string(SCANIMATE_BINARY_DIR) + "' '" +
                  std::string(SCANIMATE_SOURCE_DIR) + "/scripts/demo' --small --out " + Quote(out));
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  EXPECT_THAT(r.output,
-              AllOf(HasSubstr("demo output:"), HasSubstr("25 frames"), HasSubstr("ms per frame")));
+  EXPECT_THAT(r.output, AllOf(HasSubstr("demo output:"), HasSubstr("12 frame sets x 8 cameras"),
+                              HasSubstr("12 frames"), HasSubstr("ms per frame")));
+  EXPECT_TRUE(fs::exists(out / "session" / "cam7" / "frames" / "000011.png"));
   const PointCache cache = ReadPc2(out / "retargeted" / "animation.pc2");
-  const Mesh target = ReadMesh(out / "input" / "target.ply");
-  ASSERT_EQ(cache.frames.size(), 25u);
-  ASSERT_EQ(cache.num_points, target.V.rows());
-  const double diagonal = BoundingBoxDiagonal(target.V);
+  const Mesh scan = ReadMesh(out / "scan" / "scan.ply");
+  ASSERT_EQ(cache.frames.size(), 12u);
+  ASSERT_EQ(cache.num_points, scan.V.rows());
+  const double height = scan.V.col(1).maxCoeff() - scan.V.col(1).minCoeff();
   double largest_motion = 0;
   for (const auto& frame : cache.frames) {
     ASSERT_TRUE(frame.allFinite());
-    largest_motion = std::max(largest_motion, (frame - target.V).rowwise().norm().maxCoeff());
-    // The tube bends but keeps its size: no vertex flies off.
-    EXPECT_LT(BoundingBoxDiagonal(frame), 1.5 * diagonal);
+    largest_motion = std::max(largest_motion, (frame - scan.V).rowwise().norm().maxCoeff());
+    // The scan walks, it keeps its size and stays on its feet.
+    EXPECT_NEAR(frame.col(1).maxCoeff() - frame.col(1).minCoeff(), height, 0.15 * height);
+    EXPECT_NEAR(frame.col(1).minCoeff(), 0.0, 0.1);
   }
-  EXPECT_GT(largest_motion, 0.05 * diagonal) << "the target did not move";
+  EXPECT_GT(largest_motion, 0.05) << "the scan did not move";
 }
 
 }  // namespace
