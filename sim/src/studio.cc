@@ -363,6 +363,8 @@ bool CalibrationFootageOptions::IsValid(std::string* why) const {
 
 namespace {
 
+constexpr double kBoardThicknessM = 0.005;
+
 // The board's path: it drifts through the volume at chest height while it
 // turns all the way round (so every camera sees its face) and tilts.
 Eigen::Isometry3d BoardPose(std::int64_t frame, std::int64_t frames, std::uint32_t seed,
@@ -410,6 +412,13 @@ SimulationSummary WriteCalibrationSession(const CalibrationFootageOptions& optio
   const BoardProp board =
       charuco ? MakeCharucoBoard(options.charuco) : MakeCheckerboard(options.checkerboard);
   const int prop = renderer.AddProp(board.mesh, board.uv, board.texture_bgr);
+  // The renderer draws props from both sides; a real board is printed on one
+  // and backed by plain board. The backing sits just behind the print, so
+  // it hides the print from behind and is hidden by it from the front.
+  Mesh backing_mesh = board.mesh;
+  backing_mesh.V.col(2).array() += kBoardThicknessM;
+  const int backing =
+      renderer.AddProp(backing_mesh, board.uv, cv::Mat(8, 8, CV_8UC3, cv::Scalar(150, 155, 160)));
 
   SessionInfo info = BaseSessionInfo(options.rig, options.studio, calibration);
   info.notes["content"] = charuco ? "charuco calibration board" : "checkerboard calibration board";
@@ -458,6 +467,7 @@ SimulationSummary WriteCalibrationSession(const CalibrationFootageOptions& optio
     const Eigen::Isometry3d world_from_board =
         BoardPose(k, options.num_frames, options.seed, board.width_m, board.height_m);
     renderer.SetPropPose(prop, world_from_board, true);
+    renderer.SetPropPose(backing, world_from_board, true);
     renderer.Render(no_performer,
                     FrameConditions{1.0, options.seed + static_cast<std::uint32_t>(k)}, &images);
     const std::int64_t t = std::llround(k * frame_period_ns);

@@ -6,4 +6,4 @@ scanimate_add_test(sim_motion_tests SOURCES bvh_test.cc motion_test.cc DEPS scan
 scanimate_add_test(render_tests SOURCES render_test.cc
   DEPS scanimate::sim opencv_imgproc opencv_calib3d LABELS gl)
 scanimate_add_test(studio_tests SOURCES studio_test.cc
-  DEPS scanimate::sim opencv_imgproc opencv_aruco LABELS gl)
+  DEPS scanimate::sim opencv_imgproc opencv_calib3d opencv_aruco LABELS gl)

@@ -6,12 +6,14 @@
 #include <gtest/gtest.h>
 
 #include <opencv2/aruco/charuco.hpp>
+#include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "scanimate/core/camera.h"
 #include "scanimate/core/mesh_io.h"
 #include "scanimate/core/pc2.h"
 #include "scanimate/core/session.h"
+#include "scanimate/sim/bvh.h"
 #include "testing/temp_folder.h"
 
 namespace scanimate::sim {
@@ -239,7 +241,7 @@ TEST(StudioTest, CalibrationFootageShowsTheBoardWhereTheTrueCalibrationSays) {
   CalibrationFootageOptions options;
   options.rig.width = 1280;
   options.rig.height = 960;
-  options.num_frames = 24;
+  options.num_frames = 16;
   options.studio.sensor_noise_sigma = 1.0;
   const fs::path folder = temp.path() / "calibration";
   WriteCalibrationSession(options, folder);
@@ -255,9 +257,10 @@ TEST(StudioTest, CalibrationFootageShowsTheBoardWhereTheTrueCalibrationSays) {
       static_cast<float>(options.charuco.square_length_m),
       static_cast<float>(options.charuco.marker_length_m), dictionary);
   int views_with_board = 0;
-  double worst = 0;
+  std::vector<double> errors;
+  Eigen::Vector2d mean_error = Eigen::Vector2d::Zero();
   for (int c = 0; c < session.num_cameras(); ++c) {
-    for (std::size_t k = 0; k < session.frames(c).size(); k += 3) {
+    for (std::size_t k = 0; k < session.frames(c).size(); k += 2) {
       const cv::Mat image = session.ReadFrame(c, k);
       std::vector<int> ids;
       std::vector<std::vector<cv::Point2f>> markers;
@@ -267,6 +270,12 @@ TEST(StudioTest, CalibrationFootageShowsTheBoardWhereTheTrueCalibrationSays) {
       std::vector<int> corner_ids;
       cv::aruco::interpolateCornersCharuco(markers, ids, image, charuco, corners, corner_ids);
       if (corners.size() < 6) continue;
+      // OpenCV 4.6's ChArUco interpolation alone is biased by about half a
+      // pixel; refined, the corners are where the true calibration says.
+      cv::Mat grey;
+      cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
+      cv::cornerSubPix(grey, corners, cv::Size(5, 5), cv::Size(-1, -1),
+                       cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 30, 0.01));
       ++views_with_board;
       const auto& row = poses.rows[k];
       Eigen::Matrix3d R;
@@ -277,12 +286,120 @@ TEST(StudioTest, CalibrationFootageShowsTheBoardWhereTheTrueCalibrationSays) {
       for (std::size_t i = 0; i < corners.size(); ++i) {
         Eigen::Vector2d pixel;
         ASSERT_TRUE(truth.cameras[c].Project(R * board.corners[corner_ids[i]] + t, &pixel));
-        worst = std::max(worst, (pixel - Eigen::Vector2d(corners[i].x, corners[i].y)).norm());
+        const Eigen::Vector2d error = Eigen::Vector2d(corners[i].x, corners[i].y) - pixel;
+        errors.push_back(error.norm());
+        mean_error += error;
       }
     }
   }
   EXPECT_GT(views_with_board, 10);
+  std::sort(errors.begin(), errors.end());
+  ASSERT_FALSE(errors.empty());
+  mean_error /= static_cast<double>(errors.size());
+  // No systematic offset (a pixel-centre convention slip would show here).
+  EXPECT_LT(mean_error.norm(), 0.2) << mean_error.transpose();
+  EXPECT_LT(errors[errors.size() / 2], 0.5);  // median corner error, pixels
+  EXPECT_LT(errors.back(), 2.5);              // grazing views detect less precisely
+}
+
+TEST(StudioTest, CheckerboardFootageShowsTheBoardWhereTheTrueCalibrationSays) {
+  SKIP_WITHOUT_OPENGL();
+  TempFolder temp("studio");
+  CalibrationFootageOptions options;
+  options.board = CalibrationBoardKind::kCheckerboard;
+  options.rig.width = 1280;
+  options.rig.height = 960;
+  options.num_frames = 6;
+  options.studio.sensor_noise_sigma = 1.0;
+  const fs::path folder = temp.path() / "calibration";
+  WriteCalibrationSession(options, folder);
+  const SessionReader session(folder);
+  const Calibration truth = ReadCalibration(session.GroundTruthPath("calibration.yaml"));
+  const GroundTruthTable poses = session.ReadGroundTruthTable("board_poses");
+  const BoardProp board = MakeCheckerboard(options.checkerboard);
+  const cv::Size inner(options.checkerboard.squares_x - 1, options.checkerboard.squares_y - 1);
+  int views_with_board = 0;
+  double worst = 0;
+  Eigen::Vector2d mean_error = Eigen::Vector2d::Zero();
+  for (int c = 0; c < session.num_cameras(); ++c) {
+    for (std::size_t k = 0; k < session.frames(c).size(); ++k) {
+      cv::Mat grey;
+      cv::cvtColor(session.ReadFrame(c, k), grey, cv::COLOR_BGR2GRAY);
+      std::vector<cv::Point2f> corners;
+      if (!cv::findChessboardCorners(grey, inner, corners,
+                                     cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE |
+                                         cv::CALIB_CB_FAST_CHECK)) {
+        continue;
+      }
+      cv::cornerSubPix(grey, corners, cv::Size(5, 5), cv::Size(-1, -1),
+                       cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 30, 0.01));
+      ++views_with_board;
+      const auto& row = poses.rows[k];
+      Eigen::Matrix3d R;
+      for (int i = 0; i < 3; ++i) {
+        for (int j = 0; j < 3; ++j) R(i, j) = row[1 + 3 * i + j];
+      }
+      const Eigen::Vector3d t(row[10], row[11], row[12]);
+      // The detector may report the grid from either end: compare with the
+      // nearer of the two orders.
+      double forward = 0, backward = 0;
+      Eigen::Vector2d forward_sum = Eigen::Vector2d::Zero(), backward_sum = Eigen::Vector2d::Zero();
+      for (std::size_t i = 0; i < corners.size(); ++i) {
+        Eigen::Vector2d a, b;
+        ASSERT_TRUE(truth.cameras[c].Project(R * board.corners[i] + t, &a));
+        ASSERT_TRUE(truth.cameras[c].Project(R * board.corners[corners.size() - 1 - i] + t, &b));
+        const Eigen::Vector2d found(corners[i].x, corners[i].y);
+        forward = std::max(forward, (a - found).norm());
+        backward = std::max(backward, (b - found).norm());
+        forward_sum += found - a;
+        backward_sum += found - b;
+      }
+      worst = std::max(worst, std::min(forward, backward));
+      mean_error +=
+          (forward < backward ? forward_sum : backward_sum) / static_cast<double>(corners.size());
+    }
+  }
+  EXPECT_GT(views_with_board, 4);
   EXPECT_LT(worst, 1.5);
+  mean_error /= views_with_board;
+  EXPECT_LT(mean_error.norm(), 0.2) << mean_error.transpose();
+}
+
+TEST(StudioTest, ACmuClipDrivesThePerformerInsideItsSilhouettes) {
+  SKIP_WITHOUT_OPENGL();
+  const fs::path clip = fs::path(SCANIMATE_SHARED_DATA) / "mocap" / "12_03_walk.bvh";
+  if (!fs::exists(clip)) GTEST_SKIP() << "shared data absent: " << clip;
+  const BvhMotion bvh = ReadBvh(clip);
+  BvhImportOptions import;
+  import.shape = SmallPerformer().shape;
+  const MotionClip motion = ImportBvh(bvh, DetectBvhMapping(bvh), import);
+  SimulationOptions options = SmallRig(640, 480);
+  options.num_frames = 25;
+  StudioSimulation simulation(SmallPerformer(), motion, options);
+  SimulatedFrameSet set;
+  int in_view = 0, checked = 0;
+  for (std::int64_t k = 0; k < 25; k += 8) {
+    simulation.RenderFrameSet(k, &set);
+    const auto joints = simulation.skeleton().JointPositions(set.pose);
+    for (int c = 0; c < 8; ++c) {
+      // Skinning bends a real clip's ankles harder than the generated walk
+      // does: the joint may sit at the skin, so allow 2 pixels (1 cm here).
+      cv::Mat mask;
+      cv::dilate(set.cameras[c].silhouette, mask,
+                 cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(5, 5)));
+      for (int j = 0; j < kNumBones; ++j) {
+        Eigen::Vector2d pixel;
+        ++checked;
+        if (!simulation.calibration().cameras[c].Project(joints[j], &pixel)) continue;
+        const int x = static_cast<int>(std::lround(pixel.x())),
+                  y = static_cast<int>(std::lround(pixel.y()));
+        if (x < 0 || y < 0 || x >= mask.cols || y >= mask.rows) continue;
+        ++in_view;
+        EXPECT_EQ(mask.at<uchar>(y, x), 255) << JointName(j) << " frame " << k << " camera " << c;
+      }
+    }
+  }
+  EXPECT_GT(in_view, checked * 3 / 4);
 }
 
 }  // namespace
