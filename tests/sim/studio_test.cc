@@ -299,7 +299,8 @@ TEST(StudioTest, CalibrationFootageShowsTheBoardWhereTheTrueCalibrationSays) {
   // No systematic offset (a pixel-centre convention slip would show here).
   EXPECT_LT(mean_error.norm(), 0.2) << mean_error.transpose();
   EXPECT_LT(errors[errors.size() / 2], 0.5);  // median corner error, pixels
-  EXPECT_LT(errors.back(), 2.5);              // grazing views detect less precisely
+  EXPECT_LT(errors[errors.size() * 95 / 100], 1.0);
+  EXPECT_LT(errors.back(), 4.0);  // a corner seen at a grazing angle
 }
 
 TEST(StudioTest, CheckerboardFootageShowsTheBoardWhereTheTrueCalibrationSays) {
