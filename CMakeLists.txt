@@ -29,6 +29,7 @@ include(ScanimateDependencies)
 
 add_subdirectory(core)
 add_subdirectory(tracking)
+add_subdirectory(sync)
 add_subdirectory(sim)
 add_subdirectory(retarget)
 add_subdirectory(app)

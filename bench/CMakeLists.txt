@@ -31,3 +31,14 @@ if(SCANIMATE_BUILD_TESTS)
   set_tests_properties(bench_sim_quick PROPERTIES TIMEOUT 300 LABELS gl
     PASS_REGULAR_EXPRESSION "\\{\"views\": [0-9]+, \"width\": [0-9]+, \"height\": [0-9]+, \"triangles\": [0-9]+, \"fps\": [0-9.]+\\}")
 endif()
+
+# scripts/bench sync: frame-set assembly of an hour of an 8-camera rig with
+# free-running clocks, jitter and drops, scored against the simulator's frame
+# numbers (no rendering).
+add_executable(bench_sync sync_bench.cc)
+target_link_libraries(bench_sync PRIVATE scanimate::sync scanimate::sim scanimate::core)
+if(SCANIMATE_BUILD_TESTS)
+  add_test(NAME bench_sync_quick COMMAND bench_sync --quick)
+  set_tests_properties(bench_sync_quick PROPERTIES TIMEOUT 300
+    PASS_REGULAR_EXPRESSION "\\{\"sets\": [0-9]+, \"correct_pct\": [0-9.]+, \"wrong\": [0-9]+, \"incomplete_flagged\": [0-9]+\\}")
+endif()
