@@ -26,6 +26,7 @@ namespace scanimate::sim::gl {
   X(PFNGLCULLFACEPROC, glCullFace)                               \
   X(PFNGLFRONTFACEPROC, glFrontFace)                             \
   X(PFNGLPOLYGONOFFSETPROC, glPolygonOffset)                     \
+  X(PFNGLCOPYIMAGESUBDATAPROC, glCopyImageSubData)               \
   X(PFNGLREADPIXELSPROC, glReadPixels)                           \
   X(PFNGLPIXELSTOREIPROC, glPixelStorei)                         \
   X(PFNGLFINISHPROC, glFinish)                                   \

@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <limits>
+#include <random>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -315,7 +316,7 @@ CameraBlock MakeCameraBlock(const Camera& camera) {
   return block;
 }
 
-uint32_t HashSeed(uint32_t v) {  // the shader's Pcg
+uint32_t HashSeed(uint32_t v) {  // PCG output permutation
   const uint32_t state = v * 747796405u + 2891336453u;
   const uint32_t word = ((state >> ((state >> 28u) + 4u)) ^ state) * 277803737u;
   return (word >> 22u) ^ word;
@@ -327,7 +328,7 @@ struct Program {
         source = -1, step_texels = -1, radius = -1, to_light = -1, key_light = -1,
         ambient_light = -1, noise_sigma = -1, noise_key = -1, world_from_model = -1, albedo = -1,
         rest_min = -1, rest_max = -1, studio_lit = -1, studio_direct = -1,
-        studio_offset_position = -1, studio_gain = -1;
+        studio_offset_position = -1;
 
   void Locate() {
     auto at = [&](const char* name) { return glGetUniformLocation(id, name); };
@@ -341,8 +342,6 @@ struct Program {
     to_light = at("to_light");
     key_light = at("key_light");
     ambient_light = at("ambient_light");
-    noise_sigma = at("noise_sigma");
-    noise_key = at("noise_key");
     world_from_model = at("world_from_model");
     albedo = at("albedo");
     rest_min = at("rest_min");
@@ -350,7 +349,6 @@ struct Program {
     studio_lit = at("studio_lit");
     studio_direct = at("studio_direct");
     studio_offset_position = at("studio_offset_position");
-    studio_gain = at("studio_gain");
     const GLuint block = glGetUniformBlockIndex(id, "Cameras");
     if (block != GL_INVALID_INDEX) glUniformBlockBinding(id, block, 0);
   }
@@ -409,8 +407,8 @@ struct StudioRenderer::Impl {
   // through [1] back into [0].
   GLuint shadow_depth = 0, shadow_moments[2] = {0, 0}, shadow_fbo[3] = {0, 0, 0};
   GLuint camera_ubo = 0;
-  Program performer_program, textured_program, background_lit_program, background_shadow_program,
-      shadow_program, blur_program;
+  Program performer_program, textured_program, background_shadow_program, shadow_program,
+      blur_program;
   GLint shadow_clip_from_model = -1;
   // The static studio per view, in atlas layout (rendered once).
   GLuint studio_lit = 0, studio_direct = 0, studio_offset_position = 0, empty_vao = 0;
@@ -431,9 +429,17 @@ struct StudioRenderer::Impl {
                                      const Eigen::Vector3d& hi) const;
   void Draw(bool with_performer, const FrameConditions& conditions,
             std::vector<CameraImages>* images, const Vertices* posed_V);
-  void SetFrameUniforms(const Program& program, const FrameConditions& conditions,
-                        const Eigen::Matrix4d& shadow_from_world, bool shadows_on) const;
-  void ReadBack(std::vector<CameraImages>* images);
+  void SetFrameUniforms(const Program& program, const Eigen::Matrix4d& shadow_from_world,
+                        bool shadows_on) const;
+  void ReadBack(const FrameConditions& conditions, std::vector<CameraImages>* images);
+  void ExposeAndAddNoise(const FrameConditions& conditions, uint32_t camera, cv::Mat* colour) const;
+  // Gaussian sensor noise in 8-bit levels, rounded; rows of each image read
+  // it from a seeded random offset.
+  std::vector<int8_t> noise_table;
+  // The lit, unshadowed studio per camera (BGR), composited on the CPU where
+  // nothing was drawn: cheaper on llvmpipe than drawing or copying it.
+  std::vector<cv::Mat> static_studio;
+  cv::Mat alpha, untouched;  // ReadBack scratch
 };
 
 StudioRenderer::Impl::Impl(const Calibration& rig, const StudioOptions& studio_options)
@@ -470,6 +476,15 @@ StudioRenderer::Impl::Impl(const Calibration& rig, const StudioOptions& studio_o
     viewport_origin.push_back({(i % best_columns) * cell_width, (i / best_columns) * cell_height});
   }
 
+  if (options.sensor_noise_sigma > 0) {
+    // 4 M samples plus a row, so any row can start anywhere in the first 4 M.
+    noise_table.resize((std::size_t{1} << 22) + 3 * static_cast<std::size_t>(cell_width));
+    std::mt19937 generator(0x5eed);
+    std::normal_distribution<double> normal(0.0, options.sensor_noise_sigma);
+    for (int8_t& sample : noise_table) {
+      sample = static_cast<int8_t>(std::clamp(std::lround(normal(generator)), -127L, 127L));
+    }
+  }
   std::vector<CameraBlock> blocks(kMaxCameras);
   for (int i = 0; i < n; ++i) blocks[i] = MakeCameraBlock(cameras[i]);
   glGenBuffers(1, &camera_ubo);
@@ -529,17 +544,14 @@ StudioRenderer::Impl::Impl(const Calibration& rig, const StudioOptions& studio_o
 
   // Programs.
   using namespace shaders;  // NOLINT
-  performer_program.id = LinkProgram({kCommon, kShade, kProject, kPerformerVertex},
-                                     {kCommon, kNoise, kPerformerFragment});
+  performer_program.id =
+      LinkProgram({kCommon, kShade, kProject, kPerformerVertex}, {kCommon, kPerformerFragment});
   performer_program.Locate();
-  textured_program.id = LinkProgram({kCommon, kProject, kTexturedVertex},
-                                    {kCommon, kShade, kNoise, kTexturedFragment});
+  textured_program.id =
+      LinkProgram({kCommon, kProject, kTexturedVertex}, {kCommon, kShade, kTexturedFragment});
   textured_program.Locate();
-  background_lit_program.id =
-      LinkProgram({kBackgroundVertex}, {kCommon, kShade, kNoise, kBackgroundLitFragment});
-  background_lit_program.Locate();
   background_shadow_program.id =
-      LinkProgram({kBackgroundVertex}, {kCommon, kShade, kNoise, kBackgroundShadowFragment});
+      LinkProgram({kBackgroundVertex}, {kCommon, kShade, kBackgroundShadowFragment});
   background_shadow_program.Locate();
   shadow_program.id = LinkProgram({kShadowVertex}, {kShadowFragment});
   shadow_clip_from_model = glGetUniformLocation(shadow_program.id, "clip_from_model");
@@ -667,7 +679,18 @@ void StudioRenderer::Impl::RenderStudioGbuffer() {
     glBindVertexArray(walls.vao);
     glDrawElements(GL_TRIANGLES, walls.index_count, GL_UNSIGNED_INT, nullptr);
   }
-  glFinish();
+  // Keep the lit studio on the CPU side too.
+  glReadBuffer(GL_COLOR_ATTACHMENT0);
+  cv::Mat lit(atlas_height, atlas_width, CV_8UC4);
+  glPixelStorei(GL_PACK_ALIGNMENT, 4);
+  glReadPixels(0, 0, atlas_width, atlas_height, GL_BGRA, GL_UNSIGNED_BYTE, lit.data);
+  for (std::size_t i = 0; i < cameras.size(); ++i) {
+    cv::Mat bgr;
+    cv::cvtColor(lit(cv::Rect(viewport_origin[i][0], viewport_origin[i][1],
+                              cameras[i].intrinsics.width, cameras[i].intrinsics.height)),
+                 bgr, cv::COLOR_BGRA2BGR);
+    static_studio.push_back(bgr);
+  }
   glBindVertexArray(0);
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
   glDeleteFramebuffers(1, &fbo);
@@ -701,7 +724,6 @@ StudioRenderer::Impl::~Impl() {
   glDeleteFramebuffers(3, shadow_fbo);
   glDeleteProgram(performer_program.id);
   glDeleteProgram(textured_program.id);
-  glDeleteProgram(background_lit_program.id);
   glDeleteProgram(background_shadow_program.id);
   glDeleteProgram(shadow_program.id);
   glDeleteProgram(blur_program.id);
@@ -785,10 +807,12 @@ Eigen::Matrix4d StudioRenderer::Impl::ShadowClipFromWorld(const Eigen::Vector3d&
 }
 
 // The image rectangle (x, y, width, height, clamped to the image) holding
-// every studio pixel that the casters in the box (lo, hi) can shadow: the
-// box swept along the light down to the floor, clipped to the room, projected
-// with a margin for the curvature of distorted edges. The whole image when
-// that region reaches behind the camera or the light does not point down.
+// every studio pixel that the casters in the box (lo, hi) can shadow. When
+// the box's shadow stays on the floor, that is the box's corners projected
+// along the light onto the floor; otherwise the box swept along the light
+// down to the floor, clipped to the room. Projected with a margin for the
+// curvature of distorted edges; the whole image when the region reaches
+// behind the camera or the light does not point down.
 std::array<int, 4> StudioRenderer::Impl::ShadowRectangle(const Camera& camera,
                                                          const Eigen::Vector3d& lo,
                                                          const Eigen::Vector3d& hi) const {
@@ -798,18 +822,26 @@ std::array<int, 4> StudioRenderer::Impl::ShadowRectangle(const Camera& camera,
   if (light.y() > -0.05) return whole;
   const double s = options.studio_half_size_m, h = options.wall_height_m;
   const double margin = 2 * options.shadow_softness_m + 0.05;
-  Eigen::Vector3d region_lo = lo - Eigen::Vector3d::Constant(margin);
-  Eigen::Vector3d region_hi = hi + Eigen::Vector3d::Constant(margin);
+  Eigen::Vector3d floor_lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector3d floor_hi = -floor_lo;
   for (int c = 0; c < 8; ++c) {
-    const Eigen::Vector3d corner((c & 1) ? hi.x() + margin : lo.x() - margin,
-                                 (c & 2) ? hi.y() + margin : lo.y() - margin,
-                                 (c & 4) ? hi.z() + margin : lo.z() - margin);
+    const Eigen::Vector3d corner((c & 1) ? hi.x() : lo.x(),
+                                 std::max((c & 2) ? hi.y() : lo.y(), 0.0),
+                                 (c & 4) ? hi.z() : lo.z());
     const Eigen::Vector3d on_floor = corner - (corner.y() / light.y()) * light;
-    region_lo = region_lo.cwiseMin(on_floor);
-    region_hi = region_hi.cwiseMax(on_floor);
+    floor_lo = floor_lo.cwiseMin(on_floor);
+    floor_hi = floor_hi.cwiseMax(on_floor);
   }
-  region_lo = region_lo.cwiseMax(Eigen::Vector3d(-s, 0, -s));
-  region_hi = region_hi.cwiseMin(Eigen::Vector3d(s, h, s));
+  floor_lo -= Eigen::Vector3d(margin, 0, margin);
+  floor_hi += Eigen::Vector3d(margin, 0, margin);
+  Eigen::Vector3d region_lo = floor_lo, region_hi = floor_hi;
+  if (floor_lo.x() < -s || floor_lo.z() < -s || floor_hi.x() > s || floor_hi.z() > s) {
+    // The shadow reaches the walls.
+    region_lo = region_lo.cwiseMin(lo - Eigen::Vector3d::Constant(margin));
+    region_hi = region_hi.cwiseMax(hi + Eigen::Vector3d::Constant(margin));
+    region_lo = region_lo.cwiseMax(Eigen::Vector3d(-s, 0, -s));
+    region_hi = region_hi.cwiseMin(Eigen::Vector3d(s, h, s));
+  }
   if ((region_lo.array() > region_hi.array()).any()) return {0, 0, 0, 0};
   double u0 = 1e30, v0 = 1e30, u1 = -1e30, v1 = -1e30;
   for (int c = 0; c < 8; ++c) {
@@ -835,7 +867,6 @@ std::array<int, 4> StudioRenderer::Impl::ShadowRectangle(const Camera& camera,
 }
 
 void StudioRenderer::Impl::SetFrameUniforms(const Program& program,
-                                            const FrameConditions& conditions,
                                             const Eigen::Matrix4d& shadow_from_world,
                                             bool shadows_on) const {
   glUseProgram(program.id);
@@ -846,14 +877,11 @@ void StudioRenderer::Impl::SetFrameUniforms(const Program& program,
   glUniform1i(program.studio_lit, 2);
   glUniform1i(program.studio_direct, 3);
   glUniform1i(program.studio_offset_position, 4);
-  glUniform1f(program.studio_gain, float(1.5 * conditions.light_gain));
   glUniform1i(program.shadows_on, shadows_on ? 1 : 0);
   const Eigen::Vector3d to_light = -options.light_direction.normalized();
   glUniform3f(program.to_light, float(to_light.x()), float(to_light.y()), float(to_light.z()));
-  glUniform1f(program.key_light, float(options.light_intensity * conditions.light_gain));
-  glUniform1f(program.ambient_light, float(options.ambient * conditions.light_gain));
-  glUniform1f(program.noise_sigma, float(options.sensor_noise_sigma / 255.0));
-  glUniform1ui(program.noise_key, HashSeed(conditions.noise_seed ^ 0x5bd1e995u));
+  glUniform1f(program.key_light, float(options.light_intensity));
+  glUniform1f(program.ambient_light, float(options.ambient));
 }
 
 void StudioRenderer::Impl::Draw(bool with_performer, const FrameConditions& conditions,
@@ -945,13 +973,16 @@ void StudioRenderer::Impl::Draw(bool with_performer, const FrameConditions& cond
   // Views.
   glBindFramebuffer(GL_FRAMEBUFFER, atlas_fbo);
   glViewport(0, 0, atlas_width, atlas_height);
-  glClear(GL_DEPTH_BUFFER_BIT);  // the background pass writes every pixel
+  // Alpha 0 marks "the static studio" for ReadBack; performer pixels get
+  // alpha 1, everything else drawn 0.5.
+  glClearColor(0, 0, 0, 0);
+  glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
   glActiveTexture(GL_TEXTURE1);
   glBindTexture(GL_TEXTURE_2D, shadow_moments[0]);
   glActiveTexture(GL_TEXTURE0);
-  for (const Program* program : {&performer_program, &textured_program, &background_lit_program,
-                                 &background_shadow_program}) {
-    SetFrameUniforms(*program, conditions, shadow_from_world, any_caster);
+  for (const Program* program :
+       {&performer_program, &textured_program, &background_shadow_program}) {
+    SetFrameUniforms(*program, shadow_from_world, any_caster);
   }
   if (performer) {
     glUseProgram(performer_program.id);
@@ -992,48 +1023,66 @@ void StudioRenderer::Impl::Draw(bool with_performer, const FrameConditions& cond
         glDrawElements(GL_TRIANGLES, prop.mesh.index_count, GL_UNSIGNED_INT, nullptr);
       }
     }
-    // The studio behind everything drawn so far, from its G-buffer: the
-    // shadowing shader only where the casters' shadow can fall.
-    const std::array<int, 4> view = {viewport_origin[i][0], viewport_origin[i][1],
-                                     cameras[i].intrinsics.width, cameras[i].intrinsics.height};
-    std::array<int, 4> shadow = {0, 0, 0, 0};
-    if (any_caster) shadow = ShadowRectangle(cameras[i], lo, hi);
-    glDepthMask(GL_FALSE);
-    glEnable(GL_SCISSOR_TEST);
-    glBindVertexArray(empty_vao);
-    const int x0 = shadow[0], y0 = shadow[1], x1 = shadow[0] + shadow[2],
-              y1 = shadow[1] + shadow[3];
-    const int w = view[2], h = view[3];
-    // Image rectangles (x, y, width, height): the shadow one, then the four
-    // bands around it.
-    const std::array<std::array<int, 4>, 5> pieces = {{{x0, y0, x1 - x0, y1 - y0},
-                                                       {0, 0, w, y0},
-                                                       {0, y1, w, h - y1},
-                                                       {0, y0, x0, y1 - y0},
-                                                       {x1, y0, w - x1, y1 - y0}}};
-    for (int k = 0; k < 5; ++k) {
-      const std::array<int, 4>& piece = pieces[k];
-      if (piece[2] <= 0 || piece[3] <= 0) continue;
-      glUseProgram(k == 0 ? background_shadow_program.id : background_lit_program.id);
-      glScissor(view[0] + piece[0], view[1] + piece[1], piece[2], piece[3]);
-      glDrawArrays(GL_TRIANGLES, 0, 3);
+    // The shadows on the studio, behind everything drawn so far, only in the
+    // screen rectangle that the casters' shadow can reach.
+    if (any_caster) {
+      const std::array<int, 4> shadow = ShadowRectangle(cameras[i], lo, hi);
+      if (shadow[2] > 0 && shadow[3] > 0) {
+        glDepthMask(GL_FALSE);
+        glEnable(GL_SCISSOR_TEST);
+        glUseProgram(background_shadow_program.id);
+        glScissor(viewport_origin[i][0] + shadow[0], viewport_origin[i][1] + shadow[1], shadow[2],
+                  shadow[3]);
+        glBindVertexArray(empty_vao);
+        glDrawArrays(GL_TRIANGLES, 0, 3);
+        glDisable(GL_SCISSOR_TEST);
+        glDepthMask(GL_TRUE);
+      }
     }
-    glDisable(GL_SCISSOR_TEST);
-    glDepthMask(GL_TRUE);
-    // Hand this view to the rasteriser threads while the next one is set up.
-    if (!getenv("XNOFLUSH")) glFlush();
   }
   glBindVertexArray(0);
   mark("background");
-  ReadBack(images);
+  ReadBack(conditions, images);
   mark("readback");
   if (profile) std::fprintf(stderr, "\n");
   CheckGl("Render");
 }
 
+// Exposure (light_gain, in 1/256 steps) and sensor noise on a colour image,
+// in place: v -> clamp(round(v * gain) + noise). On the CPU because on
+// llvmpipe a full-screen pass costs far more than this loop; the loop is
+// plain byte arithmetic the compiler vectorises.
+void StudioRenderer::Impl::ExposeAndAddNoise(const FrameConditions& conditions, uint32_t camera,
+                                             cv::Mat* colour) const {
+  const int gain = static_cast<int>(std::lround(conditions.light_gain * 256));
+  const bool noisy = !noise_table.empty();
+  if (gain == 256 && !noisy) return;
+  const int row_bytes = colour->cols * 3;
+  const uint32_t table_span = static_cast<uint32_t>(noise_table.size()) - row_bytes;
+  const uint32_t key = HashSeed(HashSeed(conditions.noise_seed) ^ (camera * 0x9E3779B9u));
+  for (int y = 0; y < colour->rows; ++y) {
+    uint8_t* row = colour->ptr<uint8_t>(y);
+    const int8_t* noise =
+        noisy ? noise_table.data() + HashSeed(key ^ static_cast<uint32_t>(y)) % table_span
+              : nullptr;
+    if (noisy) {
+      for (int k = 0; k < row_bytes; ++k) {
+        const int value = ((row[k] * gain + 128) >> 8) + noise[k];
+        row[k] = static_cast<uint8_t>(std::clamp(value, 0, 255));
+      }
+    } else {
+      for (int k = 0; k < row_bytes; ++k) {
+        row[k] = static_cast<uint8_t>(std::min((row[k] * gain + 128) >> 8, 255));
+      }
+    }
+  }
+}
+
 // One readback of the whole atlas (BGRA, through a pixel pack buffer), then
-// each view split into colour, silhouette (alpha) and the Bayer mosaic.
-void StudioRenderer::Impl::ReadBack(std::vector<CameraImages>* images) {
+// each view split into colour (exposed, with sensor noise), silhouette
+// (alpha) and the Bayer mosaic of the colour.
+void StudioRenderer::Impl::ReadBack(const FrameConditions& conditions,
+                                    std::vector<CameraImages>* images) {
   images->resize(cameras.size());
   glBindBuffer(GL_PIXEL_PACK_BUFFER, pack_buffer);
   glPixelStorei(GL_PACK_ALIGNMENT, 4);
@@ -1061,18 +1110,22 @@ void StudioRenderer::Impl::ReadBack(std::vector<CameraImages>* images) {
                                4,
                        static_cast<std::size_t>(atlas_width) * 4);
     cv::cvtColor(bgra, out.colour, cv::COLOR_BGRA2BGR);
-    cv::extractChannel(bgra, out.silhouette, 3);  // the performer writes alpha 1, all else 0
+    cv::extractChannel(bgra, alpha, 3);
+    cv::compare(alpha, 0, untouched, cv::CMP_EQ);
+    static_studio[i].copyTo(out.colour, untouched);
+    cv::compare(alpha, 255, out.silhouette, cv::CMP_EQ);
+    ExposeAndAddNoise(conditions, static_cast<uint32_t>(i), &out.colour);
     if (options.bayer) {
       // BGGR: even rows B G B G, odd rows G R G R (channel 0 B, 1 G, 2 R).
       for (int y = 0; y < height; ++y) {
-        const uint8_t* src = bgra.ptr<uint8_t>(y);
+        const uint8_t* src = out.colour.ptr<uint8_t>(y);
         uint8_t* bayer = out.bayer.ptr<uint8_t>(y);
         const int first = (y % 2 == 0) ? 0 : 1, second = (y % 2 == 0) ? 1 : 2;
         for (int x = 0; x + 1 < width; x += 2) {
-          bayer[x] = src[4 * x + first];
-          bayer[x + 1] = src[4 * (x + 1) + second];
+          bayer[x] = src[3 * x + first];
+          bayer[x + 1] = src[3 * (x + 1) + second];
         }
-        if (width % 2 == 1) bayer[width - 1] = src[4 * (width - 1) + first];
+        if (width % 2 == 1) bayer[width - 1] = src[3 * (width - 1) + first];
       }
     }
   }

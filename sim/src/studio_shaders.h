@@ -60,8 +60,8 @@ uniform sampler2D shadow_moments; // blurred (depth, depth^2) seen from the key 
 uniform mat4 shadow_from_world;   // world -> [0,1]^3 of the shadow map
 uniform int shadows_on;
 uniform vec3 to_light;            // unit vector towards the key light
-uniform float key_light;          // intensity * gain
-uniform float ambient_light;      // ambient * gain
+uniform float key_light;          // key light intensity
+uniform float ambient_light;      // ambient light
 
 // Key-light visibility in [0,1] of a world point (already moved a little off
 // its surface along the normal): a variance shadow map, one filtered fetch
@@ -85,30 +85,6 @@ vec3 Shade(vec3 albedo, vec3 world, vec3 normal) {
   return albedo * (ambient_light + direct);
 }
 
-)";
-
-inline constexpr const char* kNoise = R"(
-uniform float noise_sigma;  // in [0,1] units
-uniform uint noise_key;     // hash of the noise seed
-uint Pcg(uint v) {
-  uint state = v * 747796405u + 2891336453u;
-  uint word = ((state >> ((state >> 28u) + 4u)) ^ state) * 277803737u;
-  return (word >> 22u) ^ word;
-}
-
-// Gaussian-like noise per channel (Irwin-Hall sum of four bytes of a hash),
-// a function of the framebuffer pixel and the seed only.
-float Bytes(uint h) {
-  return float((h & 255u) + ((h >> 8u) & 255u) + ((h >> 16u) & 255u) + (h >> 24u)) - 510.0;
-}
-vec3 AddNoise(vec3 colour) {
-  uvec2 q = uvec2(gl_FragCoord.xy);
-  uint h = Pcg((q.y << 16u) ^ q.x ^ noise_key);
-  uint h2 = h * 0x9E3779B9u;
-  uint h3 = (h2 ^ (h2 >> 15u)) * 0x85EBCA6Bu;
-  vec3 n = vec3(Bytes(h), Bytes(h2 ^ (h2 >> 13u)), Bytes(h3 ^ (h3 >> 16u)));
-  return colour + n * (noise_sigma / 147.8);
-}
 )";
 
 inline constexpr const char* kPerformerVertex = R"(
@@ -166,7 +142,7 @@ vec3 Clothing(vec3 p) {
 }
 
 void main() {
-  frag = vec4(AddNoise(Clothing(rest_position) * lighting), 1.0);
+  frag = vec4(Clothing(rest_position) * lighting, 1.0);
 }
 )";
 
@@ -194,14 +170,14 @@ uniform sampler2D albedo;
 layout(location = 0) out vec4 frag;
 void main() {
   vec3 colour = Shade(texture(albedo, texture_uv).rgb, world_position, world_normal);
-  frag = vec4(AddNoise(colour), 0.0);
+  frag = vec4(colour, 0.5);  // alpha: drawn, not the performer
 }
 )";
 
 // The static studio as each camera sees it, rendered once: its fully lit
-// colour and the key light's share of it (both / kStudioScale, so 8 bits
-// hold values past 1), and the world position moved 1 cm off the surface
-// along its normal for the shadow lookup.
+// colour (composited into every frame) and the key light's share of it, and the
+// world position moved 1 cm off the surface along its normal for the shadow
+// lookup.
 inline constexpr const char* kStudioGbufferFragment = R"(
 in vec3 world_position;
 in vec3 world_normal;
@@ -210,21 +186,21 @@ uniform sampler2D albedo;
 layout(location = 0) out vec4 lit;
 layout(location = 1) out vec4 direct;
 layout(location = 2) out vec4 offset_position;
-const float kStudioScale = 1.5;
 void main() {
   vec3 n = normalize(world_normal);
   if (dot(n, cameras[camera_index].centre_outer.xyz - world_position) < 0.0) n = -n;
   vec3 a = texture(albedo, texture_uv).rgb;
   vec3 d = a * key_light * max(dot(n, to_light), 0.0);
-  lit = vec4((a * ambient_light + d) / kStudioScale, 0.0);
-  direct = vec4(d / kStudioScale, 0.0);
+  lit = vec4(a * ambient_light + d, 0.0);
+  direct = vec4(d, 0.0);
   offset_position = vec4(world_position + 0.01 * n, 1.0);
 }
 )";
 
-// Every frame, per view, a quad behind everything drawn so far: the studio
-// from its G-buffer with sensor noise. Outside the screen rectangle that
-// the casters' shadow can reach: the lit colour only.
+// Every frame, per view, over the screen rectangle that the casters' shadow
+// can reach, behind everything drawn so far: the studio minus the key light
+// where it is shadowed. Elsewhere the framebuffer keeps its clear value
+// (alpha 0) and the CPU puts in the static lit studio.
 inline constexpr const char* kBackgroundVertex = R"(
 #version 450 core
 void main() {
@@ -233,29 +209,17 @@ void main() {
 }
 )";
 
-inline constexpr const char* kBackgroundLitFragment = R"(
-uniform sampler2D studio_lit;
-uniform float studio_gain;  // light gain * kStudioScale
-layout(location = 0) out vec4 frag;
-void main() {
-  vec3 lit = texelFetch(studio_lit, ivec2(gl_FragCoord.xy), 0).rgb;
-  frag = vec4(AddNoise(lit * studio_gain), 0.0);
-}
-)";
-
-// Inside that rectangle: minus the key light where it is shadowed.
 inline constexpr const char* kBackgroundShadowFragment = R"(
 uniform sampler2D studio_lit;
 uniform sampler2D studio_direct;
 uniform sampler2D studio_offset_position;
-uniform float studio_gain;
 layout(location = 0) out vec4 frag;
 void main() {
   ivec2 p = ivec2(gl_FragCoord.xy);
   vec3 lit = texelFetch(studio_lit, p, 0).rgb;
   vec3 direct = texelFetch(studio_direct, p, 0).rgb;
   float visibility = VisibilityAt(texelFetch(studio_offset_position, p, 0).xyz);
-  frag = vec4(AddNoise((lit - direct * (1.0 - visibility)) * studio_gain), 0.0);
+  frag = vec4(lit - direct * (1.0 - visibility), 0.5);
 }
 )";
 
