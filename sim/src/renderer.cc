@@ -7,10 +7,12 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <exception>
 #include <limits>
 #include <random>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -417,6 +419,11 @@ struct StudioRenderer::Impl {
   Triangles performer_F;
   Eigen::Index performer_vertices = 0;
   std::vector<float> performer_upload;  // per vertex position + normal
+  // Per view, the triangles facing the camera (culled on the CPU: llvmpipe's
+  // cost is per triangle submitted), after all triangles (the shadow pass)
+  // in the index buffer.
+  std::vector<GLuint> front_indices;
+  std::vector<GLsizei> front_count;
   Eigen::Vector3d rest_min = Eigen::Vector3d::Zero(), rest_max = Eigen::Vector3d::Zero();
   std::vector<Prop> props;
 
@@ -433,13 +440,14 @@ struct StudioRenderer::Impl {
                         bool shadows_on) const;
   void ReadBack(const FrameConditions& conditions, std::vector<CameraImages>* images);
   void ExposeAndAddNoise(const FrameConditions& conditions, uint32_t camera, cv::Mat* colour) const;
-  // Gaussian sensor noise in 8-bit levels, rounded; rows of each image read
-  // it from a seeded random offset.
-  std::vector<int8_t> noise_table;
+  // Gaussian sensor noise in 8-bit levels, rounded, split into its positive
+  // and negative parts; each row of each image reads it from an offset drawn
+  // from the seed, the camera and the row.
+  std::vector<uint8_t> noise_up, noise_down;
   // The lit, unshadowed studio per camera (BGR), composited on the CPU where
   // nothing was drawn: cheaper on llvmpipe than drawing or copying it.
   std::vector<cv::Mat> static_studio;
-  cv::Mat alpha, untouched;  // ReadBack scratch
+  cv::Mat scratch[2][2];  // ReadBack: alpha and "untouched" masks per thread
 };
 
 StudioRenderer::Impl::Impl(const Calibration& rig, const StudioOptions& studio_options)
@@ -478,11 +486,15 @@ StudioRenderer::Impl::Impl(const Calibration& rig, const StudioOptions& studio_o
 
   if (options.sensor_noise_sigma > 0) {
     // 4 M samples plus a row, so any row can start anywhere in the first 4 M.
-    noise_table.resize((std::size_t{1} << 22) + 3 * static_cast<std::size_t>(cell_width));
+    const std::size_t size = (std::size_t{1} << 22) + 3 * static_cast<std::size_t>(cell_width);
+    noise_up.resize(size);
+    noise_down.resize(size);
     std::mt19937 generator(0x5eed);
     std::normal_distribution<double> normal(0.0, options.sensor_noise_sigma);
-    for (int8_t& sample : noise_table) {
-      sample = static_cast<int8_t>(std::clamp(std::lround(normal(generator)), -127L, 127L));
+    for (std::size_t k = 0; k < size; ++k) {
+      const long sample = std::clamp(std::lround(normal(generator)), -255L, 255L);
+      noise_up[k] = static_cast<uint8_t>(std::max(sample, 0L));
+      noise_down[k] = static_cast<uint8_t>(std::max(-sample, 0L));
     }
   }
   std::vector<CameraBlock> blocks(kMaxCameras);
@@ -757,6 +769,34 @@ void StudioRenderer::Impl::UploadPerformer(const Vertices& posed_V, Eigen::Vecto
   }
   *lo = low;
   *hi = high;
+  // Facing each camera (a little slack for edge-on triangles: GL culls too).
+  const std::size_t slots = static_cast<std::size_t>(performer_F.size());
+  front_indices.resize(cameras.size() * slots);
+  front_count.assign(cameras.size(), 0);
+  for (std::size_t i = 0; i < cameras.size(); ++i) {
+    const Eigen::Vector3f centre = cameras[i].CentreInWorld().cast<float>();
+    GLuint* out = front_indices.data() + i * slots;
+    GLsizei count = 0;
+    for (Eigen::Index f = 0; f < performer_F.rows(); ++f) {
+      const int a = performer_F(f, 0), b = performer_F(f, 1), c = performer_F(f, 2);
+      const Eigen::Vector3f pa(data + 6 * a), pb(data + 6 * b), pc(data + 6 * c);
+      const Eigen::Vector3f normal = (pb - pa).cross(pc - pa);
+      const Eigen::Vector3f to_camera = centre - pa;
+      if (normal.dot(to_camera) < -1e-3f * normal.norm() * to_camera.norm()) continue;
+      out[3 * count] = a;
+      out[3 * count + 1] = b;
+      out[3 * count + 2] = c;
+      ++count;
+    }
+    front_count[i] = count;
+  }
+  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, 0);
+  glBindVertexArray(performer_vao);
+  for (std::size_t i = 0; i < cameras.size(); ++i) {
+    glBufferSubData(GL_ELEMENT_ARRAY_BUFFER, (i + 1) * slots * sizeof(GLuint),
+                    3 * front_count[i] * sizeof(GLuint), front_indices.data() + i * slots);
+  }
+  glBindVertexArray(0);
   glBindBuffer(GL_ARRAY_BUFFER, performer_dynamic);
   glBufferSubData(GL_ARRAY_BUFFER, 0, performer_upload.size() * sizeof(float),
                   performer_upload.data());
@@ -889,16 +929,6 @@ void StudioRenderer::Impl::Draw(bool with_performer, const FrameConditions& cond
   if (!(std::isfinite(conditions.light_gain) && conditions.light_gain > 0)) {
     throw std::invalid_argument("FrameConditions: light_gain must be positive and finite");
   }
-  static const bool profile = getenv("XPROFILE") != nullptr;
-  auto t0 = std::chrono::steady_clock::now();
-  auto mark = [&](const char* what) {
-    if (!profile) return;
-    glFinish();
-    auto t1 = std::chrono::steady_clock::now();
-    std::fprintf(stderr, "%s %.1f ms  ", what,
-                 std::chrono::duration<double, std::milli>(t1 - t0).count());
-    t0 = t1;
-  };
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
   Eigen::Vector3d hi = -lo;
   const bool performer = with_performer && performer_F.rows() > 0;
@@ -964,7 +994,6 @@ void StudioRenderer::Impl::Draw(bool with_performer, const FrameConditions& cond
       glEnable(GL_DEPTH_TEST);
     }
   }
-  mark("upload+shadow");
   Eigen::Matrix4d to_unit = Eigen::Matrix4d::Identity();
   to_unit.topLeftCorner<3, 3>() *= 0.5;
   to_unit.topRightCorner<3, 1>().setConstant(0.5);
@@ -1007,8 +1036,8 @@ void StudioRenderer::Impl::Draw(bool with_performer, const FrameConditions& cond
       glUniform1i(performer_program.camera_index, static_cast<GLint>(i));
       glEnable(GL_CULL_FACE);
       glBindVertexArray(performer_vao);
-      glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(performer_F.size()), GL_UNSIGNED_INT,
-                     nullptr);
+      glDrawElements(GL_TRIANGLES, 3 * front_count[i], GL_UNSIGNED_INT,
+                     reinterpret_cast<void*>((i + 1) * performer_F.size() * sizeof(GLuint)));
       glDisable(GL_CULL_FACE);
     }
     glUseProgram(textured_program.id);
@@ -1041,39 +1070,35 @@ void StudioRenderer::Impl::Draw(bool with_performer, const FrameConditions& cond
     }
   }
   glBindVertexArray(0);
-  mark("background");
   ReadBack(conditions, images);
-  mark("readback");
-  if (profile) std::fprintf(stderr, "\n");
   CheckGl("Render");
 }
 
-// Exposure (light_gain, in 1/256 steps) and sensor noise on a colour image,
-// in place: v -> clamp(round(v * gain) + noise). On the CPU because on
+// Exposure (light_gain) and sensor noise on a colour image, in place:
+// v -> clamp(clamp(v * gain) + noise). On the CPU because on
 // llvmpipe a full-screen pass costs far more than this loop; the loop is
 // plain byte arithmetic the compiler vectorises.
 void StudioRenderer::Impl::ExposeAndAddNoise(const FrameConditions& conditions, uint32_t camera,
                                              cv::Mat* colour) const {
-  const int gain = static_cast<int>(std::lround(conditions.light_gain * 256));
-  const bool noisy = !noise_table.empty();
-  if (gain == 256 && !noisy) return;
+  if (conditions.light_gain != 1.0) {
+    cv::Mat lut(1, 256, CV_8U);
+    for (int v = 0; v < 256; ++v) {
+      lut.at<uint8_t>(v) = cv::saturate_cast<uint8_t>(v * conditions.light_gain);
+    }
+    cv::LUT(*colour, lut, *colour);
+  }
+  if (noise_up.empty()) return;
   const int row_bytes = colour->cols * 3;
-  const uint32_t table_span = static_cast<uint32_t>(noise_table.size()) - row_bytes;
+  const uint32_t table_span = static_cast<uint32_t>(noise_up.size()) - row_bytes;
   const uint32_t key = HashSeed(HashSeed(conditions.noise_seed) ^ (camera * 0x9E3779B9u));
   for (int y = 0; y < colour->rows; ++y) {
     uint8_t* row = colour->ptr<uint8_t>(y);
-    const int8_t* noise =
-        noisy ? noise_table.data() + HashSeed(key ^ static_cast<uint32_t>(y)) % table_span
-              : nullptr;
-    if (noisy) {
-      for (int k = 0; k < row_bytes; ++k) {
-        const int value = ((row[k] * gain + 128) >> 8) + noise[k];
-        row[k] = static_cast<uint8_t>(std::clamp(value, 0, 255));
-      }
-    } else {
-      for (int k = 0; k < row_bytes; ++k) {
-        row[k] = static_cast<uint8_t>(std::min((row[k] * gain + 128) >> 8, 255));
-      }
+    const std::size_t start = HashSeed(key ^ static_cast<uint32_t>(y)) % table_span;
+    const uint8_t* up = noise_up.data() + start;
+    const uint8_t* down = noise_down.data() + start;
+    for (int k = 0; k < row_bytes; ++k) {  // saturating add, then subtract
+      const unsigned raised = std::min(static_cast<unsigned>(row[k]) + up[k], 255u);
+      row[k] = static_cast<uint8_t>(raised > down[k] ? raised - down[k] : 0u);
     }
   }
 }
@@ -1094,40 +1119,65 @@ void StudioRenderer::Impl::ReadBack(const FrameConditions& conditions,
     glBindBuffer(GL_PIXEL_PACK_BUFFER, 0);
     throw std::runtime_error("StudioRenderer: cannot map the readback buffer");
   }
-  for (std::size_t i = 0; i < cameras.size(); ++i) {
-    const int width = cameras[i].intrinsics.width, height = cameras[i].intrinsics.height;
-    CameraImages& out = (*images)[i];
-    if (options.bayer) {
-      out.bayer.create(height, width, CV_8UC1);
-    } else {
-      out.bayer.release();
-    }
-    // The view's rectangle of the atlas, rows in image order.
-    const cv::Mat bgra(height, width, CV_8UC4,
-                       const_cast<uint8_t*>(atlas) +
-                           (static_cast<std::size_t>(viewport_origin[i][1]) * atlas_width +
-                            viewport_origin[i][0]) *
-                               4,
-                       static_cast<std::size_t>(atlas_width) * 4);
-    cv::cvtColor(bgra, out.colour, cv::COLOR_BGRA2BGR);
-    cv::extractChannel(bgra, alpha, 3);
-    cv::compare(alpha, 0, untouched, cv::CMP_EQ);
-    static_studio[i].copyTo(out.colour, untouched);
-    cv::compare(alpha, 255, out.silhouette, cv::CMP_EQ);
-    ExposeAndAddNoise(conditions, static_cast<uint32_t>(i), &out.colour);
-    if (options.bayer) {
-      // BGGR: even rows B G B G, odd rows G R G R (channel 0 B, 1 G, 2 R).
-      for (int y = 0; y < height; ++y) {
-        const uint8_t* src = out.colour.ptr<uint8_t>(y);
-        uint8_t* bayer = out.bayer.ptr<uint8_t>(y);
-        const int first = (y % 2 == 0) ? 0 : 1, second = (y % 2 == 0) ? 1 : 2;
-        for (int x = 0; x + 1 < width; x += 2) {
-          bayer[x] = src[3 * x + first];
-          bayer[x + 1] = src[3 * (x + 1) + second];
+  // Views split on two threads (the rasteriser threads are idle now).
+  auto split = [&](std::size_t first, std::size_t step, cv::Mat& alpha, cv::Mat& untouched) {
+    for (std::size_t i = first; i < cameras.size(); i += step) {
+      const int width = cameras[i].intrinsics.width, height = cameras[i].intrinsics.height;
+      CameraImages& out = (*images)[i];
+      if (options.bayer) {
+        out.bayer.create(height, width, CV_8UC1);
+      } else {
+        out.bayer.release();
+      }
+      // The view's rectangle of the atlas, rows in image order.
+      const cv::Mat bgra(height, width, CV_8UC4,
+                         const_cast<uint8_t*>(atlas) +
+                             (static_cast<std::size_t>(viewport_origin[i][1]) * atlas_width +
+                              viewport_origin[i][0]) *
+                                 4,
+                         static_cast<std::size_t>(atlas_width) * 4);
+      cv::cvtColor(bgra, out.colour, cv::COLOR_BGRA2BGR);
+      cv::extractChannel(bgra, alpha, 3);
+      cv::compare(alpha, 0, untouched, cv::CMP_EQ);
+      static_studio[i].copyTo(out.colour, untouched);
+      cv::compare(alpha, 255, out.silhouette, cv::CMP_EQ);
+      ExposeAndAddNoise(conditions, static_cast<uint32_t>(i), &out.colour);
+      if (options.bayer) {
+        // BGGR: even rows B G B G, odd rows G R G R (channel 0 B, 1 G, 2 R).
+        for (int y = 0; y < height; ++y) {
+          const uint8_t* src = out.colour.ptr<uint8_t>(y);
+          uint8_t* bayer = out.bayer.ptr<uint8_t>(y);
+          const int first = (y % 2 == 0) ? 0 : 1, second = (y % 2 == 0) ? 1 : 2;
+          for (int x = 0; x + 1 < width; x += 2) {
+            bayer[x] = src[3 * x + first];
+            bayer[x + 1] = src[3 * (x + 1) + second];
+          }
+          if (width % 2 == 1) bayer[width - 1] = src[3 * (width - 1) + first];
         }
-        if (width % 2 == 1) bayer[width - 1] = src[3 * (width - 1) + first];
       }
     }
+  };
+  std::exception_ptr failure;
+  std::thread helper([&] {
+    try {
+      split(1, 2, scratch[1][0], scratch[1][1]);
+    } catch (...) {
+      failure = std::current_exception();
+    }
+  });
+  try {
+    split(0, 2, scratch[0][0], scratch[0][1]);
+  } catch (...) {
+    helper.join();
+    glUnmapBuffer(GL_PIXEL_PACK_BUFFER);
+    glBindBuffer(GL_PIXEL_PACK_BUFFER, 0);
+    throw;
+  }
+  helper.join();
+  if (failure) {
+    glUnmapBuffer(GL_PIXEL_PACK_BUFFER);
+    glBindBuffer(GL_PIXEL_PACK_BUFFER, 0);
+    std::rethrow_exception(failure);
   }
   glUnmapBuffer(GL_PIXEL_PACK_BUFFER);
   glBindBuffer(GL_PIXEL_PACK_BUFFER, 0);
@@ -1178,8 +1228,10 @@ void StudioRenderer::SetPerformer(const Triangles& F, const Vertices& rest_V) {
   glBufferData(GL_ARRAY_BUFFER, n * 6 * sizeof(float), nullptr, GL_STREAM_DRAW);
   glBindVertexArray(impl.performer_vao);
   const Eigen::Matrix<GLuint, Eigen::Dynamic, 3, Eigen::RowMajor> indices = F.cast<GLuint>();
-  glBufferData(GL_ELEMENT_ARRAY_BUFFER, indices.size() * sizeof(GLuint), indices.data(),
-               GL_STATIC_DRAW);
+  // All triangles, then room for each view's front-facing ones.
+  glBufferData(GL_ELEMENT_ARRAY_BUFFER, (impl.cameras.size() + 1) * indices.size() * sizeof(GLuint),
+               nullptr, GL_DYNAMIC_DRAW);
+  glBufferSubData(GL_ELEMENT_ARRAY_BUFFER, 0, indices.size() * sizeof(GLuint), indices.data());
   glBindVertexArray(0);
   CheckGl("SetPerformer");
 }
