@@ -14,10 +14,9 @@ add_executable(bench_render render_bench.cc)
 target_link_libraries(bench_render PRIVATE scanimate::sim scanimate::core opencv_imgcodecs)
 
 if(SCANIMATE_BUILD_TESTS)
-  # Smoke test: renders a few frame sets and ends in its JSON line (skipped
-  # with exit code 77... no: it fails when no EGL display exists, so it is
-  # labelled "gl").
+  # Smoke test: renders a few frame sets and ends in its JSON line; skipped
+  # (exit code 77) where no EGL display can be created.
   add_test(NAME bench_render_quick COMMAND bench_render --quick)
-  set_tests_properties(bench_render_quick PROPERTIES TIMEOUT 300 LABELS gl
+  set_tests_properties(bench_render_quick PROPERTIES TIMEOUT 300 LABELS gl SKIP_RETURN_CODE 77
     PASS_REGULAR_EXPRESSION "\\{\"views\": [0-9]+, \"width\": [0-9]+, \"height\": [0-9]+, \"triangles\": [0-9]+, \"fps\": [0-9.]+\\}")
 endif()

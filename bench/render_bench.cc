@@ -8,7 +8,9 @@
 //                [--bayer] [--images DIR]
 //
 // --quick: 10 frames (the smoke test). --images DIR: writes the first
-// frame's views as PNG files.
+// frame's views as PNG files. Exits 77 (skipped) without headless OpenGL.
+// Besides wall time it prints the process CPU time per frame set, which the
+// other load on a shared machine does not inflate.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -67,8 +69,8 @@ int Run(int argc, char** argv) {
   }
   std::string why;
   if (!sim::HeadlessOpenGlAvailable(&why)) {
-    std::fprintf(stderr, "bench_render: %s\n", why.c_str());
-    return 1;
+    std::fprintf(stderr, "bench_render: skipped: %s\n", why.c_str());
+    return 77;
   }
   sim::RigOptions rig_options;
   rig_options.width = width;
