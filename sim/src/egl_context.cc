@@ -92,7 +92,9 @@ EglContext::~EglContext() {
 void EglContext::MakeCurrent() const {
   if (eglGetCurrentContext() == context_) return;
   if (!eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, context_)) {
-    throw std::runtime_error("eglMakeCurrent failed: the renderer's OpenGL context is lost");
+    throw std::runtime_error(
+        "eglMakeCurrent failed: the renderer's OpenGL context is lost or current on another "
+        "thread (use a renderer from one thread at a time)");
   }
 }
 

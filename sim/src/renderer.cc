@@ -1324,13 +1324,17 @@ std::string StudioRenderer::DeviceDescription() const {
 }
 
 bool HeadlessOpenGlAvailable(std::string* why) {
-  try {
-    EglContext context;
-  } catch (const std::exception& error) {
-    if (why) *why = error.what();
-    return false;
-  }
-  return true;
+  // Asked once per process: creating a context takes a while.
+  static const std::string reason = [] {
+    try {
+      EglContext context;
+    } catch (const std::exception& error) {
+      return std::string(error.what());
+    }
+    return std::string();
+  }();
+  if (why) *why = reason;
+  return reason.empty();
 }
 
 }  // namespace scanimate::sim
