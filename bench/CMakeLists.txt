@@ -19,4 +19,10 @@ if(SCANIMATE_BUILD_TESTS)
   add_test(NAME bench_render_quick COMMAND bench_render --quick)
   set_tests_properties(bench_render_quick PROPERTIES TIMEOUT 300 LABELS gl SKIP_RETURN_CODE 77
     PASS_REGULAR_EXPRESSION "\\{\"views\": [0-9]+, \"width\": [0-9]+, \"height\": [0-9]+, \"triangles\": [0-9]+, \"fps\": [0-9.]+\\}")
+  # Without an EGL vendor (glvnd finds none) the renderer says why and the
+  # benchmark reports "skipped".
+  add_test(NAME bench_render_without_egl COMMAND bench_render --quick)
+  set_tests_properties(bench_render_without_egl PROPERTIES TIMEOUT 60 LABELS gl
+    ENVIRONMENT "__EGL_VENDOR_LIBRARY_FILENAMES=/nonexistent/egl_vendor.json"
+    PASS_REGULAR_EXPRESSION "skipped: headless OpenGL unavailable: .*surfaceless")
 endif()

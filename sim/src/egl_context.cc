@@ -22,11 +22,15 @@ bool HasExtension(const char* list, const char* name) {
 }
 
 [[noreturn]] void Fail(const std::string& what) {
-  throw std::runtime_error("headless OpenGL unavailable: " + what + " (EGL error 0x" + [] {
-    char buffer[16];
-    std::snprintf(buffer, sizeof buffer, "%04x", static_cast<unsigned>(eglGetError()));
-    return std::string(buffer);
-  }() + "; needs Mesa's EGL with EGL_MESA_platform_surfaceless and OpenGL 4.5)");
+  const EGLint error = eglGetError();
+  std::string code;
+  if (error != EGL_SUCCESS) {
+    char buffer[32];
+    std::snprintf(buffer, sizeof buffer, " (EGL error 0x%04x)", static_cast<unsigned>(error));
+    code = buffer;
+  }
+  throw std::runtime_error("headless OpenGL unavailable: " + what + code +
+                           "; needs Mesa's EGL with EGL_MESA_platform_surfaceless and OpenGL 4.5");
 }
 
 }  // namespace
