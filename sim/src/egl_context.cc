@@ -22,11 +22,15 @@ bool HasExtension(const char* list, const char* name) {
 }
 
 [[noreturn]] void Fail(const std::string& what) {
-  throw std::runtime_error("headless OpenGL unavailable: " + what + " (EGL error 0x" + [] {
-    char buffer[16];
-    std::snprintf(buffer, sizeof buffer, "%04x", static_cast<unsigned>(eglGetError()));
-    return std::string(buffer);
-  }() + "; needs Mesa's EGL with EGL_MESA_platform_surfaceless and OpenGL 4.5)");
+  const EGLint error = eglGetError();
+  std::string code;
+  if (error != EGL_SUCCESS) {
+    char buffer[32];
+    std::snprintf(buffer, sizeof buffer, " (EGL error 0x%04x)", static_cast<unsigned>(error));
+    code = buffer;
+  }
+  throw std::runtime_error("headless OpenGL unavailable: " + what + code +
+                           "; needs Mesa's EGL with EGL_MESA_platform_surfaceless and OpenGL 4.5");
 }
 
 }  // namespace
@@ -92,7 +96,9 @@ EglContext::~EglContext() {
 void EglContext::MakeCurrent() const {
   if (eglGetCurrentContext() == context_) return;
   if (!eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, context_)) {
-    throw std::runtime_error("eglMakeCurrent failed: the renderer's OpenGL context is lost");
+    throw std::runtime_error(
+        "eglMakeCurrent failed: the renderer's OpenGL context is lost or current on another "
+        "thread (use a renderer from one thread at a time)");
   }
 }
 
