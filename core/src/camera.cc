@@ -1,5 +1,7 @@
 #include "scanimate/core/camera.h"
 
+#include "file_util.h"
+
 #include <fcntl.h>
 #include <unistd.h>
 
@@ -26,46 +28,6 @@ constexpr int kFormatVersion = 1;
 
 [[noreturn]] void Fail(const fs::path& file, const std::string& what) {
   throw InputError(file.string() + ": " + what);
-}
-
-// Writes `bytes` to a temporary file beside `path`, syncs it and renames it
-// over `path`. On failure the temporary file is removed.
-void WriteFileAtomically(const fs::path& path, const std::string& bytes) {
-  static std::atomic<int> counter{0};
-  fs::path temporary = path;
-  temporary += ".tmp-" + std::to_string(getpid()) + "-" + std::to_string(counter++);
-  const int fd = ::open(temporary.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
-  if (fd < 0) {
-    Fail(path, "cannot create temporary file " + temporary.filename().string() + ": " +
-                   std::strerror(errno));
-  }
-  auto fail = [&](const char* what) {
-    const int error = errno;
-    ::close(fd);
-    ::unlink(temporary.c_str());
-    Fail(path, std::string(what) + ": " + std::strerror(error));
-  };
-  std::size_t written = 0;
-  while (written < bytes.size()) {
-    const ssize_t n = ::write(fd, bytes.data() + written, bytes.size() - written);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      fail("write error");
-    }
-    written += static_cast<std::size_t>(n);
-  }
-  if (::fsync(fd) != 0) fail("cannot flush to disk");
-  if (::close(fd) != 0) {
-    const int error = errno;
-    ::unlink(temporary.c_str());
-    Fail(path, std::string("write error on close: ") + std::strerror(error));
-  }
-  std::error_code ec;
-  fs::rename(temporary, path, ec);
-  if (ec) {
-    ::unlink(temporary.c_str());
-    Fail(path, "cannot rename the temporary file into place: " + ec.message());
-  }
 }
 
 // Empty when the camera is usable; otherwise "KEY: problem" with the key of
@@ -210,7 +172,7 @@ void WriteCalibration(const fs::path& file, const Calibration& calibration) {
   } catch (const cv::Exception& error) {
     Fail(file, "cannot format the calibration: " + error.msg);
   }
-  WriteFileAtomically(file, text);
+  internal::WriteFileAtomically(file, text);
 }
 
 Calibration ReadCalibration(const fs::path& file) {
