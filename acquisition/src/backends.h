@@ -1,0 +1,37 @@
+#pragma once
+// Internal: the built-in backends' factories and helpers they share.
+#include <chrono>
+#include <cstdint>
+#include <deque>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "scanimate/acquisition/camera.h"
+
+namespace scanimate::acquisition::internal {
+
+std::unique_ptr<CameraSource> OpenAravisCamera(const CameraUri& uri, int camera_index);
+std::vector<std::string> DiscoverAravisCameras();
+std::unique_ptr<CameraSource> OpenV4l2Camera(const CameraUri& uri, int camera_index);
+std::vector<std::string> DiscoverV4l2Cameras();
+std::unique_ptr<CameraSource> OpenLibcameraCamera(const CameraUri& uri, int camera_index);
+std::vector<std::string> DiscoverLibcameraCameras();
+std::unique_ptr<CameraSource> OpenReplayCamera(const CameraUri& uri, int camera_index);
+std::unique_ptr<CameraSource> OpenSimCamera(const CameraUri& uri, int camera_index);
+
+// CLOCK_REALTIME in nanoseconds (the host timestamp of every backend).
+std::int64_t HostNowNs();
+
+// Measured frame rate over the last few deliveries.
+class FpsMeter {
+ public:
+  void Tick(std::chrono::steady_clock::time_point now);
+  double fps() const;
+  void Reset() { times_.clear(); }
+
+ private:
+  std::deque<std::chrono::steady_clock::time_point> times_;
+};
+
+}  // namespace scanimate::acquisition::internal

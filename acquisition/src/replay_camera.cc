@@ -1,0 +1,183 @@
+// replay:///SESSION?camera=K[&rate=recorded|fast][&loop=1]: a recorded
+// session (core/session.h) played back as a camera. K is a camera index or
+// name. Frames come in order with their recorded FrameStamp.
+#include <thread>
+
+#include <opencv2/imgproc.hpp>
+
+#include "backends.h"
+#include "scanimate/core/error.h"
+
+namespace scanimate::acquisition::internal {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+class ReplayCamera final : public CameraSource {
+ public:
+  ReplayCamera(const CameraUri& uri, int camera_index)
+      : uri_(uri), index_(camera_index), reader_(OpenReader(uri)) {
+    const std::string camera = uri.Get("camera", "0");
+    session_camera_ = reader_.CameraIndex(camera);
+    if (session_camera_ < 0) {
+      char* end = nullptr;
+      const long k = std::strtol(camera.c_str(), &end, 10);
+      if (!camera.empty() && *end == '\0' && k >= 0 && k < reader_.num_cameras()) {
+        session_camera_ = static_cast<int>(k);
+      }
+    }
+    if (session_camera_ < 0) {
+      throw InputError(uri.text + ": no camera found (the session has no camera '" + camera +
+                       "'; it has " + std::to_string(reader_.num_cameras()) + ")");
+    }
+    const std::string rate = uri.Get("rate", "recorded");
+    if (rate != "recorded" && rate != "fast") {
+      throw InputError(uri.text + ": query key 'rate' must be 'recorded' or 'fast', not '" + rate + "'");
+    }
+    fast_ = rate == "fast";
+    loop_ = uri.GetInt("loop", 0) != 0;
+    for (const auto& [key, value] : uri.query) {
+      if (key != "camera" && key != "rate" && key != "loop") {
+        throw InputError(uri.text + ": unknown query key '" + key + "' (camera, rate, loop)");
+      }
+    }
+    if (reader_.frames(session_camera_).empty()) {
+      throw InputError(uri.text + ": no camera found (camera " + std::to_string(session_camera_) +
+                       " recorded no frames)");
+    }
+  }
+
+  std::string uri() const override { return uri_.text; }
+
+  SettingsResult Configure(const CameraSettings& settings) override {
+    SettingsResult result;
+    std::string why;
+    if (!settings.IsValid(&why)) {
+      result.Refuse(why);
+      return result;
+    }
+    settings_ = settings;
+    if (settings.exposure_us || settings.gain_db) result.Adjust("a replay keeps the recorded exposure and gain");
+    if (settings.width && (*settings.width != reader_.info().width || *settings.height != reader_.info().height)) {
+      result.Adjust("a replay keeps the recorded frame size " + std::to_string(reader_.info().width) +
+                    "x" + std::to_string(reader_.info().height));
+    }
+    if (settings.trigger != TriggerMode::kFreeRun) result.Refuse("a replay runs free only");
+    if (settings.ptp) result.Adjust("ptp: a replay has the recorded timestamps");
+    applied_ = settings;
+    applied_.exposure_us.reset();
+    applied_.gain_db.reset();
+    applied_.width = reader_.info().width;
+    applied_.height = reader_.info().height;
+    if (!settings.frame_rate) applied_.frame_rate = reader_.info().fps;
+    applied_.pixel_format = std::string(PixelFormatName(reader_.info().pixel_format));
+    return result;
+  }
+
+  CameraSettings applied() const override { return applied_; }
+
+  void Start() override {
+    state_ = CameraState::kStreaming;
+    start_ = Clock::now();
+    next_ = 0;
+    loops_ = 0;
+  }
+  void Stop() override { state_ = CameraState::kStopped; }
+
+  bool Grab(CameraFrame* frame, std::chrono::milliseconds timeout) override {
+    if (state_ != CameraState::kStreaming) return false;
+    const auto& frames = reader_.frames(session_camera_);
+    if (next_ >= frames.size()) {
+      if (!loop_) {
+        state_ = CameraState::kStopped;
+        return false;
+      }
+      next_ = 0;
+      ++loops_;
+    }
+    // Where frame next_ falls on the wall clock.
+    const FrameStamp& first = frames.front();
+    const FrameStamp& last = frames.back();
+    const double period = 1.0 / (settings_.frame_rate ? *settings_.frame_rate : reader_.info().fps);
+    const std::int64_t span_ns =
+        last.host_timestamp_ns - first.host_timestamp_ns + static_cast<std::int64_t>(period * 1e9);
+    const std::int64_t span_frames = last.frame_index - first.frame_index + 1;
+    FrameStamp stamp = frames[next_];
+    stamp.frame_index += loops_ * span_frames;
+    stamp.host_timestamp_ns += loops_ * span_ns;
+    stamp.device_timestamp_ns += loops_ * span_ns;
+    if (!fast_) {
+      double offset_s;
+      if (settings_.frame_rate) {
+        offset_s = static_cast<double>(stamp.frame_index - first.frame_index) * period;
+      } else {
+        offset_s = static_cast<double>(stamp.host_timestamp_ns - first.host_timestamp_ns) * 1e-9;
+      }
+      const auto due = start_ + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(offset_s));
+      const auto deadline = Clock::now() + timeout;
+      if (due > deadline) {
+        std::this_thread::sleep_until(deadline);
+        return false;
+      }
+      std::this_thread::sleep_until(due);
+    }
+    cv::Mat image = reader_.ReadFrame(session_camera_, next_);
+    PixelFormat format = reader_.info().pixel_format;
+    if (format == PixelFormat::kBayerBggr8 && settings_.debayer) {
+      cv::Mat bgr;
+      cv::cvtColor(image, bgr, cv::COLOR_BayerRG2BGR);
+      image = bgr;
+      format = PixelFormat::kBgr8;
+    }
+    if (next_ > 0 || loops_ > 0) {
+      const std::int64_t previous = next_ > 0 ? frames[next_ - 1].frame_index + loops_ * span_frames
+                                              : last.frame_index + (loops_ - 1) * span_frames;
+      if (stamp.frame_index > previous + 1) statistics_.dropped += stamp.frame_index - previous - 1;
+    }
+    ++next_;
+    ++statistics_.frames;
+    fps_.Tick(Clock::now());
+    statistics_.fps = fps_.fps();
+    frame->camera = index_;
+    frame->stamp = stamp;
+    frame->format = format;
+    frame->image = std::move(image);
+    return true;
+  }
+
+  CameraState state() const override { return state_; }
+  CameraStatistics statistics() const override { return statistics_; }
+
+ private:
+  static SessionReader OpenReader(const CameraUri& uri) {
+    if (uri.target.empty()) throw InputError(uri.text + ": expected replay:///path/to/session?camera=K");
+    try {
+      return SessionReader(uri.target);
+    } catch (const InputError& error) {
+      throw InputError(uri.text + ": no camera found (" + error.what() + ")");
+    }
+  }
+
+  const CameraUri uri_;
+  const int index_;
+  SessionReader reader_;
+  int session_camera_ = -1;
+  bool fast_ = false;
+  bool loop_ = false;
+  CameraSettings settings_;
+  CameraSettings applied_;
+  Clock::time_point start_;
+  std::size_t next_ = 0;
+  std::int64_t loops_ = 0;
+  FpsMeter fps_;
+  CameraState state_ = CameraState::kStopped;
+  CameraStatistics statistics_;
+};
+
+}  // namespace
+
+std::unique_ptr<CameraSource> OpenReplayCamera(const CameraUri& uri, int camera_index) {
+  return std::make_unique<ReplayCamera>(uri, camera_index);
+}
+
+}  // namespace scanimate::acquisition::internal
