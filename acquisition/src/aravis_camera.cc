@@ -535,6 +535,8 @@ class AravisCamera final : public CameraSource {
 }  // namespace
 
 std::unique_ptr<CameraSource> OpenAravisCamera(const CameraUri& uri, int camera_index) {
+  // Aravis's in-process fake interface ("Fake_1") is off unless asked for.
+  if (uri.target.rfind("Fake_", 0) == 0) arv_enable_interface("Fake");
   return std::make_unique<AravisCamera>(uri, camera_index);
 }
 

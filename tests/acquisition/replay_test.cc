@@ -1,0 +1,107 @@
+// replay://: a recorded session played back as a camera.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "scanimate/acquisition/camera.h"
+#include "scanimate/core/session.h"
+#include "testing/input_error.h"
+#include "testing/temp_folder.h"
+
+namespace scanimate::acquisition {
+namespace {
+
+using test_support::InputErrorOf;
+using test_support::TempFolder;
+using ::testing::HasSubstr;
+
+// Two cameras, 32x24 BGR; camera 1 drops rig frame 2. Frames are
+// `spacing_ms` apart on the host clock.
+std::filesystem::path WriteSession(const TempFolder& temp, int spacing_ms) {
+  SessionInfo info;
+  info.width = 32;
+  info.height = 24;
+  info.fps = 1000.0 / spacing_ms;
+  info.cameras = {"cam0", "cam1"};
+  info.start_time_utc = "2026-01-01T00:00:00Z";
+  const auto folder = temp.path() / "session";
+  SessionWriter writer(folder, info);
+  for (int camera = 0; camera < 2; ++camera) {
+    for (int k = 0; k < 5; ++k) {
+      if (camera == 1 && k == 2) continue;
+      FrameStamp stamp{k + 10, 1000000LL * k + 7 * camera,
+                       1700000000000000000LL + 1000000LL * spacing_ms * k};
+      writer.WriteFrame(camera, stamp, cv::Mat(24, 32, CV_8UC3, cv::Scalar(10 * k, camera, 0)));
+    }
+  }
+  writer.Finish();
+  return folder;
+}
+
+TEST(ReplayCameraTest, FastReplayDeliversEveryRecordedFrameWithItsStamp) {
+  TempFolder temp("replay");
+  const auto folder = WriteSession(temp, 40);
+  const SessionReader session(folder);
+  const auto camera = OpenCamera("replay://" + folder.string() + "?camera=cam1&rate=fast", 5);
+  EXPECT_EQ(camera->Configure({}).status, SettingsResult::Status::kValid);
+  EXPECT_EQ(camera->applied().width, 32);
+  camera->Start();
+  EXPECT_EQ(camera->state(), CameraState::kStreaming);
+  std::vector<FrameStamp> stamps;
+  CameraFrame frame;
+  while (camera->Grab(&frame, std::chrono::milliseconds(100))) {
+    EXPECT_EQ(frame.camera, 5);
+    EXPECT_EQ(frame.format, PixelFormat::kBgr8);
+    ASSERT_EQ(frame.image.size(), cv::Size(32, 24));
+    EXPECT_EQ(frame.image.at<cv::Vec3b>(0, 0)[0], 10 * (frame.stamp.frame_index - 10));
+    stamps.push_back(frame.stamp);
+  }
+  EXPECT_EQ(stamps, session.frames(1));
+  EXPECT_EQ(camera->state(), CameraState::kStopped);
+  EXPECT_EQ(camera->statistics().frames, 4);
+  EXPECT_EQ(camera->statistics().dropped, 1);  // rig frame 12 was not recorded
+}
+
+TEST(ReplayCameraTest, RecordedRateWaitsForTheNextFrameAndLoops) {
+  TempFolder temp("replay");
+  const auto folder = WriteSession(temp, 300);
+  const auto camera = OpenCamera("replay://" + folder.string() + "?camera=0&loop=1", 0);
+  camera->Start();
+  CameraFrame frame;
+  ASSERT_TRUE(camera->Grab(&frame, std::chrono::milliseconds(1000)));
+  EXPECT_EQ(frame.stamp.frame_index, 10);
+  // The next frame is due 300 ms after the first: not within 1 ms.
+  EXPECT_FALSE(camera->Grab(&frame, std::chrono::milliseconds(1)));
+  ASSERT_TRUE(camera->Grab(&frame, std::chrono::milliseconds(2000)));
+  EXPECT_EQ(frame.stamp.frame_index, 11);
+}
+
+TEST(ReplayCameraTest, LoopContinuesTheFrameIndices) {
+  TempFolder temp("replay");
+  const auto folder = WriteSession(temp, 40);
+  const auto camera = OpenCamera("replay://" + folder.string() + "?camera=0&rate=fast&loop=1", 0);
+  camera->Start();
+  CameraFrame frame;
+  std::int64_t previous = -1;
+  for (int i = 0; i < 12; ++i) {
+    ASSERT_TRUE(camera->Grab(&frame, std::chrono::milliseconds(100)));
+    EXPECT_EQ(frame.stamp.frame_index, previous < 0 ? 10 : previous + 1);
+    previous = frame.stamp.frame_index;
+  }
+  EXPECT_EQ(camera->state(), CameraState::kStreaming);
+}
+
+TEST(ReplayCameraTest, BadUrisSayWhat) {
+  TempFolder temp("replay");
+  const auto folder = WriteSession(temp, 40);
+  EXPECT_THAT(InputErrorOf([&] { OpenCamera("replay://" + folder.string() + "?camera=cam7", 0); }),
+              HasSubstr("no camera found (the session has no camera 'cam7'"));
+  EXPECT_THAT(InputErrorOf([&] { OpenCamera("replay://" + folder.string() + "?rate=slow", 0); }),
+              HasSubstr("'rate' must be 'recorded' or 'fast'"));
+  EXPECT_THAT(InputErrorOf([&] { OpenCamera("replay://" + folder.string() + "?cam=1", 0); }),
+              HasSubstr("unknown query key 'cam'"));
+  EXPECT_THAT(InputErrorOf([&] { OpenCamera("replay://" + (temp / "nothing").string(), 0); }),
+              HasSubstr("no camera found"));
+}
+
+}  // namespace
+}  // namespace scanimate::acquisition
