@@ -37,14 +37,22 @@ std::string Number(double value) {
 
 std::string GenicamName(ArvPixelFormat format) {
   switch (format) {
-    case ARV_PIXEL_FORMAT_MONO_8: return "Mono8";
-    case ARV_PIXEL_FORMAT_BAYER_BG_8: return "BayerBG8";
-    case ARV_PIXEL_FORMAT_BAYER_RG_8: return "BayerRG8";
-    case ARV_PIXEL_FORMAT_BAYER_GR_8: return "BayerGR8";
-    case ARV_PIXEL_FORMAT_BAYER_GB_8: return "BayerGB8";
-    case ARV_PIXEL_FORMAT_RGB_8_PACKED: return "RGB8";
-    case ARV_PIXEL_FORMAT_BGR_8_PACKED: return "BGR8";
-    default: break;
+    case ARV_PIXEL_FORMAT_MONO_8:
+      return "Mono8";
+    case ARV_PIXEL_FORMAT_BAYER_BG_8:
+      return "BayerBG8";
+    case ARV_PIXEL_FORMAT_BAYER_RG_8:
+      return "BayerRG8";
+    case ARV_PIXEL_FORMAT_BAYER_GR_8:
+      return "BayerGR8";
+    case ARV_PIXEL_FORMAT_BAYER_GB_8:
+      return "BayerGB8";
+    case ARV_PIXEL_FORMAT_RGB_8_PACKED:
+      return "RGB8";
+    case ARV_PIXEL_FORMAT_BGR_8_PACKED:
+      return "BGR8";
+    default:
+      break;
   }
   std::ostringstream out;
   out << "0x" << std::hex << static_cast<unsigned>(format);
@@ -239,7 +247,8 @@ class AravisCamera final : public CameraSource {
   // Resent packets of the current stream (GigE Vision only).
   std::int64_t StreamResent() const {
     if (stream_ == nullptr || !ARV_IS_GV_STREAM(stream_)) return 0;
-    return static_cast<std::int64_t>(arv_stream_get_info_uint64_by_name(stream_, "n_resent_packets"));
+    return static_cast<std::int64_t>(
+        arv_stream_get_info_uint64_by_name(stream_, "n_resent_packets"));
   }
 
   void Lose(const std::string& reason) {
@@ -252,8 +261,9 @@ class AravisCamera final : public CameraSource {
     StopStream(/*lost=*/true);
     CloseDevice();
     attempt_ = 0;
-    next_attempt_ = Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                                       std::chrono::duration<double>(settings_.reconnect_initial_s));
+    next_attempt_ =
+        Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                           std::chrono::duration<double>(settings_.reconnect_initial_s));
   }
 
   void TryReconnect() {
@@ -286,7 +296,8 @@ class AravisCamera final : public CameraSource {
     if (status != ARV_BUFFER_STATUS_SUCCESS) {
       std::lock_guard lock(mutex_);
       if (status == ARV_BUFFER_STATUS_MISSING_PACKETS || status == ARV_BUFFER_STATUS_TIMEOUT ||
-          status == ARV_BUFFER_STATUS_SIZE_MISMATCH || status == ARV_BUFFER_STATUS_WRONG_PACKET_ID) {
+          status == ARV_BUFFER_STATUS_SIZE_MISMATCH ||
+          status == ARV_BUFFER_STATUS_WRONG_PACKET_ID) {
         ++statistics_.incomplete;
       } else {
         ++statistics_.dropped;
@@ -335,7 +346,8 @@ class AravisCamera final : public CameraSource {
     const std::uint64_t id = arv_buffer_get_frame_id(buffer);
     {
       std::lock_guard lock(mutex_);
-      if (have_last_id_ && id > last_id_ + 1) statistics_.dropped += static_cast<std::int64_t>(id - last_id_ - 1);
+      if (have_last_id_ && id > last_id_ + 1)
+        statistics_.dropped += static_cast<std::int64_t>(id - last_id_ - 1);
       ++statistics_.frames;
       statistics_.resent_packets = resent_before_ + StreamResent();
       fps_.Tick(Clock::now());
@@ -433,8 +445,9 @@ class AravisCamera final : public CameraSource {
     set_float("exposure_us", settings_.exposure_us, arv_camera_is_exposure_time_available,
               arv_camera_get_exposure_time_bounds, arv_camera_set_exposure_time,
               arv_camera_get_exposure_time, &applied.exposure_us);
-    set_float("gain_db", settings_.gain_db, arv_camera_is_gain_available, arv_camera_get_gain_bounds,
-              arv_camera_set_gain, arv_camera_get_gain, &applied.gain_db);
+    set_float("gain_db", settings_.gain_db, arv_camera_is_gain_available,
+              arv_camera_get_gain_bounds, arv_camera_set_gain, arv_camera_get_gain,
+              &applied.gain_db);
     set_float("frame_rate", settings_.frame_rate, arv_camera_is_frame_rate_available,
               arv_camera_get_frame_rate_bounds, arv_camera_set_frame_rate,
               arv_camera_get_frame_rate, &applied.frame_rate);

@@ -56,19 +56,26 @@ std::string Decode(const std::string& text, const std::string& uri) {
 
 std::string_view TriggerModeName(TriggerMode mode) {
   switch (mode) {
-    case TriggerMode::kFreeRun: return "free_run";
-    case TriggerMode::kHardware: return "hardware";
-    case TriggerMode::kSoftware: return "software";
+    case TriggerMode::kFreeRun:
+      return "free_run";
+    case TriggerMode::kHardware:
+      return "hardware";
+    case TriggerMode::kSoftware:
+      return "software";
   }
   return "?";
 }
 
 std::string_view CameraStateName(CameraState state) {
   switch (state) {
-    case CameraState::kStopped: return "stopped";
-    case CameraState::kStreaming: return "streaming";
-    case CameraState::kDisconnected: return "disconnected";
-    case CameraState::kReconnecting: return "reconnecting";
+    case CameraState::kStopped:
+      return "stopped";
+    case CameraState::kStreaming:
+      return "streaming";
+    case CameraState::kDisconnected:
+      return "disconnected";
+    case CameraState::kReconnecting:
+      return "reconnecting";
   }
   return "?";
 }

@@ -101,10 +101,12 @@ class LibcameraCamera final : public CameraSource {
       libcamera::Request* request = nullptr;
       {
         std::unique_lock lock(queue_mutex_);
-        if (!queue_ready_.wait_until(lock, deadline, [&] { return !completed_.empty() || lost_.load(); })) {
+        if (!queue_ready_.wait_until(lock, deadline,
+                                     [&] { return !completed_.empty() || lost_.load(); })) {
           const double silent = std::chrono::duration<double>(Clock::now() - last_frame_).count();
           lock.unlock();
-          if (silent > settings_.loss_timeout_s) Lose("no frame for " + std::to_string(silent) + " s");
+          if (silent > settings_.loss_timeout_s)
+            Lose("no frame for " + std::to_string(silent) + " s");
           return false;
         }
         if (completed_.empty()) continue;
@@ -195,12 +197,13 @@ class LibcameraCamera final : public CameraSource {
       result->Refuse("libcamera rejects the configuration " + stream.toString());
       return;
     }
-    CheckLibcameraValidation(*chosen, asked, stream.pixelFormat.toString(),
-                             {static_cast<int>(stream.size.width), static_cast<int>(stream.size.height)},
-                             result);
+    CheckLibcameraValidation(
+        *chosen, asked, stream.pixelFormat.toString(),
+        {static_cast<int>(stream.size.width), static_cast<int>(stream.size.height)}, result);
     const auto raw = RawFormatOfLibcamera(stream.pixelFormat.toString());
     if (!raw) {
-      result->Refuse("libcamera chose " + stream.pixelFormat.toString() + ", which cannot be decoded");
+      result->Refuse("libcamera chose " + stream.pixelFormat.toString() +
+                     ", which cannot be decoded");
       return;
     }
     if (camera_->configure(config_.get()) != 0) {
@@ -290,7 +293,8 @@ class LibcameraCamera final : public CameraSource {
       maps_.emplace_back(data, length);
       found = mapped_.emplace(buffer, static_cast<unsigned char*>(data) + plane.offset).first;
     }
-    const std::size_t used = metadata.planes().empty() ? plane.length : metadata.planes()[0].bytesused;
+    const std::size_t used =
+        metadata.planes().empty() ? plane.length : metadata.planes()[0].bytesused;
     cv::Mat image = DecodeFrame(raw_, found->second, used, width_, height_,
                                 raw_ == RawFormat::kMjpeg ? 0 : stride_);
     if (image.empty()) {
@@ -309,7 +313,8 @@ class LibcameraCamera final : public CameraSource {
     frame->camera = index_;
     frame->stamp.frame_index = next_index_++;
     const auto sensor = request->metadata().get(libcamera::controls::SensorTimestamp);
-    frame->stamp.device_timestamp_ns = sensor ? *sensor : static_cast<std::int64_t>(metadata.timestamp);
+    frame->stamp.device_timestamp_ns =
+        sensor ? *sensor : static_cast<std::int64_t>(metadata.timestamp);
     frame->stamp.host_timestamp_ns = HostNowNs();
     frame->format = image.channels() == 1 ? PixelFormat::kMono8 : PixelFormat::kBgr8;
     frame->image = std::move(image);
@@ -328,8 +333,9 @@ class LibcameraCamera final : public CameraSource {
     Release();
     configured_ = false;
     attempt_ = 0;
-    next_attempt_ = Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                                       std::chrono::duration<double>(settings_.reconnect_initial_s));
+    next_attempt_ =
+        Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                           std::chrono::duration<double>(settings_.reconnect_initial_s));
   }
 
   void Reconnect() {
@@ -348,9 +354,10 @@ class LibcameraCamera final : public CameraSource {
       state_ = CameraState::kDisconnected;
     }
     ++attempt_;
-    next_attempt_ = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
-                                       BackoffDelay(attempt_, settings_.reconnect_initial_s,
-                                                    settings_.reconnect_max_s)));
+    next_attempt_ =
+        Clock::now() +
+        std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
+            BackoffDelay(attempt_, settings_.reconnect_initial_s, settings_.reconnect_max_s)));
   }
 
   void SetState(CameraState state) {

@@ -29,21 +29,27 @@ std::vector<FrameSize> OfferedSizes(const V4l2FormatDescription& format,
       step = std::max(step, 1);
       return low + (value - low) / step * step;
     };
-    sizes.push_back({snap(requested->width, format.min_width, format.max_width, format.step_width),
-                     snap(requested->height, format.min_height, format.max_height,
-                          format.step_height)});
+    sizes.push_back(
+        {snap(requested->width, format.min_width, format.max_width, format.step_width),
+         snap(requested->height, format.min_height, format.max_height, format.step_height)});
   }
   return sizes;
 }
 
 int FormatRank(RawFormat raw) {
   switch (raw) {
-    case RawFormat::kYuyv: return 0;
-    case RawFormat::kMjpeg: return 1;
-    case RawFormat::kBgr24: return 2;
-    case RawFormat::kRgb24: return 3;
-    case RawFormat::kBgrx32: return 4;
-    case RawFormat::kGrey: return 5;
+    case RawFormat::kYuyv:
+      return 0;
+    case RawFormat::kMjpeg:
+      return 1;
+    case RawFormat::kBgr24:
+      return 2;
+    case RawFormat::kRgb24:
+      return 3;
+    case RawFormat::kBgrx32:
+      return 4;
+    case RawFormat::kGrey:
+      return 5;
   }
   return 9;
 }
@@ -52,12 +58,18 @@ int FormatRank(RawFormat raw) {
 
 std::string_view RawFormatName(RawFormat format) {
   switch (format) {
-    case RawFormat::kYuyv: return "YUYV";
-    case RawFormat::kMjpeg: return "MJPEG";
-    case RawFormat::kBgr24: return "BGR24";
-    case RawFormat::kRgb24: return "RGB24";
-    case RawFormat::kBgrx32: return "BGRX32";
-    case RawFormat::kGrey: return "GREY";
+    case RawFormat::kYuyv:
+      return "YUYV";
+    case RawFormat::kMjpeg:
+      return "MJPEG";
+    case RawFormat::kBgr24:
+      return "BGR24";
+    case RawFormat::kRgb24:
+      return "RGB24";
+    case RawFormat::kBgrx32:
+      return "BGRX32";
+    case RawFormat::kGrey:
+      return "GREY";
   }
   return "?";
 }
@@ -79,29 +91,54 @@ cv::Mat DecodeFrame(RawFormat format, const void* data, std::size_t size, int wi
   }
   int channels = 0, type = 0;
   switch (format) {
-    case RawFormat::kYuyv: channels = 2; type = CV_8UC2; break;
+    case RawFormat::kYuyv:
+      channels = 2;
+      type = CV_8UC2;
+      break;
     case RawFormat::kBgr24:
-    case RawFormat::kRgb24: channels = 3; type = CV_8UC3; break;
-    case RawFormat::kBgrx32: channels = 4; type = CV_8UC4; break;
-    case RawFormat::kGrey: channels = 1; type = CV_8UC1; break;
-    case RawFormat::kMjpeg: break;
+    case RawFormat::kRgb24:
+      channels = 3;
+      type = CV_8UC3;
+      break;
+    case RawFormat::kBgrx32:
+      channels = 4;
+      type = CV_8UC4;
+      break;
+    case RawFormat::kGrey:
+      channels = 1;
+      type = CV_8UC1;
+      break;
+    case RawFormat::kMjpeg:
+      break;
   }
   const std::size_t stride =
       bytes_per_line > 0 ? static_cast<std::size_t>(bytes_per_line)
                          : static_cast<std::size_t>(width) * static_cast<std::size_t>(channels);
   if (stride < static_cast<std::size_t>(width) * channels ||
-      size < stride * static_cast<std::size_t>(height - 1) + static_cast<std::size_t>(width) * channels) {
+      size < stride * static_cast<std::size_t>(height - 1) +
+                 static_cast<std::size_t>(width) * channels) {
     return {};
   }
   const cv::Mat wrapped(height, width, type, bytes, stride);
   cv::Mat out;
   switch (format) {
-    case RawFormat::kYuyv: cv::cvtColor(wrapped, out, cv::COLOR_YUV2BGR_YUYV); break;
-    case RawFormat::kBgr24: out = wrapped.clone(); break;
-    case RawFormat::kRgb24: cv::cvtColor(wrapped, out, cv::COLOR_RGB2BGR); break;
-    case RawFormat::kBgrx32: cv::cvtColor(wrapped, out, cv::COLOR_BGRA2BGR); break;
-    case RawFormat::kGrey: out = wrapped.clone(); break;
-    case RawFormat::kMjpeg: break;
+    case RawFormat::kYuyv:
+      cv::cvtColor(wrapped, out, cv::COLOR_YUV2BGR_YUYV);
+      break;
+    case RawFormat::kBgr24:
+      out = wrapped.clone();
+      break;
+    case RawFormat::kRgb24:
+      cv::cvtColor(wrapped, out, cv::COLOR_RGB2BGR);
+      break;
+    case RawFormat::kBgrx32:
+      cv::cvtColor(wrapped, out, cv::COLOR_BGRA2BGR);
+      break;
+    case RawFormat::kGrey:
+      out = wrapped.clone();
+      break;
+    case RawFormat::kMjpeg:
+      break;
   }
   return out;
 }
@@ -147,7 +184,8 @@ std::optional<V4l2Choice> NegotiateV4l2Format(const std::vector<V4l2FormatDescri
       continue;
     }
     const bool exact = offers_exact(format), best_exact = offers_exact(*best);
-    if ((exact && !best_exact) || (exact == best_exact && FormatRank(*raw) < FormatRank(best_raw))) {
+    if ((exact && !best_exact) ||
+        (exact == best_exact && FormatRank(*raw) < FormatRank(best_raw))) {
       best = &format, best_raw = *raw;
     }
   }
@@ -196,7 +234,8 @@ std::optional<V4l2Choice> CheckV4l2Reply(const V4l2Choice& asked, std::uint32_t 
                    V4l2FourccName(reply_fourcc));
   }
   if (!(reply_size == asked.size)) {
-    result->Adjust("asked for " + SizeText(asked.size) + ", the driver chose " + SizeText(reply_size));
+    result->Adjust("asked for " + SizeText(asked.size) + ", the driver chose " +
+                   SizeText(reply_size));
   }
   return V4l2Choice{reply_fourcc, *raw, reply_size};
 }
@@ -236,9 +275,10 @@ std::optional<std::string> NegotiateLibcameraFormat(const std::vector<std::strin
   }
   std::string list;
   for (const auto& name : offered) list += (list.empty() ? "" : ", ") + name;
-  result->Refuse("no decodable pixel format (RGB888, BGR888, XRGB8888, YUYV, MJPEG, R8); the "
-                 "stream offers " +
-                 (list.empty() ? std::string("none") : list));
+  result->Refuse(
+      "no decodable pixel format (RGB888, BGR888, XRGB8888, YUYV, MJPEG, R8); the "
+      "stream offers " +
+      (list.empty() ? std::string("none") : list));
   return std::nullopt;
 }
 

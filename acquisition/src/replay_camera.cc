@@ -1,6 +1,8 @@
 // replay:///SESSION?camera=K[&rate=recorded|fast][&loop=1]: a recorded
 // session (core/session.h) played back as a camera. K is a camera index or
 // name. Frames come in order with their recorded FrameStamp.
+#include <atomic>
+#include <mutex>
 #include <thread>
 
 #include <opencv2/imgproc.hpp>
@@ -32,7 +34,8 @@ class ReplayCamera final : public CameraSource {
     }
     const std::string rate = uri.Get("rate", "recorded");
     if (rate != "recorded" && rate != "fast") {
-      throw InputError(uri.text + ": query key 'rate' must be 'recorded' or 'fast', not '" + rate + "'");
+      throw InputError(uri.text + ": query key 'rate' must be 'recorded' or 'fast', not '" + rate +
+                       "'");
     }
     fast_ = rate == "fast";
     loop_ = uri.GetInt("loop", 0) != 0;
@@ -57,10 +60,13 @@ class ReplayCamera final : public CameraSource {
       return result;
     }
     settings_ = settings;
-    if (settings.exposure_us || settings.gain_db) result.Adjust("a replay keeps the recorded exposure and gain");
-    if (settings.width && (*settings.width != reader_.info().width || *settings.height != reader_.info().height)) {
-      result.Adjust("a replay keeps the recorded frame size " + std::to_string(reader_.info().width) +
-                    "x" + std::to_string(reader_.info().height));
+    if (settings.exposure_us || settings.gain_db)
+      result.Adjust("a replay keeps the recorded exposure and gain");
+    if (settings.width &&
+        (*settings.width != reader_.info().width || *settings.height != reader_.info().height)) {
+      result.Adjust("a replay keeps the recorded frame size " +
+                    std::to_string(reader_.info().width) + "x" +
+                    std::to_string(reader_.info().height));
     }
     if (settings.trigger != TriggerMode::kFreeRun) result.Refuse("a replay runs free only");
     if (settings.ptp) result.Adjust("ptp: a replay has the recorded timestamps");
@@ -113,7 +119,8 @@ class ReplayCamera final : public CameraSource {
       } else {
         offset_s = static_cast<double>(stamp.host_timestamp_ns - first.host_timestamp_ns) * 1e-9;
       }
-      const auto due = start_ + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(offset_s));
+      const auto due = start_ + std::chrono::duration_cast<Clock::duration>(
+                                    std::chrono::duration<double>(offset_s));
       const auto deadline = Clock::now() + timeout;
       if (due > deadline) {
         std::this_thread::sleep_until(deadline);
@@ -129,6 +136,7 @@ class ReplayCamera final : public CameraSource {
       image = bgr;
       format = PixelFormat::kBgr8;
     }
+    std::lock_guard lock(mutex_);
     if (next_ > 0 || loops_ > 0) {
       const std::int64_t previous = next_ > 0 ? frames[next_ - 1].frame_index + loops_ * span_frames
                                               : last.frame_index + (loops_ - 1) * span_frames;
@@ -146,11 +154,15 @@ class ReplayCamera final : public CameraSource {
   }
 
   CameraState state() const override { return state_; }
-  CameraStatistics statistics() const override { return statistics_; }
+  CameraStatistics statistics() const override {
+    std::lock_guard lock(mutex_);
+    return statistics_;
+  }
 
  private:
   static SessionReader OpenReader(const CameraUri& uri) {
-    if (uri.target.empty()) throw InputError(uri.text + ": expected replay:///path/to/session?camera=K");
+    if (uri.target.empty())
+      throw InputError(uri.text + ": expected replay:///path/to/session?camera=K");
     try {
       return SessionReader(uri.target);
     } catch (const InputError& error) {
@@ -170,7 +182,8 @@ class ReplayCamera final : public CameraSource {
   std::size_t next_ = 0;
   std::int64_t loops_ = 0;
   FpsMeter fps_;
-  CameraState state_ = CameraState::kStopped;
+  std::atomic<CameraState> state_{CameraState::kStopped};
+  mutable std::mutex mutex_;  // guards statistics_ (read from other threads)
   CameraStatistics statistics_;
 };
 

@@ -21,8 +21,8 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-const char* const kKeys[] = {"camera", "width", "height", "performer", "triangles", "fps",
-                             "frames", "cameras", "seed", "bayer", "rate"};
+const char* const kKeys[] = {"camera", "width",   "height", "performer", "triangles", "fps",
+                             "frames", "cameras", "seed",   "bayer",     "rate"};
 
 // One live simulated rig shared by its cameras.
 class SharedStudio {
@@ -51,13 +51,14 @@ class SharedStudio {
     sim::WalkOptions walk;
     walk.fps = options.rig.fps;
     walk.shape = performer.shape;
-    if (options.num_frames > 0) walk.duration_s = std::max(1.0, options.num_frames / walk.fps + 1.0);
+    if (options.num_frames > 0)
+      walk.duration_s = std::max(1.0, options.num_frames / walk.fps + 1.0);
     const sim::MotionClip motion = sim::GenerateWalk(walk);
     try {
       simulation_ = std::make_unique<sim::StudioSimulation>(std::move(performer), motion, options);
     } catch (const std::runtime_error& error) {
-      throw InputError(uri.text + ": no camera found (the simulated studio needs OpenGL: " +
-                       error.what() + ")");
+      throw InputError(
+          uri.text + ": no camera found (the simulated studio needs OpenGL: " + error.what() + ")");
     }
   }
 
@@ -153,7 +154,8 @@ class SimCamera final : public CameraSource {
     }
     std::lock_guard lock(mutex_);
     settings_ = settings;
-    if (settings.exposure_us || settings.gain_db) result.Adjust("the simulated studio fixes exposure and gain");
+    if (settings.exposure_us || settings.gain_db)
+      result.Adjust("the simulated studio fixes exposure and gain");
     if (settings.frame_rate && std::abs(*settings.frame_rate - studio_->fps()) > 1e-9) {
       result.Adjust("the simulated rig runs at " + std::to_string(studio_->fps()) +
                     " fps (set fps= in the URI)");
@@ -163,7 +165,8 @@ class SimCamera final : public CameraSource {
       result.Adjust("the simulated rig's frames are " + std::to_string(info.width) + "x" +
                     std::to_string(info.height) + " (set width= and height= in the URI)");
     }
-    if (settings.trigger == TriggerMode::kHardware) result.Refuse("the simulated rig runs free only");
+    if (settings.trigger == TriggerMode::kHardware)
+      result.Refuse("the simulated rig runs free only");
     applied_ = settings;
     applied_.exposure_us.reset();
     applied_.gain_db.reset();

@@ -47,8 +47,8 @@ std::vector<V4l2FormatDescription> EnumerateFormats(int fd) {
       size.pixel_format = description.pixelformat;
       if (Ioctl(fd, VIDIOC_ENUM_FRAMESIZES, &size) != 0) break;
       if (size.type == V4L2_FRMSIZE_TYPE_DISCRETE) {
-        format.sizes.push_back({static_cast<int>(size.discrete.width),
-                                static_cast<int>(size.discrete.height)});
+        format.sizes.push_back(
+            {static_cast<int>(size.discrete.width), static_cast<int>(size.discrete.height)});
       } else {
         format.min_width = static_cast<int>(size.stepwise.min_width);
         format.max_width = static_cast<int>(size.stepwise.max_width);
@@ -147,9 +147,11 @@ class V4l2Camera final : public CameraSource {
         if (Clock::now() >= deadline) return false;
         continue;
       }
-      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
+      const auto left =
+          std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
       pollfd descriptor{fd_, POLLIN, 0};
-      const int ready = poll(&descriptor, 1, static_cast<int>(std::max<std::int64_t>(0, left.count())));
+      const int ready =
+          poll(&descriptor, 1, static_cast<int>(std::max<std::int64_t>(0, left.count())));
       if (ready < 0 && errno == EINTR) continue;
       if (ready < 0 || (descriptor.revents & (POLLERR | POLLHUP | POLLNVAL))) {
         Lose(std::string("device error: ") + std::strerror(errno));
@@ -157,7 +159,8 @@ class V4l2Camera final : public CameraSource {
       }
       if (ready == 0) {
         const double silent = std::chrono::duration<double>(Clock::now() - last_frame_).count();
-        if (silent > settings_.loss_timeout_s) Lose("no frame for " + std::to_string(silent) + " s");
+        if (silent > settings_.loss_timeout_s)
+          Lose("no frame for " + std::to_string(silent) + " s");
         return false;
       }
       v4l2_buffer buffer{};
@@ -170,13 +173,15 @@ class V4l2Camera final : public CameraSource {
       }
       cv::Mat image;
       if (buffer.index < maps_.size() && !(buffer.flags & V4L2_BUF_FLAG_ERROR)) {
-        image = DecodeFrame(choice_.raw, maps_[buffer.index].first, buffer.bytesused,
-                            choice_.size.width, choice_.size.height,
-                            choice_.raw == RawFormat::kMjpeg ? 0 : static_cast<int>(bytes_per_line_));
+        image =
+            DecodeFrame(choice_.raw, maps_[buffer.index].first, buffer.bytesused,
+                        choice_.size.width, choice_.size.height,
+                        choice_.raw == RawFormat::kMjpeg ? 0 : static_cast<int>(bytes_per_line_));
       }
       const std::int64_t sequence = buffer.sequence;
-      const std::int64_t device_ns = static_cast<std::int64_t>(buffer.timestamp.tv_sec) * 1000000000LL +
-                                     static_cast<std::int64_t>(buffer.timestamp.tv_usec) * 1000LL;
+      const std::int64_t device_ns =
+          static_cast<std::int64_t>(buffer.timestamp.tv_sec) * 1000000000LL +
+          static_cast<std::int64_t>(buffer.timestamp.tv_usec) * 1000LL;
       Ioctl(fd_, VIDIOC_QBUF, &buffer);
       std::lock_guard lock(mutex_);
       if (image.empty()) {
@@ -184,7 +189,8 @@ class V4l2Camera final : public CameraSource {
         if (Clock::now() >= deadline) return false;
         continue;
       }
-      if (have_sequence_ && sequence > last_sequence_ + 1) statistics_.dropped += sequence - last_sequence_ - 1;
+      if (have_sequence_ && sequence > last_sequence_ + 1)
+        statistics_.dropped += sequence - last_sequence_ - 1;
       have_sequence_ = true;
       last_sequence_ = sequence;
       ++statistics_.frames;
@@ -272,15 +278,17 @@ class V4l2Camera final : public CameraSource {
     applied_.height = choice_.size.height;
     applied_.pixel_format = V4l2FourccName(choice_.fourcc);
     if (settings_.frame_rate) {
-      const double rate = NegotiateFrameRate(EnumerateRates(fd_, choice_), *settings_.frame_rate, result);
+      const double rate =
+          NegotiateFrameRate(EnumerateRates(fd_, choice_), *settings_.frame_rate, result);
       v4l2_streamparm parameters{};
       parameters.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
       parameters.parm.capture.timeperframe.numerator = 1000;
       parameters.parm.capture.timeperframe.denominator = static_cast<unsigned>(rate * 1000 + 0.5);
       if (Ioctl(fd_, VIDIOC_S_PARM, &parameters) == 0 &&
           parameters.parm.capture.timeperframe.numerator > 0) {
-        applied_.frame_rate = static_cast<double>(parameters.parm.capture.timeperframe.denominator) /
-                              parameters.parm.capture.timeperframe.numerator;
+        applied_.frame_rate =
+            static_cast<double>(parameters.parm.capture.timeperframe.denominator) /
+            parameters.parm.capture.timeperframe.numerator;
       } else {
         result->Adjust("the driver does not set the frame rate (VIDIOC_S_PARM)");
         applied_.frame_rate.reset();
@@ -315,8 +323,8 @@ class V4l2Camera final : public CameraSource {
         Unmap();
         return false;
       }
-      void* data = mmap(nullptr, buffer.length, PROT_READ | PROT_WRITE, MAP_SHARED, fd_,
-                        buffer.m.offset);
+      void* data =
+          mmap(nullptr, buffer.length, PROT_READ | PROT_WRITE, MAP_SHARED, fd_, buffer.m.offset);
       if (data == MAP_FAILED) {
         *why = std::string("mmap: ") + std::strerror(errno);
         Unmap();
@@ -363,8 +371,9 @@ class V4l2Camera final : public CameraSource {
     CloseDevice();
     negotiated_ = false;
     attempt_ = 0;
-    next_attempt_ = Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                                       std::chrono::duration<double>(settings_.reconnect_initial_s));
+    next_attempt_ =
+        Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                           std::chrono::duration<double>(settings_.reconnect_initial_s));
   }
 
   void Reconnect() {
@@ -383,9 +392,10 @@ class V4l2Camera final : public CameraSource {
       state_ = CameraState::kDisconnected;
     }
     ++attempt_;
-    next_attempt_ = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
-                                       BackoffDelay(attempt_, settings_.reconnect_initial_s,
-                                                    settings_.reconnect_max_s)));
+    next_attempt_ =
+        Clock::now() +
+        std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
+            BackoffDelay(attempt_, settings_.reconnect_initial_s, settings_.reconnect_max_s)));
   }
 
   void SetState(CameraState state) {

@@ -150,7 +150,8 @@ TEST(AravisFakeGvCameraTest, DiscoverStreamExposeLoseAndRecover) {
     EXPECT_EQ(frame.image.size(), cv::Size(512, 512));
     EXPECT_GT(frame.stamp.frame_index, last_index);
     EXPECT_GT(frame.stamp.device_timestamp_ns, last_device);
-    EXPECT_NEAR(static_cast<double>(frame.stamp.host_timestamp_ns), static_cast<double>(now_ns), 30e9);
+    EXPECT_NEAR(static_cast<double>(frame.stamp.host_timestamp_ns), static_cast<double>(now_ns),
+                30e9);
     last_index = frame.stamp.frame_index;
     last_device = frame.stamp.device_timestamp_ns;
   }

@@ -131,7 +131,8 @@ TEST(DecodeFrameTest, YuyvGreyAndColourDecodeToBgr) {
   EXPECT_GT(top[1], bottom[1] + 100);
   // Strong V (Cr) = red.
   std::vector<unsigned char> red = {120, 100, 120, 230};
-  const cv::Vec3b pixel = DecodeFrame(RawFormat::kYuyv, red.data(), red.size(), 2, 1).at<cv::Vec3b>(0, 0);
+  const cv::Vec3b pixel =
+      DecodeFrame(RawFormat::kYuyv, red.data(), red.size(), 2, 1).at<cv::Vec3b>(0, 0);
   EXPECT_GT(pixel[2], pixel[0] + 80);
   EXPECT_TRUE(DecodeFrame(RawFormat::kYuyv, yuyv.data(), 7, 2, 2).empty());  // too short
 }

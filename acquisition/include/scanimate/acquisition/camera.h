@@ -47,11 +47,12 @@ struct CameraFrame {
 struct CameraSettings {
   std::optional<double> exposure_us;  // unset: leave the camera's value
   std::optional<double> gain_db;      // unset: leave the camera's value
-  std::optional<double> frame_rate;   // frames per second; unset: the camera's (sim/replay: recorded)
-  std::optional<int> width;           // requested frame size (v4l2, libcamera); unset: the device's
-  std::optional<int> height;          //
-  std::string pixel_format;           // GenICam name for aravis ("Mono8", "BayerRG8", "RGB8");
-                                      // "": leave the camera's (other backends negotiate)
+  std::optional<double>
+      frame_rate;             // frames per second; unset: the camera's (sim/replay: recorded)
+  std::optional<int> width;   // requested frame size (v4l2, libcamera); unset: the device's
+  std::optional<int> height;  //
+  std::string pixel_format;   // GenICam name for aravis ("Mono8", "BayerRG8", "RGB8");
+                              // "": leave the camera's (other backends negotiate)
   TriggerMode trigger = TriggerMode::kFreeRun;
   std::string trigger_line = "Line1";  // the hardware trigger source (aravis)
   bool ptp = false;                    // enable IEEE 1588 on the camera (aravis)

@@ -17,12 +17,12 @@ namespace scanimate::acquisition {
 
 // Byte layouts the backends can turn into BGR8 (or mono8).
 enum class RawFormat {
-  kYuyv,   // packed 4:2:2, Y0 U Y1 V (V4L2 YUYV, libcamera YUYV)
-  kMjpeg,  // one JPEG per frame (V4L2 MJPG, libcamera MJPEG)
-  kBgr24,  // bytes B G R (V4L2 BGR3, libcamera RGB888)
-  kRgb24,  // bytes R G B (V4L2 RGB3, libcamera BGR888)
-  kBgrx32, // bytes B G R X (libcamera XRGB8888)
-  kGrey,   // 8-bit luminance (V4L2 GREY, libcamera R8)
+  kYuyv,    // packed 4:2:2, Y0 U Y1 V (V4L2 YUYV, libcamera YUYV)
+  kMjpeg,   // one JPEG per frame (V4L2 MJPG, libcamera MJPEG)
+  kBgr24,   // bytes B G R (V4L2 BGR3, libcamera RGB888)
+  kRgb24,   // bytes R G B (V4L2 RGB3, libcamera BGR888)
+  kBgrx32,  // bytes B G R X (libcamera XRGB8888)
+  kGrey,    // 8-bit luminance (V4L2 GREY, libcamera R8)
 };
 std::string_view RawFormatName(RawFormat format);
 
