@@ -65,7 +65,10 @@ class AravisCamera final : public CameraSource {
     std::string why;
     if (!OpenDevice(&why)) throw InputError(uri_.text + ": no camera found (" + why + ")");
   }
-  ~AravisCamera() override { CloseDevice(); }
+  ~AravisCamera() override {
+    CloseDevice();
+    for (std::thread& release : releases_) release.join();
+  }
 
   std::string uri() const override { return uri_.text; }
 
@@ -192,11 +195,29 @@ class AravisCamera final : public CameraSource {
     return true;
   }
 
-  void CloseDevice() {
-    StopStream();
+  // `lost`: the camera is gone; its object is released on a background
+  // thread, since libaravis then waits seconds for control-release and
+  // heartbeat answers that will not come, and Grab must not.
+  void CloseDevice(bool lost = false) {
+    if (lost) {
+      resent_before_ += StreamResent();
+    } else {
+      StopStream();
+    }
     if (device_ != nullptr) g_signal_handlers_disconnect_by_data(device_, this);
     device_ = nullptr;
-    g_clear_object(&camera_);
+    if (lost) {
+      ArvStream* stream = stream_;
+      ArvCamera* camera = camera_;
+      stream_ = nullptr;
+      camera_ = nullptr;
+      releases_.emplace_back([stream, camera] {
+        if (stream != nullptr) g_object_unref(stream);
+        if (camera != nullptr) g_object_unref(camera);
+      });
+    } else {
+      g_clear_object(&camera_);
+    }
   }
 
   bool StartStream(std::string* why) {
@@ -258,8 +279,7 @@ class AravisCamera final : public CameraSource {
       statistics_.last_error = uri_.text + ": " + reason;
       state_ = CameraState::kDisconnected;
     }
-    StopStream(/*lost=*/true);
-    CloseDevice();
+    CloseDevice(/*lost=*/true);
     attempt_ = 0;
     next_attempt_ =
         Clock::now() + std::chrono::duration_cast<Clock::duration>(
@@ -538,6 +558,7 @@ class AravisCamera final : public CameraSource {
   Clock::time_point next_attempt_;
   int attempt_ = 0;
   FpsMeter fps_;
+  std::vector<std::thread> releases_;  // releasing lost cameras; joined at destruction
 
   mutable std::mutex mutex_;  // guards what state()/statistics()/applied() read
   CameraState state_ = CameraState::kStopped;

@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
+#include <iostream>
 #include <string>
 #include <thread>
 
@@ -113,9 +114,14 @@ TEST(AravisFakeGvCameraTest, DiscoverStreamExposeLoseAndRecover) {
   if (program.empty()) GTEST_SKIP() << "arv-fake-gv-camera-0.8 is not installed (aravis-tools)";
   const std::string serial = "SCN" + std::to_string(getpid() % 100000);
   FakeGvCamera fake(program, serial);
+  const auto began = Clock::now();
+  auto seconds_since = [](Clock::time_point t) {
+    return std::chrono::duration<double>(Clock::now() - t).count();
+  };
   fake.Start();
 
   const std::string uri = DiscoverUriContaining(serial, 10s);
+  std::cerr << "discovered after " << seconds_since(began) << " s\n";
   if (uri.empty() && !fake.Running()) {
     GTEST_SKIP() << "the fake camera exited at once (GVCP port 3956 on 127.0.0.1 in use?)";
   }
@@ -170,12 +176,14 @@ TEST(AravisFakeGvCameraTest, DiscoverStreamExposeLoseAndRecover) {
 
   // Lost mid-stream: reported, not thrown.
   fake.Kill();
+  const auto killed = Clock::now();
   const auto lost_by = Clock::now() + 15s;
   while (camera->state() == CameraState::kStreaming && Clock::now() < lost_by) {
     camera->Grab(&frame, 200ms);
   }
   EXPECT_THAT(camera->state(),
               ::testing::AnyOf(CameraState::kDisconnected, CameraState::kReconnecting));
+  std::cerr << "loss reported " << seconds_since(killed) << " s after SIGKILL\n";
   const CameraStatistics lost = camera->statistics();
   EXPECT_GE(lost.losses, 1);
   EXPECT_THAT(lost.last_error, ::testing::HasSubstr(uri));
@@ -183,11 +191,18 @@ TEST(AravisFakeGvCameraTest, DiscoverStreamExposeLoseAndRecover) {
 
   // Back: frames flow again, with indices that keep increasing.
   fake.Start();
+  const auto restarted = Clock::now();
   ASSERT_TRUE(GrabWithin(*camera, &frame, 25s)) << camera->statistics().last_error;
+  std::cerr << "frames again " << seconds_since(restarted) << " s after the restart\n";
   EXPECT_EQ(camera->state(), CameraState::kStreaming);
   EXPECT_GT(frame.stamp.frame_index, last_index);
   EXPECT_GE(camera->statistics().reconnects, 1);
   EXPECT_NEAR(*camera->applied().exposure_us, 20000, 200);  // re-applied on reconnect
+  for (int i = 0; i < 5; ++i) {  // and keep flowing: one loss, one reconnection
+    ASSERT_TRUE(GrabWithin(*camera, &frame, 5s)) << camera->statistics().last_error;
+  }
+  EXPECT_EQ(camera->statistics().losses, 1);
+  EXPECT_EQ(camera->statistics().reconnects, 1);
   camera->Stop();
   EXPECT_EQ(camera->state(), CameraState::kStopped);
 }
