@@ -31,6 +31,7 @@ add_subdirectory(core)
 add_subdirectory(tracking)
 add_subdirectory(sync)
 add_subdirectory(sim)
+add_subdirectory(acquisition)
 add_subdirectory(retarget)
 add_subdirectory(app)
 
