@@ -23,3 +23,18 @@ add_library(scanimate_cholmod INTERFACE)
 target_include_directories(scanimate_cholmod SYSTEM INTERFACE ${CHOLMOD_INCLUDE_DIR})
 target_link_libraries(scanimate_cholmod INTERFACE ${CHOLMOD_LIBRARY} ${SUITESPARSE_CONFIG_LIBRARY})
 add_library(scanimate::cholmod ALIAS scanimate_cholmod)
+
+# Wire protocol (core/wire.h): FlatBuffers headers plus flatc to generate the
+# schema's header at build time; ZeroMQ (libzmq with CURVE through libsodium,
+# cppzmq's zmq.hpp) for sockets and their security.
+find_package(FlatBuffers CONFIG REQUIRED)
+if(TARGET flatbuffers::flatc)
+  set(SCANIMATE_FLATC flatbuffers::flatc)
+else()
+  find_program(SCANIMATE_FLATC flatc REQUIRED)
+endif()
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBZMQ REQUIRED IMPORTED_TARGET libzmq)
+add_library(scanimate_zmq INTERFACE)
+target_link_libraries(scanimate_zmq INTERFACE PkgConfig::LIBZMQ)
+add_library(scanimate::zmq ALIAS scanimate_zmq)
