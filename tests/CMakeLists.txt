@@ -3,6 +3,7 @@ add_subdirectory(tracking)
 add_subdirectory(sim)
 add_subdirectory(retarget)
 add_subdirectory(cli)
+include(fuzz/fuzzing.cmake)
 
 # Every public header compiles on its own against its library's public
 # interface only: it includes no internal (src/) header and forgets no include.

@@ -29,7 +29,8 @@ void AppendVarint(std::uint64_t value, Bytes* out) {
   out->push_back(static_cast<std::uint8_t>(value));
 }
 
-// Reads one varint at `*pos`; false if truncated or longer than 5 bytes.
+// Reads one varint at `*pos`; false if truncated, longer than 5 bytes or
+// over-long (a zero last byte after others).
 bool ReadVarint(ByteView data, std::size_t* pos, std::uint64_t* value) {
   std::uint64_t result = 0;
   for (int i = 0; i < 5; ++i) {
@@ -37,6 +38,7 @@ bool ReadVarint(ByteView data, std::size_t* pos, std::uint64_t* value) {
     const std::uint8_t byte = data[(*pos)++];
     result |= static_cast<std::uint64_t>(byte & 0x7f) << (7 * i);
     if (!(byte & 0x80)) {
+      if (byte == 0 && i > 0) return false;  // over-long: the encoding is unique
       *value = result;
       return true;
     }

@@ -401,7 +401,10 @@ std::optional<PoseMessage> DecodePose(const WireView& message, DecodeError* erro
     return std::nullopt;
   }
   PoseMessage out;
-  out.parameters.assign(parameters->begin(), parameters->end());
+  // Copied bytewise: the verifier checks a vector's offset alignment, not its
+  // elements', and a hostile header may place the doubles 4-byte aligned.
+  out.parameters.resize(parameters->size());
+  std::memcpy(out.parameters.data(), parameters->Data(), parameters->size() * sizeof(double));
   for (double value : out.parameters) {
     if (!std::isfinite(value)) {
       Fail(error, DropReason::kLimits, "a pose parameter is not finite");

@@ -111,6 +111,8 @@ TEST(MaskRle, RejectsRunsThatDoNotCoverTheMaskExactly) {
   EXPECT_FALSE(DecodeMaskRle(Bytes{0x84}, 2, 2, &decoded, &why));  // truncated varint
   EXPECT_FALSE(DecodeMaskRle(Bytes{0x80, 0x80, 0x80, 0x80, 0x80, 0x01}, 2, 2, &decoded, &why));
   EXPECT_FALSE(DecodeMaskRle(Bytes{}, 2, 2, &decoded, &why));
+  // Over-long varints (found by fuzz_mask_rle): 2 written as 0x82 0x00.
+  EXPECT_FALSE(DecodeMaskRle(Bytes{0x82, 0x00, 2}, 2, 2, &decoded, &why));
   // A hostile size is refused before anything is allocated.
   EXPECT_FALSE(DecodeMaskRle(Bytes{0xff, 0xff, 0xff, 0xff, 0x0f}, 100000, 100000, &decoded, &why));
   EXPECT_THAT(why, HasSubstr("outside"));

@@ -174,7 +174,8 @@ cv::Mat DecodePreview(const SilhouetteMessage& message);
 //
 // RLE: the mask in row-major order as alternating runs, background first,
 // each run length an unsigned LEB128 varint (7 bits a byte, low bits first,
-// high bit set on all but the last byte; at most 5 bytes). Only the first run
+// high bit set on all but the last byte; at most 5 bytes; no over-long form:
+// a last byte of 0 only in a 1-byte varint). Only the first run
 // may be 0 (a mask that starts with foreground); the runs sum to exactly
 // width x height; nothing follows the last run.
 Bytes EncodeMaskRle(const cv::Mat& mask);  // CV_8UC1; non-zero is foreground

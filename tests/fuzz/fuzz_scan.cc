@@ -1,0 +1,20 @@
+// libFuzzer target: DecodeScan on arbitrary frames (fuzz_frames.h).
+#include "fuzz_frames.h"
+#include "scanimate/core/wire.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  using namespace scanimate::wire;
+  WireView view;
+  view.topic = kScanTopic;
+  view.frames = fuzz::SplitFrames(data, size);
+  DecodeError error;
+  const auto decoded = DecodeScan(view, &error);
+  if (!decoded) {
+    if (error.message.empty()) __builtin_trap();
+    return 0;
+  }
+  if (!decoded->vertices.allFinite() || decoded->scan_id.size() > kMaxNameBytes) __builtin_trap();
+  if (view.frames[1].size() != static_cast<std::size_t>(decoded->vertices.size()) * 4)
+    __builtin_trap();
+  return 0;
+}
