@@ -31,3 +31,12 @@ if(SCANIMATE_BUILD_TESTS)
   set_tests_properties(bench_sim_quick PROPERTIES TIMEOUT 300 LABELS gl
     PASS_REGULAR_EXPRESSION "\\{\"views\": [0-9]+, \"width\": [0-9]+, \"height\": [0-9]+, \"triangles\": [0-9]+, \"fps\": [0-9.]+\\}")
 endif()
+
+# scripts/bench protocol: mask encodings (RLE vs PNG) and silhouette messages.
+add_executable(bench_protocol protocol_bench.cc)
+target_link_libraries(bench_protocol PRIVATE scanimate::core opencv_imgproc opencv_imgcodecs)
+if(SCANIMATE_BUILD_TESTS)
+  add_test(NAME bench_protocol_quick COMMAND bench_protocol --quick)
+  set_tests_properties(bench_protocol_quick PROPERTIES TIMEOUT 120
+    PASS_REGULAR_EXPRESSION "\\{\"masks\": [0-9]+, .*\"message_us\": [0-9.]+\\}")
+endif()
