@@ -379,7 +379,7 @@ TEST(Decoders, RejectForeignMessages) {
   }
 }
 
-TEST(Decoders, RejectAnotherMajorVersionButReadANewerMinorOne) {
+TEST(Decoders, RejectAnotherMajorVersion) {
   // Build headers by hand with the schema's field layout through the public
   // encoder, then patch the version fields: find them by their values.
   const WireMessage valid = EncodeScan(MakeScan());
