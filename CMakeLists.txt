@@ -30,6 +30,7 @@ include(ScanimateDependencies)
 add_subdirectory(core)
 add_subdirectory(tracking)
 add_subdirectory(sim)
+add_subdirectory(acquisition)
 add_subdirectory(retarget)
 add_subdirectory(app)
 

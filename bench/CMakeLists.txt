@@ -31,3 +31,14 @@ if(SCANIMATE_BUILD_TESTS)
   set_tests_properties(bench_sim_quick PROPERTIES TIMEOUT 300 LABELS gl
     PASS_REGULAR_EXPRESSION "\\{\"views\": [0-9]+, \"width\": [0-9]+, \"height\": [0-9]+, \"triangles\": [0-9]+, \"fps\": [0-9.]+\\}")
 endif()
+
+# scripts/bench silhouettes: silhouette extraction on one core against the
+# simulated studio's ground truth (noise, shadows, flicker).
+add_executable(bench_silhouettes silhouettes_bench.cc)
+target_link_libraries(bench_silhouettes PRIVATE scanimate::acquisition scanimate::sim scanimate::core
+  opencv_imgcodecs opencv_imgproc)
+if(SCANIMATE_BUILD_TESTS)
+  add_test(NAME bench_silhouettes_quick COMMAND bench_silhouettes --quick)
+  set_tests_properties(bench_silhouettes_quick PROPERTIES TIMEOUT 300 LABELS gl
+    PASS_REGULAR_EXPRESSION "\\{\"views\": [0-9]+, \"width\": [0-9]+, \"height\": [0-9]+, \"mpix_per_s\": [0-9.]+, \"cores_at_25fps_vga\": [0-9.]+, \"iou_mean\": [0-9.]+, \"iou_min\": [0-9.]+\\}")
+endif()

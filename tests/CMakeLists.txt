@@ -1,6 +1,7 @@
 add_subdirectory(core)
 add_subdirectory(tracking)
 add_subdirectory(sim)
+add_subdirectory(acquisition)
 add_subdirectory(retarget)
 add_subdirectory(cli)
 
@@ -16,4 +17,5 @@ foreach(header IN LISTS public_headers)
   list(APPEND header_checks ${check_source})
 endforeach()
 add_library(public_header_check OBJECT ${header_checks})
-target_link_libraries(public_header_check PRIVATE scanimate::core scanimate::tracking scanimate::sim scanimate::retarget)
+target_link_libraries(public_header_check PRIVATE scanimate::core scanimate::tracking scanimate::sim scanimate::retarget
+  scanimate::acquisition)
