@@ -7,6 +7,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include <opencv2/core/hal/intrin.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/background_segm.hpp>
 
@@ -93,6 +94,9 @@ struct SilhouetteExtractor::Impl {
   cv::Size size;
   // The plate as float B, G, R and 1 / (E . E), 4 floats per pixel, rows x cols.
   cv::Mat plate;  // CV_32FC4
+  // The same as planes for the SIMD classifier: row 4 y + k holds channel k
+  // (B, G, R, 1 / (E . E)) of image row y; CV_32FC1, 4 rows x cols.
+  cv::Mat planar;
   cv::Ptr<cv::BackgroundSubtractor> subtractor;
   // Scratch, kept between frames.
   cv::Mat bgr, filtered, median, interior, compensated, cross_element, raw, labels, stats, centroids, open_element, close_element;
@@ -112,6 +116,7 @@ struct SilhouetteExtractor::Impl {
         dst[4 * x + 3] = 1.f / std::max(b * b + g * g + r * r, 1.f);
       }
     }
+    BuildPlanar();
   }
 
   void RefreshInverseNorms() {
@@ -119,6 +124,18 @@ struct SilhouetteExtractor::Impl {
       float* p = plate.ptr<float>(y);
       for (int x = 0; x < plate.cols; ++x, p += 4)
         p[3] = 1.f / std::max(p[0] * p[0] + p[1] * p[1] + p[2] * p[2], 1.f);
+    }
+    BuildPlanar();
+  }
+
+  void BuildPlanar() {
+    planar.create(4 * plate.rows, plate.cols, CV_32FC1);
+    for (int y = 0; y < plate.rows; ++y) {
+      const float* p = plate.ptr<float>(y);
+      for (int k = 0; k < 4; ++k) {
+        float* dst = planar.ptr<float>(4 * y + k);
+        for (int x = 0; x < plate.cols; ++x) dst[x] = p[4 * x + k];
+      }
     }
   }
 
@@ -168,16 +185,61 @@ struct SilhouetteExtractor::Impl {
     const float hi = static_cast<float>(options.brightness_upper);
     const float a2 = static_cast<float>(options.chroma_abs_threshold * options.chroma_abs_threshold);
     const float r2 = static_cast<float>(options.chroma_rel_threshold * options.chroma_rel_threshold);
-    int count = 0;
     for (int y = 0; y < size.height; ++y) {
       const std::uint8_t* f = frame_bgr.ptr<std::uint8_t>(y);
-      const float* e = plate.ptr<float>(y);
+      const float* pb = planar.ptr<float>(4 * y);
+      const float* pg = planar.ptr<float>(4 * y + 1);
+      const float* pr = planar.ptr<float>(4 * y + 2);
+      const float* pi = planar.ptr<float>(4 * y + 3);
       std::uint8_t* m = raw.ptr<std::uint8_t>(y);
-      int row_count = 0;
-      for (int x = 0; x < size.width; ++x) {
+      int x = 0;
+#if CV_SIMD128
+      const cv::v_float32x4 v_gain = cv::v_setall_f32(inv_gain), v_lo = cv::v_setall_f32(lo),
+                            v_hi = cv::v_setall_f32(hi), v_a2 = cv::v_setall_f32(a2),
+                            v_r2 = cv::v_setall_f32(r2), v_two = cv::v_setall_f32(2.f);
+      for (; x + 16 <= size.width; x += 16) {
+        cv::v_uint8x16 b8, g8, r8;
+        cv::v_load_deinterleave(f + 3 * x, b8, g8, r8);
+        cv::v_uint16x8 b16[2], g16[2], r16[2];
+        cv::v_expand(b8, b16[0], b16[1]);
+        cv::v_expand(g8, g16[0], g16[1]);
+        cv::v_expand(r8, r16[0], r16[1]);
+        cv::v_int32x4 result[4];
+        for (int half = 0; half < 2; ++half) {
+          cv::v_uint32x4 b32[2], g32[2], r32[2];
+          cv::v_expand(b16[half], b32[0], b32[1]);
+          cv::v_expand(g16[half], g32[0], g32[1]);
+          cv::v_expand(r16[half], r32[0], r32[1]);
+          for (int q = 0; q < 2; ++q) {
+            const int i = x + 8 * half + 4 * q;
+            const cv::v_float32x4 b = cv::v_cvt_f32(cv::v_reinterpret_as_s32(b32[q])) * v_gain;
+            const cv::v_float32x4 g = cv::v_cvt_f32(cv::v_reinterpret_as_s32(g32[q])) * v_gain;
+            const cv::v_float32x4 r = cv::v_cvt_f32(cv::v_reinterpret_as_s32(r32[q])) * v_gain;
+            const cv::v_float32x4 eb = cv::v_load(pb + i), eg = cv::v_load(pg + i),
+                                  er = cv::v_load(pr + i), inv_ee = cv::v_load(pi + i);
+            const cv::v_float32x4 ie = b * eb + g * eg + r * er;
+            const cv::v_float32x4 ii = b * b + g * g + r * r;
+            const cv::v_float32x4 ee = eb * eb + eg * eg + er * er;
+            const cv::v_float32x4 alpha = ie * inv_ee;
+            const cv::v_float32x4 projected2 = ie * alpha;
+            const cv::v_float32x4 distortion2 = ii - projected2;
+            const cv::v_float32x4 difference2 = ii - v_two * ie + ee;
+            const cv::v_float32x4 background =
+                (difference2 <= v_a2) | ((alpha >= v_lo) & (alpha <= v_hi) &
+                                         (distortion2 <= cv::v_max(v_a2, v_r2 * projected2)));
+            result[2 * half + q] = cv::v_reinterpret_as_s32(background);
+          }
+        }
+        // All-ones lanes (background) pack to 0xff; invert for foreground.
+        const cv::v_int8x16 packed =
+            cv::v_pack(cv::v_pack(result[0], result[1]), cv::v_pack(result[2], result[3]));
+        cv::v_store(m + x, ~cv::v_reinterpret_as_u8(packed));
+      }
+#endif
+      for (; x < size.width; ++x) {
         const float b = f[3 * x] * inv_gain, g = f[3 * x + 1] * inv_gain,
                     r = f[3 * x + 2] * inv_gain;
-        const float eb = e[4 * x], eg = e[4 * x + 1], er = e[4 * x + 2], inv_ee = e[4 * x + 3];
+        const float eb = pb[x], eg = pg[x], er = pr[x], inv_ee = pi[x];
         const float ie = b * eb + g * eg + r * er;
         const float ii = b * b + g * g + r * r;
         const float ee = eb * eb + eg * eg + er * er;
@@ -185,14 +247,13 @@ struct SilhouetteExtractor::Impl {
         const float projected2 = ie * alpha;  // |alpha E|^2
         const float distortion2 = ii - projected2;
         const float difference2 = ii - 2.f * ie + ee;  // |I - E|^2
-        const bool background = difference2 <= a2 || (alpha >= lo && alpha <= hi &&
-                                                       distortion2 <= std::max(a2, r2 * projected2));
-        m[x] = background ? 0 : 255;
-        row_count += background ? 0 : 1;
+        const bool background =
+            (difference2 <= a2) | ((alpha >= lo) & (alpha <= hi) &
+                                   (distortion2 <= std::max(a2, r2 * projected2)));
+        m[x] = static_cast<std::uint8_t>(background ? 0 : 255);
       }
-      count += row_count;
     }
-    return count;
+    return cv::countNonZero(raw);
   }
 
   int ClassifySubtractor(const cv::Mat& frame_bgr, double gain) {

@@ -48,8 +48,8 @@ struct SilhouetteOptions {
   // max(chroma_abs_threshold, chroma_rel_threshold * |alpha E|).
   double brightness_lower = 0.3;      // darkest shadow still background (0, 1]
   double brightness_upper = 1.25;     // brightest background [1, inf)
-  double chroma_abs_threshold = 14;   // 8-bit levels: the noise floor (> 0)
-  double chroma_rel_threshold = 0.1;  // fraction of the pixel's brightness (>= 0)
+  double chroma_abs_threshold = 5;    // 8-bit levels: the noise floor (> 0)
+  double chroma_rel_threshold = 0.03; // fraction of the pixel's brightness (>= 0)
 
   // Box filter applied to plate and frames before classification (odd, 0..7;
   // 0 or 1: none): averages sensor noise down so that the thresholds can be
@@ -80,7 +80,7 @@ struct SilhouetteOptions {
 
   // Morphology, square kernels (0 or 1: skip the step).
   int open_kernel = 3;   // removes speckle (odd, 0..15)
-  int close_kernel = 5;  // closes cracks (odd, 0..31)
+  int close_kernel = 3;  // closes cracks (odd, 0..31)
   // Connected components smaller than this fraction of the image are
   // dropped; holes (background enclosed by foreground) smaller than
   // max_hole_area_fraction of the image are filled.
