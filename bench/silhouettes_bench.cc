@@ -32,8 +32,8 @@ struct CaseResult {
   int views = 0, width = 0, height = 0, frames = 0;
   double mpix_per_s = 0;
   double ms_per_view = 0;
-  double iou_mean = 0;      // over all views and frames
-  double iou_min_view = 1;  // the worst view's mean
+  double iou_mean = 0;       // over all views and frames
+  double iou_min_view = 1;   // the worst view's mean
   double iou_min_frame = 1;  // the worst single view frame
   int worst_view = 0;
 };
@@ -180,10 +180,14 @@ int Run(int argc, char** argv) {
       bayer = true;
     } else if (arg == "--method") {
       const std::string method = next();
-      if (method == "chromaticity") options.method = SilhouetteMethod::kChromaticity;
-      else if (method == "mog2") options.method = SilhouetteMethod::kMog2;
-      else if (method == "knn") options.method = SilhouetteMethod::kKnn;
-      else throw std::invalid_argument("--method: chromaticity, mog2 or knn, not " + method);
+      if (method == "chromaticity")
+        options.method = SilhouetteMethod::kChromaticity;
+      else if (method == "mog2")
+        options.method = SilhouetteMethod::kMog2;
+      else if (method == "knn")
+        options.method = SilhouetteMethod::kKnn;
+      else
+        throw std::invalid_argument("--method: chromaticity, mog2 or knn, not " + method);
     } else {
       throw std::invalid_argument("unknown argument " + arg);
     }

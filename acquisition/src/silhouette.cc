@@ -24,9 +24,7 @@ bool Fail(std::string* why, const std::string& message) {
 
 bool OddKernel(int k, int max) { return k == 0 || k == 1 || (k % 2 == 1 && k <= max && k > 0); }
 
-int ExpectedType(PixelFormat format) {
-  return format == PixelFormat::kBgr8 ? CV_8UC3 : CV_8UC1;
-}
+int ExpectedType(PixelFormat format) { return format == PixelFormat::kBgr8 ? CV_8UC3 : CV_8UC1; }
 
 // The image as BGR8 (debayered / grey expanded into `scratch` as needed).
 const cv::Mat& AsBgr(const cv::Mat& image, PixelFormat format, cv::Mat* scratch) {
@@ -51,6 +49,8 @@ constexpr double kGainMax = 4.0;
 // Plate pixels darker than this (sum of B, G, R levels) say little about
 // the gain and are not sampled.
 constexpr float kGainMinPlateSum = 60.f;
+// History of the KNN subtractor trained on the plate alone.
+constexpr int kKnnHistory = 12;
 
 }  // namespace
 
@@ -99,7 +99,8 @@ struct SilhouetteExtractor::Impl {
   cv::Mat planar;
   cv::Ptr<cv::BackgroundSubtractor> subtractor;
   // Scratch, kept between frames.
-  cv::Mat bgr, filtered, median, interior, compensated, cross_element, raw, labels, stats, centroids, open_element, close_element;
+  cv::Mat bgr, filtered, median, interior, compensated, cross_element, raw, labels, stats,
+      centroids, open_element, close_element;
   std::vector<std::uint8_t> keep;
   std::vector<int> drop;
 
@@ -183,8 +184,10 @@ struct SilhouetteExtractor::Impl {
     const float inv_gain = static_cast<float>(1.0 / gain);
     const float lo = static_cast<float>(options.brightness_lower);
     const float hi = static_cast<float>(options.brightness_upper);
-    const float a2 = static_cast<float>(options.chroma_abs_threshold * options.chroma_abs_threshold);
-    const float r2 = static_cast<float>(options.chroma_rel_threshold * options.chroma_rel_threshold);
+    const float a2 =
+        static_cast<float>(options.chroma_abs_threshold * options.chroma_abs_threshold);
+    const float r2 =
+        static_cast<float>(options.chroma_rel_threshold * options.chroma_rel_threshold);
     for (int y = 0; y < size.height; ++y) {
       const std::uint8_t* f = frame_bgr.ptr<std::uint8_t>(y);
       const float* pb = planar.ptr<float>(4 * y);
@@ -248,8 +251,8 @@ struct SilhouetteExtractor::Impl {
         const float distortion2 = ii - projected2;
         const float difference2 = ii - 2.f * ie + ee;  // |I - E|^2
         const bool background =
-            (difference2 <= a2) | ((alpha >= lo) & (alpha <= hi) &
-                                   (distortion2 <= std::max(a2, r2 * projected2)));
+            (difference2 <= a2) |
+            ((alpha >= lo) & (alpha <= hi) & (distortion2 <= std::max(a2, r2 * projected2)));
         m[x] = static_cast<std::uint8_t>(background ? 0 : 255);
       }
     }
@@ -274,8 +277,10 @@ struct SilhouetteExtractor::Impl {
       cv::medianBlur(raw, median, options.median_kernel);
       std::swap(raw, median);
     }
-    if (options.open_kernel > 1) cv::morphologyEx(raw, m, cv::MORPH_OPEN, open_element);
-    else raw.copyTo(m);
+    if (options.open_kernel > 1)
+      cv::morphologyEx(raw, m, cv::MORPH_OPEN, open_element);
+    else
+      raw.copyTo(m);
     if (options.close_kernel > 1) cv::morphologyEx(m, m, cv::MORPH_CLOSE, close_element);
 
     const double area = static_cast<double>(size.area());
@@ -309,12 +314,14 @@ struct SilhouetteExtractor::Impl {
     cv::Mat kept = m(kept_box);
     cv::Mat inverse;
     cv::bitwise_not(kept, inverse);
-    const int holes = cv::connectedComponentsWithStats(inverse, labels, stats, centroids, 4, CV_32S);
+    const int holes =
+        cv::connectedComponentsWithStats(inverse, labels, stats, centroids, 4, CV_32S);
     const int max_hole = static_cast<int>(options.max_hole_area_fraction * area);
     keep.assign(holes, 0);
     bool any = false;
     for (int label = 1; label < holes; ++label) {
-      const int x0 = stats.at<int>(label, cv::CC_STAT_LEFT), y0 = stats.at<int>(label, cv::CC_STAT_TOP);
+      const int x0 = stats.at<int>(label, cv::CC_STAT_LEFT),
+                y0 = stats.at<int>(label, cv::CC_STAT_TOP);
       const int x1 = x0 + stats.at<int>(label, cv::CC_STAT_WIDTH),
                 y1 = y0 + stats.at<int>(label, cv::CC_STAT_HEIGHT);
       const bool touches = x0 == 0 || y0 == 0 || x1 == kept.cols || y1 == kept.rows;
@@ -349,7 +356,8 @@ struct SilhouetteExtractor::Impl {
     const cv::Rect box = cv::boundingRect(m);
     if (box.area() == 0) return 0;
     // One pixel of margin so that neighbours can be read without checks.
-    const cv::Rect padded = (box + cv::Size(2, 2) - cv::Point(1, 1)) & cv::Rect(0, 0, m.cols, m.rows);
+    const cv::Rect padded =
+        (box + cv::Size(2, 2) - cv::Point(1, 1)) & cv::Rect(0, 0, m.cols, m.rows);
     cv::erode(m(padded), interior, cross_element, cv::Point(-1, -1), 1, cv::BORDER_CONSTANT,
               cv::Scalar(0));
     const float inv_gain = static_cast<float>(1.0 / gain);
@@ -358,7 +366,8 @@ struct SilhouetteExtractor::Impl {
     for (int y = 1; y + 1 < padded.height; ++y) {
       const int gy = padded.y + y;
       const std::uint8_t* row = m.ptr<std::uint8_t>(gy);
-      const std::uint8_t* in_rows[3] = {interior.ptr<std::uint8_t>(y - 1), interior.ptr<std::uint8_t>(y),
+      const std::uint8_t* in_rows[3] = {interior.ptr<std::uint8_t>(y - 1),
+                                        interior.ptr<std::uint8_t>(y),
                                         interior.ptr<std::uint8_t>(y + 1)};
       const std::uint8_t* f_rows[3] = {frame_bgr.ptr<std::uint8_t>(gy - 1),
                                        frame_bgr.ptr<std::uint8_t>(gy),
@@ -419,7 +428,8 @@ SilhouetteExtractor::SilhouetteExtractor(const cv::Mat& background_plate,
   impl.CheckImage(background_plate, "background plate");
   impl.size = background_plate.size();
   cv::Mat scratch;
-  const cv::Mat& plate_bgr = impl.Prefilter(AsBgr(background_plate, options.pixel_format, &scratch));
+  const cv::Mat& plate_bgr =
+      impl.Prefilter(AsBgr(background_plate, options.pixel_format, &scratch));
   impl.SetPlate(plate_bgr);
   if (options.open_kernel > 1)
     impl.open_element = cv::getStructuringElement(
@@ -437,12 +447,14 @@ SilhouetteExtractor::SilhouetteExtractor(const cv::Mat& background_plate,
     mog2->apply(plate_bgr, ignored, 1.0);  // the plate alone initialises the model
     impl.subtractor = mog2;
   } else if (options.method == SilhouetteMethod::kKnn) {
-    auto knn = cv::createBackgroundSubtractorKNN(500, 400, true);
+    auto knn = cv::createBackgroundSubtractorKNN(kKnnHistory, 400, true);
     if (options.subtractor_threshold > 0) knn->setDist2Threshold(options.subtractor_threshold);
     knn->setShadowThreshold(options.subtractor_shadow_tau);
     knn->setShadowValue(127);
-    // KNN keeps several samples per pixel: fill them all with the plate.
-    for (int k = 0; k < 2 * knn->getNSamples() + 2; ++k) knn->apply(plate_bgr, ignored, 1.0);
+    // KNN keeps short-, mid- and long-term samples per pixel, refreshed on
+    // its own schedule: fill them all by learning the plate over a short
+    // history at the automatic rate.
+    for (int k = 0; k < 3 * kKnnHistory; ++k) knn->apply(plate_bgr, ignored, -1);
     impl.subtractor = knn;
   }
 }

@@ -46,10 +46,10 @@ struct SilhouetteOptions {
   // plate lies within [brightness_lower, brightness_upper] (below 1: shadow)
   // and its colour distance d is at most
   // max(chroma_abs_threshold, chroma_rel_threshold * |alpha E|).
-  double brightness_lower = 0.3;      // darkest shadow still background (0, 1]
-  double brightness_upper = 1.25;     // brightest background [1, inf)
-  double chroma_abs_threshold = 5;    // 8-bit levels: the noise floor (> 0)
-  double chroma_rel_threshold = 0.03; // fraction of the pixel's brightness (>= 0)
+  double brightness_lower = 0.3;       // darkest shadow still background (0, 1]
+  double brightness_upper = 1.25;      // brightest background [1, inf)
+  double chroma_abs_threshold = 5;     // 8-bit levels: the noise floor (> 0)
+  double chroma_rel_threshold = 0.03;  // fraction of the pixel's brightness (>= 0)
 
   // Box filter applied to plate and frames before classification (odd, 0..7;
   // 0 or 1: none): averages sensor noise down so that the thresholds can be
