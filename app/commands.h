@@ -19,5 +19,7 @@ CommandRunner AddRetargetCommand(CLI::App& app);
 CommandRunner AddExampleCommand(CLI::App& app);
 CommandRunner AddSimCommand(CLI::App& app);
 CommandRunner AddScanCommand(CLI::App& app);
+CommandRunner AddAcquireCommand(CLI::App& app);
+CommandRunner AddRecordCommand(CLI::App& app);
 
 }  // namespace scanimate::app

@@ -25,6 +25,8 @@ int main(int argc, char** argv) {
   runners["example"] = AddExampleCommand(app);
   runners["sim"] = AddSimCommand(app);
   runners["scan"] = AddScanCommand(app);
+  runners["acquire"] = AddAcquireCommand(app);
+  runners["record"] = AddRecordCommand(app);
 
   try {
     app.parse(argc, argv);

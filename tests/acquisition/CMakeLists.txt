@@ -9,3 +9,9 @@ scanimate_add_test(acquisition_sim_tests SOURCES sim_camera_test.cc
 # Renders small simulated sessions: needs an EGL display (skips without one).
 scanimate_add_test(silhouette_tests SOURCES silhouette_test.cc
   DEPS scanimate::acquisition scanimate::sim opencv_imgproc LABELS gl)
+# The acquire daemon and the recorder as processes of the real program, on
+# loopback sockets, fed by a replayed simulated session.
+scanimate_add_test(acquire_tests SOURCES acquire_test.cc
+  DEPS scanimate::acquisition scanimate::sync scanimate::sim nlohmann_json::nlohmann_json LABELS gl TIMEOUT 180)
+target_compile_definitions(acquire_tests PRIVATE SCANIMATE_EXE="$<TARGET_FILE:scanimate>")
+add_dependencies(acquire_tests scanimate)

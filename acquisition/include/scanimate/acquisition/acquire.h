@@ -1,0 +1,90 @@
+#pragma once
+// The acquire daemon's logic: the cameras of one capture host, a silhouette
+// per frame, published as `sil` messages (core/wire.h) on a ZeroMQ PUB
+// socket, with per-camera status on a REP control socket. `scanimate
+// acquire` is a thin main around AcquireDaemon (docs/acquire.md).
+//
+//   AcquireDaemon daemon(ReadAcquireConfig("acquire.yaml"));
+//   daemon.Run(stop_flag, on_ready, on_watchdog);
+#include <atomic>
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "scanimate/acquisition/camera.h"
+#include "scanimate/acquisition/silhouette.h"
+#include "scanimate/core/secure_socket.h"
+#include "scanimate/core/wire.h"
+
+namespace scanimate::acquisition {
+
+struct AcquireCameraConfig {
+  std::string name;                  // as in the rig's calibration ("cam0")
+  std::string uri;                   // camera backend URI (docs/cameras.md)
+  int rig_index = 0;                 // camera index in the rig (wire messages carry it)
+  CameraSettings settings;           // exposure, gain, trigger, ...
+  std::filesystem::path background;  // the empty studio seen by this camera (PNG)
+};
+
+struct AcquireConfig {
+  std::filesystem::path source;                  // the file it was read from (for messages)
+  std::string host = "capture";                  // sender name in every message
+  std::string publish = "tcp://127.0.0.1:5550";  // PUB endpoint of `sil` messages (bound)
+  std::string control = "tcp://127.0.0.1:5551";  // REP endpoint answering "status" (bound)
+  net::SecurityOptions security;  // CURVE (required unless both endpoints are loopback)
+  SilhouetteOptions silhouette;
+  wire::MaskEncoding mask_encoding = wire::kDefaultMaskEncoding;
+  int preview_max_side = 0;  // downscaled colour JPEG per message; 0: none
+  int preview_quality = 75;
+  double watchdog_interval_s = 5.0;  // how often the daemon says it is alive
+  std::vector<AcquireCameraConfig> cameras;
+};
+
+// Reads acquire.yaml (docs/acquire.md). Throws InputError naming the file,
+// the key (e.g. "cameras[2].uri") and its line for anything missing, unknown
+// or out of range.
+AcquireConfig ReadAcquireConfig(const std::filesystem::path& file);
+
+struct CameraStatus {
+  std::string name;
+  std::string uri;
+  CameraState state = CameraState::kStopped;
+  CameraStatistics camera;     // from the backend: frames, drops, reconnects
+  std::int64_t published = 0;  // silhouettes sent
+  std::int64_t extraction_failures = 0;
+  double fps = 0;         // silhouettes per second, recent
+  double latency_ms = 0;  // host time from frame arrival to publishing, recent
+};
+
+class AcquireDaemon {
+ public:
+  // Opens the cameras, loads the plates and binds both sockets. Throws
+  // InputError naming the camera, file or endpoint at fault.
+  explicit AcquireDaemon(const AcquireConfig& config);
+  ~AcquireDaemon();
+  AcquireDaemon(const AcquireDaemon&) = delete;
+  AcquireDaemon& operator=(const AcquireDaemon&) = delete;
+
+  // The bound endpoints (with the port the system chose for "tcp://...:*").
+  std::string publish_endpoint() const;
+  std::string control_endpoint() const;
+
+  // Streams until `stop` becomes true: every camera on its own thread,
+  // publishing and control on this one. on_ready runs once everything is
+  // streaming, on_alive every watchdog interval while the loop turns.
+  void Run(const std::atomic<bool>& stop, const std::function<void()>& on_ready = {},
+           const std::function<void()>& on_alive = {});
+
+  std::vector<CameraStatus> Status() const;
+  // The control socket's answer to "status": JSON {"host", "cameras": [...]}.
+  std::string StatusJson() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace scanimate::acquisition

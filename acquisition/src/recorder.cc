@@ -1,0 +1,197 @@
+#include "scanimate/acquisition/recorder.h"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstring>
+#include <mutex>
+#include <opencv2/imgcodecs.hpp>
+#include <thread>
+#include <vector>
+
+#include "scanimate/core/error.h"
+#include "scanimate/core/session.h"
+
+namespace scanimate::acquisition {
+namespace fs = std::filesystem;
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// Lossless PNG (level 1) of camera footage keeps about this much of the raw
+// bytes; masks compress to almost nothing. Conservative on purpose.
+constexpr double kPngRatio = 0.7;
+constexpr double kMaskRatio = 0.05;
+
+}  // namespace
+
+bool RecordOptions::IsValid(std::string* why) const {
+  auto fail = [why](const char* text) {
+    if (why) *why = text;
+    return false;
+  };
+  if (output_folder.empty()) return fail("record: no output folder");
+  if (frames < 0) return fail("record: frames must not be negative");
+  if (duration_s < 0) return fail("record: duration must not be negative");
+  if (!(assumed_fps > 0 && assumed_fps <= 1000))
+    return fail("record: assumed fps must be in (0, 1000]");
+  return true;
+}
+
+double MeasureDiskWriteSpeed(const fs::path& folder, std::size_t bytes) {
+  const fs::path file = folder / (".scanimate-disk-check-" + std::to_string(getpid()));
+  const int fd = ::open(file.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
+  if (fd < 0)
+    throw InputError(folder.string() + ": cannot write a disk test file: " + std::strerror(errno));
+  std::vector<char> block(1 << 20);
+  for (std::size_t i = 0; i < block.size(); ++i)
+    block[i] = static_cast<char>(i * 2654435761u >> 24);
+  const auto start = Clock::now();
+  std::size_t written = 0;
+  bool ok = true;
+  while (ok && written < bytes) {
+    const ssize_t n = ::write(fd, block.data(), std::min(block.size(), bytes - written));
+    ok = n > 0;
+    if (ok) written += static_cast<std::size_t>(n);
+  }
+  ok = ok && ::fsync(fd) == 0;
+  const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  ::close(fd);
+  ::unlink(file.c_str());
+  if (!ok) throw InputError(folder.string() + ": the disk test write failed (disk full?)");
+  return written / 1e6 / std::max(seconds, 1e-6);
+}
+
+RecordSummary Record(const AcquireConfig& config, const RecordOptions& options,
+                     const std::atomic<bool>& stop) {
+  std::string why;
+  if (!options.IsValid(&why)) throw InputError(why);
+  const std::string where = config.source.string();
+
+  struct Camera {
+    const AcquireCameraConfig* config;
+    std::unique_ptr<CameraSource> source;
+    std::unique_ptr<SilhouetteExtractor> extractor;
+    CameraFrame first;
+  };
+  std::vector<Camera> cameras;
+  for (const AcquireCameraConfig& camera_config : config.cameras) {
+    Camera camera{
+        &camera_config, OpenCamera(camera_config.uri, camera_config.rig_index), nullptr, {}};
+    const SettingsResult result = camera.source->Configure(camera_config.settings);
+    if (result.status == SettingsResult::Status::kInvalid) {
+      throw InputError(where + ": camera " + camera_config.name + ": " + result.Summary());
+    }
+    if (options.write_masks) {
+      const cv::Mat plate = cv::imread(camera_config.background.string(), cv::IMREAD_COLOR);
+      if (plate.empty()) {
+        throw InputError(where + ": camera " + camera_config.name + ": background " +
+                         camera_config.background.string() + " is missing or not an image");
+      }
+      camera.extractor = std::make_unique<SilhouetteExtractor>(plate, config.silhouette);
+    }
+    cameras.push_back(std::move(camera));
+  }
+  // The first frame of every camera fixes the session's frame size.
+  for (Camera& camera : cameras) camera.source->Start();
+  SessionInfo info;
+  info.rig = config.host;
+  info.has_masks = options.write_masks;
+  for (Camera& camera : cameras) {
+    const auto deadline = Clock::now() + std::chrono::seconds(10);
+    while (!camera.source->Grab(&camera.first, std::chrono::milliseconds(200))) {
+      if (Clock::now() > deadline || stop.load()) {
+        throw InputError(where + ": camera " + camera.config->name + " (" + camera.config->uri +
+                         ") delivered no frame within 10 s");
+      }
+    }
+    if (camera.first.image.type() != CV_8UC3) {
+      throw InputError(where + ": camera " + camera.config->name +
+                       ": the recorder needs colour frames");
+    }
+    if (info.cameras.empty()) {
+      info.width = camera.first.image.cols;
+      info.height = camera.first.image.rows;
+    } else if (camera.first.image.cols != info.width || camera.first.image.rows != info.height) {
+      throw InputError(where + ": camera " + camera.config->name + " delivers " +
+                       std::to_string(camera.first.image.cols) + "x" +
+                       std::to_string(camera.first.image.rows) + ", the others " +
+                       std::to_string(info.width) + "x" + std::to_string(info.height));
+    }
+    info.cameras.push_back(camera.config->name);
+    info.notes["uri_" + camera.config->name] = camera.config->uri;
+  }
+  double fps = options.assumed_fps;
+  for (const AcquireCameraConfig& camera : config.cameras) {
+    if (camera.settings.frame_rate) fps = std::max(fps, *camera.settings.frame_rate);
+  }
+  info.fps = fps;
+
+  RecordSummary summary;
+  const fs::path parent = fs::absolute(options.output_folder).parent_path();
+  std::error_code ec;
+  fs::create_directories(parent, ec);
+  if (options.check_disk) {
+    summary.disk.required_mb_s = cameras.size() * info.width * info.height * fps *
+                                 (3 * kPngRatio + (options.write_masks ? kMaskRatio : 0)) / 1e6;
+    summary.disk.measured_mb_s = MeasureDiskWriteSpeed(parent);
+    if (!summary.disk.enough()) {
+      char text[200];
+      std::snprintf(text, sizeof text,
+                    "the disk writes %.1f MB/s, the rig needs %.1f MB/s (with a 1.5x margin)",
+                    summary.disk.measured_mb_s, summary.disk.required_mb_s);
+      throw InputError(parent.string() + ": " + text + "; refusing to record");
+    }
+  }
+
+  SessionWriter writer(options.output_folder, info);
+  if (!options.calibration.empty())
+    fs::copy_file(options.calibration, options.output_folder / "calibration.yaml");
+  std::mutex writer_mutex;
+  const auto start = Clock::now();
+  const auto end = options.duration_s > 0
+                       ? start + std::chrono::duration_cast<Clock::duration>(
+                                     std::chrono::duration<double>(options.duration_s))
+                       : Clock::time_point::max();
+  std::atomic<bool> failed{false};
+  std::string failure;
+  auto record_camera = [&](int c) {
+    Camera& camera = cameras[c];
+    CameraFrame frame = camera.first;
+    cv::Mat mask;
+    std::int64_t written = 0;
+    try {
+      for (bool have = true; !stop.load() && !failed.load() && Clock::now() < end;
+           have = camera.source->Grab(&frame, std::chrono::milliseconds(200))) {
+        if (!have) {
+          if (camera.source->state() == CameraState::kStopped) break;  // a replay ran out
+          continue;
+        }
+        if (camera.extractor && !camera.extractor->Extract(frame.image, &mask))
+          mask = cv::Mat::zeros(frame.image.size(), CV_8UC1);
+        std::lock_guard lock(writer_mutex);
+        writer.WriteFrame(c, frame.stamp, frame.image, options.write_masks ? mask : cv::Mat());
+        if (options.frames > 0 && ++written >= options.frames) break;
+      }
+    } catch (const std::exception& e) {
+      std::lock_guard lock(writer_mutex);
+      failure = camera.config->name + ": " + e.what();
+      failed.store(true);
+    }
+  };
+  std::vector<std::thread> threads;
+  for (int c = 0; c < static_cast<int>(cameras.size()); ++c) threads.emplace_back(record_camera, c);
+  for (std::thread& thread : threads) thread.join();
+  for (Camera& camera : cameras) camera.source->Stop();
+  writer.Finish();
+  if (failed.load())
+    throw InputError(options.output_folder.string() + ": recording stopped: " + failure);
+  summary.seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  summary.bytes = writer.bytes_written();
+  for (int c = 0; c < static_cast<int>(cameras.size()); ++c)
+    summary.frames += writer.frames_written(c);
+  return summary;
+}
+
+}  // namespace scanimate::acquisition

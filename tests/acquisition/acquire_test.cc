@@ -1,0 +1,346 @@
+// The acquire daemon and the recorder as a studio runs them: real processes
+// of the `scanimate` program, real ZeroMQ sockets on loopback, sessions
+// replayed from files.
+#include "scanimate/acquisition/acquire.h"
+
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <thread>
+#include <zmq.hpp>
+
+#include "scanimate/acquisition/recorder.h"
+#include "scanimate/core/error.h"
+#include "scanimate/core/session.h"
+#include "scanimate/core/wire_socket.h"
+#include "scanimate/sim/studio.h"
+#include "scanimate/sync/frame_sets.h"
+#include "testing/input_error.h"
+#include "testing/temp_folder.h"
+
+namespace scanimate::acquisition {
+namespace {
+
+namespace fs = std::filesystem;
+using test_support::InputErrorOf;
+using test_support::TempFolder;
+using ::testing::AllOf;
+using ::testing::HasSubstr;
+using Clock = std::chrono::steady_clock;
+using sync::FrameSet;
+using sync::FrameSetAssembler;
+using sync::SyncOptions;
+
+// A free loopback TCP port (bound and released: good enough on a test host).
+int FreePort() {
+  zmq::context_t context;
+  zmq::socket_t probe(context, zmq::socket_type::rep);
+  probe.bind("tcp://127.0.0.1:*");
+  const std::string endpoint = probe.get(zmq::sockopt::last_endpoint);
+  return std::stoi(endpoint.substr(endpoint.rfind(':') + 1));
+}
+
+// A small simulated session, written once per test binary.
+const fs::path& SimulatedSession() {
+  static const fs::path folder = [] {
+    const fs::path path =
+        fs::temp_directory_path() / ("scanimate_acquire_session_" + std::to_string(getpid()));
+    fs::remove_all(path);
+    sim::PersonOptions person;
+    person.target_triangles = 20000;
+    sim::WalkOptions walk;
+    walk.duration_s = 10;
+    sim::SimulationOptions options;
+    options.rig.width = 320;
+    options.rig.height = 240;
+    options.num_frames = 25;
+    sim::StudioSimulation simulation(sim::GeneratePerson(person), sim::GenerateWalk(walk), options);
+    sim::WriteSimulatedSession(simulation, path);
+    return path;
+  }();
+  return folder;
+}
+
+struct SessionCleanup : ::testing::Environment {
+  void TearDown() override {
+    std::error_code ignored;
+    fs::remove_all(
+        fs::temp_directory_path() / ("scanimate_acquire_session_" + std::to_string(getpid())),
+        ignored);
+  }
+};
+const auto* const kCleanup = ::testing::AddGlobalTestEnvironment(new SessionCleanup);
+
+// acquire.yaml for cameras [first, last] of the simulated session, replayed
+// at the recorded rate and looped.
+std::string ConfigText(const std::string& host, int publish_port, int control_port, int first,
+                       int last) {
+  std::string text = "host: " + host + "\n";
+  text += "publish: tcp://127.0.0.1:" + std::to_string(publish_port) + "\n";
+  text += "control: tcp://127.0.0.1:" + std::to_string(control_port) + "\n";
+  text += "watchdog_interval_s: 1\ncameras:\n";
+  for (int c = first; c <= last; ++c) {
+    const std::string name = "cam" + std::to_string(c);
+    text += "  - name: " + name + "\n";
+    text += "    uri: replay://" + SimulatedSession().string() + "?camera=" + std::to_string(c) +
+            "&loop=1\n";
+    text += "    rig_index: " + std::to_string(c) + "\n";
+    text +=
+        "    background: " + (SimulatedSession() / "background" / (name + ".png")).string() + "\n";
+  }
+  return text;
+}
+
+fs::path WriteConfig(const fs::path& folder, const std::string& name, const std::string& text) {
+  const fs::path file = folder / name;
+  std::ofstream(file) << text;
+  return file;
+}
+
+pid_t Spawn(const std::vector<std::string>& arguments) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    std::vector<char*> argv;
+    for (const std::string& argument : arguments)
+      argv.push_back(const_cast<char*>(argument.c_str()));
+    argv.push_back(nullptr);
+    execv(argv[0], argv.data());
+    _exit(127);
+  }
+  return pid;
+}
+
+// Waits (bounded) for a child to exit; returns its exit code, or -1.
+int WaitFor(pid_t pid, std::chrono::seconds limit) {
+  const auto deadline = Clock::now() + limit;
+  while (Clock::now() < deadline) {
+    int status = 0;
+    if (waitpid(pid, &status, WNOHANG) == pid) return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  kill(pid, SIGKILL);
+  waitpid(pid, nullptr, 0);
+  return -1;
+}
+
+TEST(AcquireConfigTest, ReadsAConfigAndNamesEveryBadKey) {
+  TempFolder temp("acquire");
+  const fs::path good =
+      WriteConfig(temp.path(), "good.yaml", ConfigText("host-a", 5000, 5001, 0, 3));
+  const AcquireConfig config = ReadAcquireConfig(good);
+  EXPECT_EQ(config.host, "host-a");
+  ASSERT_EQ(config.cameras.size(), 4u);
+  EXPECT_EQ(config.cameras[2].name, "cam2");
+  EXPECT_EQ(config.cameras[2].rig_index, 2);
+
+  struct Bad {
+    std::string text;
+    std::string message;
+  };
+  const std::string camera =
+      "cameras:\n  - name: cam0\n    uri: sim://?camera=0\n    background: plate.png\n";
+  for (const Bad& bad : std::vector<Bad>{
+           {"host: x\n", "cameras: missing"},
+           {"camras: []\n", "camras: unknown key"},
+           {"cameras: []\n", "cameras: expected a non-empty list"},
+           {"cameras:\n  - name: cam0\n    background: p.png\n", "cameras[0].uri: missing"},
+           {camera + "  - name: cam0\n    uri: sim://?camera=1\n    background: p.png\n",
+            "cameras[1].name: 'cam0' appears twice"},
+           {camera + "    trigger: sometimes\n", "cameras[0].trigger: 'sometimes' is not free_run"},
+           {camera + "    exposure: 10\n", "cameras[0].exposure: unknown key"},
+           {"publish: tcp://10.0.0.5:5550\n" + camera, "security.secret_key: needed"},
+           {"silhouette:\n  method: magic\n" + camera, "silhouette.method: 'magic'"},
+           {"preview:\n  quality: 101\n" + camera, "preview.quality: must be in 1..100"},
+           {"cameras: [\n", "bad.yaml:"},
+       }) {
+    const fs::path file = WriteConfig(temp.path(), "bad.yaml", bad.text);
+    EXPECT_THAT(InputErrorOf([&] { ReadAcquireConfig(file); }),
+                AllOf(HasSubstr("bad.yaml"), HasSubstr(bad.message)))
+        << bad.text;
+  }
+  EXPECT_THAT(InputErrorOf([&] { ReadAcquireConfig(temp.path() / "absent.yaml"); }),
+              HasSubstr("absent.yaml: missing"));
+}
+
+TEST(AcquireConfigTest, TheShippedDefaultConfigIsValid) {
+  const AcquireConfig config = ReadAcquireConfig(fs::path(SCANIMATE_SOURCE_DIR) / "systemd" /
+                                                 "etc" / "scanimate" / "acquire.yaml");
+  EXPECT_EQ(config.cameras.size(), 1u);
+  EXPECT_EQ(net::Resolve(config.publish, config.security.mode), net::SecurityMode::kCurve);
+}
+
+// Two acquire daemons, each with four of the eight cameras of a replayed
+// session, feed one subscriber: every frame set arrives complete and in order.
+TEST(AcquireDaemonTest, TwoDaemonsFeedOneSubscriberCompleteFrameSetsInOrder) {
+  TempFolder temp("acquire");
+  const int ports[4] = {FreePort(), FreePort(), FreePort(), FreePort()};
+  const fs::path config_a =
+      WriteConfig(temp.path(), "a.yaml", ConfigText("host-a", ports[0], ports[1], 0, 3));
+  const fs::path config_b =
+      WriteConfig(temp.path(), "b.yaml", ConfigText("host-b", ports[2], ports[3], 4, 7));
+
+  zmq::context_t context;
+  zmq::socket_t subscriber(context, zmq::socket_type::sub);
+  subscriber.set(zmq::sockopt::subscribe, std::string(wire::kSilhouetteTopic));
+  subscriber.set(zmq::sockopt::rcvtimeo, 500);
+  subscriber.connect("tcp://127.0.0.1:" + std::to_string(ports[0]));
+  subscriber.connect("tcp://127.0.0.1:" + std::to_string(ports[2]));
+
+  const pid_t a = Spawn({SCANIMATE_EXE, "acquire", "--config", config_a.string()});
+  const pid_t b = Spawn({SCANIMATE_EXE, "acquire", "--config", config_b.string()});
+  ASSERT_GT(a, 0);
+  ASSERT_GT(b, 0);
+
+  SyncOptions sync_options;
+  sync_options.mode = SyncOptions::Mode::kDeviceTimestamps;
+  sync_options.num_cameras = 8;
+  sync_options.fps = 25;
+  // Each daemon's replay starts when its process does, so one host's frames
+  // trail the other's by the start-up difference: wait up to 2 s for them.
+  sync_options.deadline_periods = 50;
+  FrameSetAssembler assembler(sync_options);
+  std::vector<FrameSet> sets;
+  wire::DecodeStats stats;
+  const auto deadline = Clock::now() + std::chrono::seconds(40);
+  // The replayed frames carry the session's host timestamps: the stream's
+  // own clock (the newest host timestamp seen) drives the deadlines.
+  std::int64_t stream_now_ns = 0;
+  std::int64_t first_complete = -1;
+  while (Clock::now() < deadline) {
+    wire::WireMessage message;
+    if (wire::ReceiveMessage(subscriber, &message)) {
+      wire::DecodeError error;
+      const auto silhouette = wire::DecodeSilhouette(wire::View(message), &error);
+      if (!silhouette) {
+        stats.CountDropped(error);
+        continue;
+      }
+      stats.CountDecoded();
+      EXPECT_EQ(cv::countNonZero(silhouette->mask) > 0, true);
+      stream_now_ns = std::max(stream_now_ns, silhouette->stamp.host_timestamp_ns);
+      assembler.Push({silhouette->camera, silhouette->stamp, 0}, stream_now_ns);
+    }
+    for (FrameSet& set : assembler.Poll(stream_now_ns)) {
+      if (first_complete < 0 && set.complete)
+        first_complete = static_cast<std::int64_t>(sets.size());
+      sets.push_back(std::move(set));
+    }
+    if (first_complete >= 0 && sets.size() >= static_cast<std::size_t>(first_complete) + 40) break;
+  }
+  // Status on the control socket while streaming.
+  zmq::socket_t control(context, zmq::socket_type::req);
+  control.set(zmq::sockopt::rcvtimeo, 3000);
+  control.connect("tcp://127.0.0.1:" + std::to_string(ports[1]));
+  control.send(zmq::str_buffer("status"), zmq::send_flags::none);
+  zmq::message_t reply;
+  ASSERT_TRUE(control.recv(reply));
+  const nlohmann::json status = nlohmann::json::parse(reply.to_string());
+  EXPECT_EQ(status["host"], "host-a");
+  ASSERT_EQ(status["cameras"].size(), 4u);
+  EXPECT_EQ(status["cameras"][0]["state"], "streaming");
+  EXPECT_GT(status["cameras"][0]["published"].get<int>(), 10);
+
+  kill(a, SIGTERM);
+  kill(b, SIGTERM);
+  EXPECT_EQ(WaitFor(a, std::chrono::seconds(10)), 0) << "SIGTERM stops the daemon cleanly";
+  EXPECT_EQ(WaitFor(b, std::chrono::seconds(10)), 0);
+
+  EXPECT_EQ(stats.TotalDropped(), 0u) << stats.Summary();
+  ASSERT_GE(first_complete, 0) << "no complete frame set arrived";
+  ASSERT_GE(sets.size(), static_cast<std::size_t>(first_complete) + 40);
+  // From the first complete set on (before it the second daemon was still
+  // starting), every set is complete, one rig frame, in order.
+  std::int64_t previous = -1;
+  for (std::size_t s = static_cast<std::size_t>(first_complete);
+       s < static_cast<std::size_t>(first_complete) + 40; ++s) {
+    const FrameSet& set = sets[s];
+    ASSERT_TRUE(set.complete) << "set " << s << " misses " << set.missing.size() << " camera(s)";
+    const std::int64_t frame = set.members[0]->stamp.frame_index;
+    for (const auto& member : set.members) EXPECT_EQ(member->stamp.frame_index, frame);
+    EXPECT_TRUE(previous < 0 || frame == previous + 1)
+        << "set " << s << ": frame " << frame << " after " << previous;
+    previous = frame;
+  }
+}
+
+// The recorder killed with SIGKILL leaves every completed frame readable.
+TEST(RecorderTest, SurvivesSigkillWithEveryCompletedFrameReadable) {
+  TempFolder temp("record");
+  const fs::path config =
+      WriteConfig(temp.path(), "a.yaml", ConfigText("host-a", FreePort(), FreePort(), 0, 3));
+  const fs::path session = temp.path() / "recorded";
+  const pid_t recorder = Spawn({SCANIMATE_EXE, "record", "--config", config.string(), "--out",
+                                session.string(), "--no-disk-check"});
+  ASSERT_GT(recorder, 0);
+  const auto deadline = Clock::now() + std::chrono::seconds(30);
+  while (Clock::now() < deadline) {
+    std::error_code ec;
+    if (fs::exists(session / "cam3" / "timestamps.csv", ec) &&
+        fs::file_size(session / "cam3" / "timestamps.csv", ec) > 300) {
+      break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  kill(recorder, SIGKILL);
+  waitpid(recorder, nullptr, 0);
+  const SessionReader reader(session);
+  EXPECT_TRUE(reader.info().has_masks);
+  std::size_t frames = 0;
+  for (int c = 0; c < reader.num_cameras(); ++c) {
+    for (std::size_t k = 0; k < reader.frames(c).size(); ++k) {
+      EXPECT_NO_THROW(reader.ReadFrame(c, k));
+      EXPECT_NO_THROW(reader.ReadMask(c, k));
+      ++frames;
+    }
+  }
+  EXPECT_GT(frames, 20u);
+}
+
+TEST(RecorderTest, RecordsFramesAndRefusesADiskThatCannotKeepUp) {
+  TempFolder temp("record");
+  const AcquireConfig config = ReadAcquireConfig(
+      WriteConfig(temp.path(), "a.yaml", ConfigText("host-a", FreePort(), FreePort(), 0, 1)));
+  std::atomic<bool> stop{false};
+  RecordOptions options;
+  options.output_folder = temp.path() / "session";
+  options.frames = 5;
+  const RecordSummary summary = Record(config, options, stop);
+  EXPECT_EQ(summary.frames, 10);
+  EXPECT_GT(summary.disk.measured_mb_s, 0);
+  const SessionReader reader(options.output_folder);
+  ASSERT_EQ(reader.frames(1).size(), 5u);
+  // The recorded frames are the replayed ones.
+  const SessionReader source(SimulatedSession());
+  EXPECT_EQ(cv::norm(reader.ReadFrame(1, 2), source.ReadFrame(1, 2), cv::NORM_INF), 0);
+  EXPECT_EQ(reader.frames(1)[2], source.frames(1)[2]);
+
+  // A rig of 100 000 fps is more than any disk here writes.
+  options.output_folder = temp.path() / "too-fast";
+  options.assumed_fps = 1000;
+  AcquireConfig fast = config;
+  for (AcquireCameraConfig& camera : fast.cameras) camera.settings.frame_rate = 1000;
+  for (int copies = 0; copies < 6; ++copies)
+    fast.cameras.insert(fast.cameras.end(), config.cameras.begin(), config.cameras.end());
+  for (std::size_t c = 0; c < fast.cameras.size(); ++c) {
+    fast.cameras[c].name = "cam" + std::to_string(c);
+    fast.cameras[c].rig_index = static_cast<int>(c);
+    fast.cameras[c].settings.frame_rate = 1000;
+  }
+  options.assumed_fps = 1000;
+  const std::string error = InputErrorOf([&] { Record(fast, options, stop); });
+  if (error.find("refusing to record") == std::string::npos) {
+    GTEST_SKIP() << "this disk keeps up even with 14 cameras at 1000 fps: " << error;
+  }
+  EXPECT_THAT(error, AllOf(HasSubstr("MB/s"), HasSubstr("refusing to record")));
+  EXPECT_FALSE(fs::exists(options.output_folder / "session.yaml"));
+}
+
+}  // namespace
+}  // namespace scanimate::acquisition
