@@ -3,6 +3,7 @@
 #include <cstdlib>
 
 #include "scanimate/core/error.h"
+#include "scanimate/core/mesh_io.h"
 
 namespace scanimate::app {
 namespace {
@@ -22,7 +23,7 @@ void AddPerformerOptions(CLI::App* command, PerformerChoice* choice) {
       ->add_option(
           "--performer", choice->performer,
           "average | tall_slim | short_heavy | child | makehuman:RECIPE (heavy_male, slim_female, "
-          "tall_muscular_male)")
+          "tall_muscular_male) | FILE.obj/.ply (a body standing y up, metres, in --rest-pose)")
       ->capture_default_str();
   command
       ->add_option("--triangles", choice->triangles, "Generated body's triangles (20000..500000)")
@@ -51,6 +52,15 @@ sim::Person MakePerformer(const PerformerChoice& choice) {
     const std::string recipe = choice.performer.substr(kMakeHuman.size());
     return sim::BakeMakeHumanPerson(MakeHumanFolder(choice), sim::MakeHumanRecipeByName(recipe),
                                     choice.makehuman_subdivisions);
+  }
+  if (choice.rest_pose != "a" && choice.rest_pose != "t")
+    throw InputError("--rest-pose: expected a or t");
+  const sim::RestPose rest_pose =
+      choice.rest_pose == "t" ? sim::RestPose::kTPose : sim::RestPose::kAPose;
+  // A mesh file: a scanned body standing in its rest pose.
+  const std::filesystem::path file(choice.performer);
+  if (file.has_extension() && (file.extension() == ".obj" || file.extension() == ".ply")) {
+    return sim::SkinScannedBody(ReadMesh(file), rest_pose, file.string());
   }
   sim::PersonOptions options;
   options.preset = sim::ParsePersonPreset(choice.performer);

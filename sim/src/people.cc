@@ -376,6 +376,70 @@ Vertices PosePerson(const Person& person, const PoseVector& pose) {
   return out;
 }
 
+namespace {
+
+double DistanceToSegment(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
+                         const Eigen::Vector3d& b) {
+  const Eigen::Vector3d ab = b - a;
+  const double t = std::clamp((p - a).dot(ab) / std::max(ab.squaredNorm(), 1e-12), 0.0, 1.0);
+  return (p - (a + t * ab)).norm();
+}
+
+}  // namespace
+
+Person SkinScannedBody(Mesh mesh, RestPose rest_pose, const std::string& name) {
+  if (mesh.V.rows() < 4 || mesh.F.rows() < 4) throw InputError(name + ": the body mesh is empty");
+  const Eigen::RowVector3d low = mesh.V.colwise().minCoeff(), high = mesh.V.colwise().maxCoeff();
+  const double height = high.y() - low.y();
+  if (!(height >= 0.5 && height <= 2.5)) {
+    throw InputError(name + ": the body is " + std::to_string(height) +
+                     " m tall (expected metres, y up, 0.5 to 2.5 m)");
+  }
+  if (std::max(high.x() - low.x(), high.z() - low.z()) > 1.2 * height) {
+    throw InputError(name + ": the body is wider than it is tall: not standing upright with y up?");
+  }
+  // Feet on the floor, centred on the y axis.
+  const Eigen::RowVector3d shift(-(low.x() + high.x()) / 2, -low.y(), -(low.z() + high.z()) / 2);
+  mesh.V.rowwise() += shift;
+
+  Person person;
+  person.name = name;
+  person.shape = BodyShape().ScaledToHeight(height);
+  person.rest_pose = rest_pose == RestPose::kTPose ? TPose() : APose(45.0);
+  person.rest_mesh = std::move(mesh);
+
+  // Each bone as the segment from its joint to its first child's joint (the
+  // spine continues the pelvis, the neck the chest), or to its end.
+  const Skeleton skeleton(person.shape);
+  const auto joints = skeleton.JointPositions(person.rest_pose);
+  std::array<Eigen::Vector3d, kNumBones> far_end = skeleton.EndPositions(person.rest_pose);
+  std::array<bool, kNumBones> has_child{};
+  for (int bone = 1; bone < kNumBones; ++bone) {
+    const int parent = kBoneParent[bone];
+    if (!has_child[parent]) far_end[parent] = joints[bone];
+    has_child[parent] = true;
+  }
+  const int num_vertices = static_cast<int>(person.rest_mesh.V.rows());
+  std::vector<std::array<double, kNumBones>> dense(num_vertices);
+  const double falloff = 0.012 * height / 1.75;
+  for (int v = 0; v < num_vertices; ++v) {
+    const Eigen::Vector3d p = person.rest_mesh.V.row(v).transpose();
+    std::array<double, kNumBones> distance;
+    for (int b = 0; b < kNumBones; ++b) distance[b] = DistanceToSegment(p, joints[b], far_end[b]);
+    const int nearest =
+        static_cast<int>(std::min_element(distance.begin(), distance.end()) - distance.begin());
+    auto& w = dense[v];
+    w.fill(0.0);
+    for (int b = 0; b < kNumBones; ++b) {
+      const bool related = b == nearest || kBoneParent[nearest] == b || kBoneParent[b] == nearest;
+      if (related) w[b] = std::exp(-(distance[b] - distance[nearest]) / falloff);
+    }
+  }
+  internal::SmoothDenseWeights(person.rest_mesh.F, 10, &dense);
+  person.weights = internal::CompactWeights(dense);
+  return person;
+}
+
 std::vector<int> TriangleBones(const Person& person) {
   const Triangles& F = person.rest_mesh.F;
   std::vector<int> bones(F.rows());

@@ -254,6 +254,44 @@ TEST(PeopleTest, TriangleBonesLabelTheBodyPartsWhereTheyAre) {
   for (int bone = 0; bone < kNumBones; ++bone) EXPECT_GT(count[bone], 50) << BoneName(bone);
 }
 
+TEST(PeopleTest, AScannedBodyFromAFileIsSkinnedToTheSkeleton) {
+  // A generated body stands in for a scan: moved off the origin, as a file would be.
+  Mesh scan = GeneratePerson(Options(PersonPreset::kTallSlim, 20000)).rest_mesh;
+  scan.V.rowwise() += Eigen::RowVector3d(0.4, 0.2, -0.3);
+  const Person person = SkinScannedBody(scan, RestPose::kAPose, "scan.ply");
+  EXPECT_NEAR(person.rest_mesh.V.col(1).minCoeff(), 0.0, 1e-12);
+  EXPECT_NEAR(person.shape.Height(), 1.90, 0.04);
+  for (int v = 0; v < person.weights.NumVertices(); ++v) {
+    ASSERT_NEAR(person.weights.weights.row(v).sum(), 1.0, 1e-9);
+  }
+  // The rest pose reproduces the mesh; bending the left elbow moves the left
+  // hand and leaves the feet.
+  EXPECT_LT((PosePerson(person, person.rest_pose) - person.rest_mesh.V).cwiseAbs().maxCoeff(),
+            1e-9);
+  PoseVector bent = person.rest_pose;
+  bent[FirstDof(static_cast<int>(Bone::kLeftForearm))] = 1.2;
+  const Vertices posed = PosePerson(person, bent);
+  double hand_motion = 0, foot_motion = 0;
+  for (Eigen::Index v = 0; v < posed.rows(); ++v) {
+    const double moved = (posed.row(v) - person.rest_mesh.V.row(v)).norm();
+    if (person.rest_mesh.V(v, 1) < 0.3) foot_motion = std::max(foot_motion, moved);
+    if (person.weights.WeightOf(static_cast<int>(v), static_cast<int>(Bone::kLeftHand)) > 0.9) {
+      hand_motion = std::max(hand_motion, moved);
+    }
+  }
+  EXPECT_GT(hand_motion, 0.15);
+  EXPECT_LT(foot_motion, 1e-9);
+
+  Mesh lying = scan;
+  lying.V.col(1).swap(lying.V.col(2));
+  EXPECT_THROW(SkinScannedBody(lying, RestPose::kAPose, "lying.ply"), InputError);
+  Mesh millimetres = scan;
+  millimetres.V *= 1000.0;
+  const std::string error =
+      test_support::InputErrorOf([&] { SkinScannedBody(millimetres, RestPose::kAPose, "mm.ply"); });
+  EXPECT_NE(error.find("mm.ply: the body is"), std::string::npos) << error;
+}
+
 TEST(PeopleTest, SeedZeroIsDeterministicAndSeedsVary) {
   const Person a = GeneratePerson(Options(PersonPreset::kAverage, 20000));
   const Person b = GeneratePerson(Options(PersonPreset::kAverage, 20000));

@@ -89,6 +89,14 @@ struct Person {
 // std::invalid_argument when the options are invalid (IsValid's reason).
 Person GeneratePerson(const PersonOptions& options);
 
+// A body from a file (a scan): a closed mesh standing upright (y up, metres),
+// facing +z, in `rest_pose` (A- or T-pose). It is moved onto the floor and
+// centred on the y axis; the skeleton is the default proportions scaled to
+// its height; the weights fall off with the distance to each bone. Throws
+// InputError naming `name` when the mesh is empty, not upright or of an
+// implausible height (0.5 to 2.5 m).
+Person SkinScannedBody(Mesh mesh, RestPose rest_pose, const std::string& name);
+
 // Skinning matrices world_from_bone(pose) * world_from_bone(rest_pose)^-1 of
 // the person's skeleton, one per bone.
 std::array<RigidTransform<double>, kNumBones> SkinningTransforms(const Person& person,
