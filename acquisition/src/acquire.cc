@@ -280,6 +280,8 @@ struct AcquireDaemon::Impl {
     while (!stop.load()) {
       if (!camera.source->Grab(&frame, std::chrono::milliseconds(200))) continue;
       const Clock::time_point grabbed = Clock::now();
+      // A monochrome camera (Mono8) is segmented as grey colour.
+      if (frame.image.type() == CV_8UC1) cv::cvtColor(frame.image, frame.image, cv::COLOR_GRAY2BGR);
       wire::SilhouetteMessage message;
       if (frame.image.type() != CV_8UC3 || !camera.extractor->Extract(frame.image, &mask)) {
         std::lock_guard lock(mutex);

@@ -13,6 +13,7 @@
 #include <chrono>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <thread>
 #include <zmq.hpp>
 
@@ -22,6 +23,7 @@
 #include "scanimate/core/wire_socket.h"
 #include "scanimate/sim/studio.h"
 #include "scanimate/sync/frame_sets.h"
+#include "testing/fake_gv_camera.h"
 #include "testing/input_error.h"
 #include "testing/temp_folder.h"
 
@@ -268,6 +270,89 @@ TEST(AcquireDaemonTest, TwoDaemonsFeedOneSubscriberCompleteFrameSetsInOrder) {
         << "set " << s << ": frame " << frame << " after " << previous;
     previous = frame;
   }
+}
+
+// Queries a daemon's control socket; empty JSON when it does not answer.
+nlohmann::json QueryStatus(zmq::context_t& context, int control_port) {
+  zmq::socket_t control(context, zmq::socket_type::req);
+  control.set(zmq::sockopt::rcvtimeo, 1000);
+  control.set(zmq::sockopt::linger, 0);
+  control.connect("tcp://127.0.0.1:" + std::to_string(control_port));
+  control.send(zmq::str_buffer("status"), zmq::send_flags::none);
+  zmq::message_t reply;
+  if (!control.recv(reply)) return {};
+  return nlohmann::json::parse(reply.to_string());
+}
+
+// Polls the daemon's status until `ready` says yes or `limit` passes.
+nlohmann::json WaitForStatus(zmq::context_t& context, int control_port, std::chrono::seconds limit,
+                             const std::function<bool(const nlohmann::json&)>& ready) {
+  const auto deadline = Clock::now() + limit;
+  nlohmann::json status;
+  while (Clock::now() < deadline) {
+    status = QueryStatus(context, control_port);
+    if (!status.is_null() && ready(status)) return status;
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  }
+  return status;
+}
+
+// A real GigE Vision camera (Aravis's fake one) killed mid-stream: the
+// daemon reports the loss on its control socket and streams again when the
+// camera returns.
+TEST(AcquireDaemonTest, ReportsALostGigECameraAndRecoversWhenItReturns) {
+  const std::string program = test_support::FindFakeCamera();
+  if (program.empty()) GTEST_SKIP() << "arv-fake-gv-camera-0.8 is not installed (aravis-tools)";
+  TempFolder temp("acquire");
+  const std::string serial = "ACQ" + std::to_string(getpid());
+  test_support::FakeGvCamera camera(program, serial);
+  camera.Start();
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  if (!camera.Running())
+    GTEST_SKIP() << "the fake camera exited at once (GVCP port 3956 on 127.0.0.1 in use?)";
+  // The fake camera's 512x512 test pattern over a plain grey plate.
+  const fs::path plate = temp.path() / "plate.png";
+  cv::imwrite(plate.string(), cv::Mat(512, 512, CV_8UC3, cv::Scalar::all(128)));
+  const int publish_port = FreePort(), control_port = FreePort();
+  const fs::path config =
+      WriteConfig(temp.path(), "gige.yaml",
+                  "host: gige\npublish: tcp://127.0.0.1:" + std::to_string(publish_port) +
+                      "\ncontrol: tcp://127.0.0.1:" + std::to_string(control_port) +
+                      "\ncameras:\n  - name: cam0\n    uri: aravis://Aravis-Fake-" + serial +
+                      "\n    background: " + plate.string() + "\n    frame_rate: 20\n");
+  const pid_t daemon = Spawn({SCANIMATE_EXE, "acquire", "--config", config.string()});
+  ASSERT_GT(daemon, 0);
+  zmq::context_t context;
+  auto camera_state = [](const nlohmann::json& status) {
+    return status["cameras"][0]["state"].get<std::string>();
+  };
+  const nlohmann::json streaming =
+      WaitForStatus(context, control_port, std::chrono::seconds(20), [&](const auto& s) {
+        return camera_state(s) == "streaming" &&
+               s["cameras"][0]["published"].template get<int>() > 3;
+      });
+  ASSERT_FALSE(streaming.is_null()) << "the daemon did not answer";
+  ASSERT_EQ(camera_state(streaming), "streaming") << streaming.dump();
+
+  camera.Kill();
+  const nlohmann::json lost =
+      WaitForStatus(context, control_port, std::chrono::seconds(15),
+                    [&](const auto& s) { return camera_state(s) != "streaming"; });
+  EXPECT_THAT(camera_state(lost), testing::AnyOf("disconnected", "reconnecting")) << lost.dump();
+  EXPECT_FALSE(lost["cameras"][0]["last_error"].get<std::string>().empty()) << lost.dump();
+  const int published_before = lost["cameras"][0]["published"].get<int>();
+
+  camera.Start();
+  const nlohmann::json back =
+      WaitForStatus(context, control_port, std::chrono::seconds(30), [&](const auto& s) {
+        return camera_state(s) == "streaming" &&
+               s["cameras"][0]["published"].template get<int>() > published_before + 3;
+      });
+  EXPECT_EQ(camera_state(back), "streaming") << back.dump();
+  EXPECT_GE(back["cameras"][0]["reconnects"].get<int>(), 1) << back.dump();
+
+  kill(daemon, SIGTERM);
+  EXPECT_EQ(WaitFor(daemon, std::chrono::seconds(15)), 0);
 }
 
 // The recorder killed with SIGKILL leaves every completed frame readable.

@@ -16,65 +16,16 @@
 #include <gtest/gtest.h>
 
 #include "scanimate/acquisition/camera.h"
+#include "testing/fake_gv_camera.h"
 
 namespace scanimate::acquisition {
 namespace {
 
+using test_support::FakeGvCamera;
+using test_support::FindFakeCamera;
+
 using Clock = std::chrono::steady_clock;
 using namespace std::chrono_literals;
-
-std::string FindFakeCamera() {
-  const char* path = std::getenv("PATH");
-  std::string dirs = path ? path : "/usr/bin:/usr/local/bin";
-  dirs += ":/usr/bin";
-  std::size_t start = 0;
-  while (start <= dirs.size()) {
-    std::size_t end = dirs.find(':', start);
-    if (end == std::string::npos) end = dirs.size();
-    const std::filesystem::path candidate =
-        std::filesystem::path(dirs.substr(start, end - start)) / "arv-fake-gv-camera-0.8";
-    if (access(candidate.c_str(), X_OK) == 0) return candidate.string();
-    start = end + 1;
-  }
-  return "";
-}
-
-// arv-fake-gv-camera-0.8 -i 127.0.0.1 -s SERIAL as a child process.
-class FakeGvCamera {
- public:
-  FakeGvCamera(std::string program, std::string serial)
-      : program_(std::move(program)), serial_(std::move(serial)) {}
-  ~FakeGvCamera() { Kill(); }
-
-  void Start() {
-    pid_ = fork();
-    if (pid_ == 0) {
-      execl(program_.c_str(), program_.c_str(), "-i", "127.0.0.1", "-s", serial_.c_str(),
-            static_cast<char*>(nullptr));
-      _exit(127);
-    }
-  }
-  bool Running() {
-    if (pid_ <= 0) return false;
-    int status = 0;
-    if (waitpid(pid_, &status, WNOHANG) == pid_) {
-      pid_ = -1;
-      return false;
-    }
-    return true;
-  }
-  void Kill() {
-    if (pid_ <= 0) return;
-    kill(pid_, SIGKILL);
-    waitpid(pid_, nullptr, 0);
-    pid_ = -1;
-  }
-
- private:
-  std::string program_;
-  std::string serial_;
-  pid_t pid_ = -1;
-};
 
 // Discovery, bounded: the fake camera takes a moment to answer.
 std::string DiscoverUriContaining(const std::string& serial, std::chrono::seconds limit) {
