@@ -68,6 +68,11 @@ RecordSummary Record(const AcquireConfig& config, const RecordOptions& options,
   std::string why;
   if (!options.IsValid(&why)) throw InputError(why);
   const std::string where = config.source.string();
+  std::error_code exists_error;
+  if (!options.calibration.empty() && !fs::is_regular_file(options.calibration, exists_error)) {
+    throw InputError(options.calibration.string() +
+                     ": missing (the calibration to store with the session)");
+  }
 
   struct Camera {
     const AcquireCameraConfig* config;

@@ -406,6 +406,14 @@ TEST(RecorderTest, RecordsFramesAndRefusesADiskThatCannotKeepUp) {
   EXPECT_EQ(cv::norm(reader.ReadFrame(1, 2), source.ReadFrame(1, 2), cv::NORM_INF), 0);
   EXPECT_EQ(reader.frames(1)[2], source.frames(1)[2]);
 
+  // A calibration file that is not there is named before anything is written.
+  RecordOptions no_calibration = options;
+  no_calibration.output_folder = temp.path() / "no-calibration";
+  no_calibration.calibration = temp.path() / "absent-calibration.yaml";
+  EXPECT_THAT(InputErrorOf([&] { Record(config, no_calibration, stop); }),
+              HasSubstr("absent-calibration.yaml: missing"));
+  EXPECT_FALSE(fs::exists(no_calibration.output_folder));
+
   // A rig of 100 000 fps is more than any disk here writes.
   options.output_folder = temp.path() / "too-fast";
   options.assumed_fps = 1000;
