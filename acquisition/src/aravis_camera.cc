@@ -111,17 +111,17 @@ class AravisCamera final : public CameraSource {
     if (!started_) return false;
     while (true) {
       if (stream_ == nullptr) {
-        if (Clock::now() >= next_attempt_) {
+        if (Clock::now() >= backoff_.next_attempt()) {
           TryReconnect();
           if (stream_ == nullptr) {
             const auto now = Clock::now();
             if (now >= deadline) return false;
-            std::this_thread::sleep_until(std::min(deadline, next_attempt_));
+            std::this_thread::sleep_until(std::min(deadline, backoff_.next_attempt()));
             if (Clock::now() >= deadline) return false;
             continue;
           }
         } else {
-          std::this_thread::sleep_until(std::min(deadline, next_attempt_));
+          std::this_thread::sleep_until(std::min(deadline, backoff_.next_attempt()));
           if (Clock::now() >= deadline) return false;
           continue;
         }
@@ -280,10 +280,7 @@ class AravisCamera final : public CameraSource {
       state_ = CameraState::kDisconnected;
     }
     CloseDevice(/*lost=*/true);
-    attempt_ = 0;
-    next_attempt_ =
-        Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                           std::chrono::duration<double>(settings_.reconnect_initial_s));
+    backoff_.Lost(settings_);
   }
 
   void TryReconnect() {
@@ -304,11 +301,7 @@ class AravisCamera final : public CameraSource {
       statistics_.last_error = uri_.text + ": reconnect failed: " + why;
       state_ = CameraState::kDisconnected;
     }
-    ++attempt_;
-    const double delay =
-        BackoffDelay(attempt_, settings_.reconnect_initial_s, settings_.reconnect_max_s);
-    next_attempt_ = Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                                       std::chrono::duration<double>(delay));
+    backoff_.Failed(settings_);
   }
 
   bool Deliver(ArvBuffer* buffer, CameraFrame* frame) {
@@ -555,8 +548,7 @@ class AravisCamera final : public CameraSource {
   std::int64_t next_index_ = 0;
   std::int64_t resent_before_ = 0;  // resent packets of earlier streams
   Clock::time_point last_frame_;
-  Clock::time_point next_attempt_;
-  int attempt_ = 0;
+  internal::ReconnectBackoff backoff_;
   FpsMeter fps_;
   std::vector<std::thread> releases_;  // releasing lost cameras; joined at destruction
 

@@ -34,4 +34,20 @@ class FpsMeter {
   std::deque<std::chrono::steady_clock::time_point> times_;
 };
 
+// When a lost camera is tried again: first after reconnect_initial_s, then
+// after delays doubling up to reconnect_max_s (BackoffDelay).
+class ReconnectBackoff {
+ public:
+  using Clock = std::chrono::steady_clock;
+  // The camera was just lost: the first attempt is due after the initial delay.
+  void Lost(const CameraSettings& settings);
+  // An attempt failed: the next one is due after a longer delay.
+  void Failed(const CameraSettings& settings);
+  Clock::time_point next_attempt() const { return next_attempt_; }
+
+ private:
+  int attempt_ = 0;
+  Clock::time_point next_attempt_ = Clock::now();
+};
+
 }  // namespace scanimate::acquisition::internal

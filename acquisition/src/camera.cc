@@ -8,6 +8,7 @@
 #include <mutex>
 
 #include "backends.h"
+#include "scanimate/acquisition/negotiation.h"
 #include "scanimate/core/error.h"
 
 namespace scanimate::acquisition {
@@ -253,6 +254,20 @@ double FpsMeter::fps() const {
   if (times_.size() < 2) return 0;
   const double seconds = std::chrono::duration<double>(times_.back() - times_.front()).count();
   return seconds > 0 ? static_cast<double>(times_.size() - 1) / seconds : 0;
+}
+
+void ReconnectBackoff::Lost(const CameraSettings& settings) {
+  attempt_ = 0;
+  next_attempt_ = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                     std::chrono::duration<double>(settings.reconnect_initial_s));
+}
+
+void ReconnectBackoff::Failed(const CameraSettings& settings) {
+  ++attempt_;
+  const double delay =
+      BackoffDelay(attempt_, settings.reconnect_initial_s, settings.reconnect_max_s);
+  next_attempt_ = Clock::now() +
+                  std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(delay));
 }
 
 }  // namespace internal

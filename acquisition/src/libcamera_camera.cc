@@ -90,11 +90,11 @@ class LibcameraCamera final : public CameraSource {
     while (true) {
       if (lost_.load()) Lose("camera disconnected");
       if (!streaming_) {
-        if (Clock::now() >= next_attempt_) {
+        if (Clock::now() >= backoff_.next_attempt()) {
           Reconnect();
           if (streaming_) continue;
         }
-        std::this_thread::sleep_until(std::min(deadline, next_attempt_));
+        std::this_thread::sleep_until(std::min(deadline, backoff_.next_attempt()));
         if (Clock::now() >= deadline) return false;
         continue;
       }
@@ -332,10 +332,7 @@ class LibcameraCamera final : public CameraSource {
     mapped_.clear();
     Release();
     configured_ = false;
-    attempt_ = 0;
-    next_attempt_ =
-        Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                           std::chrono::duration<double>(settings_.reconnect_initial_s));
+    backoff_.Lost(settings_);
   }
 
   void Reconnect() {
@@ -353,11 +350,7 @@ class LibcameraCamera final : public CameraSource {
       statistics_.last_error = uri_.text + ": reconnect failed: " + why;
       state_ = CameraState::kDisconnected;
     }
-    ++attempt_;
-    next_attempt_ =
-        Clock::now() +
-        std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
-            BackoffDelay(attempt_, settings_.reconnect_initial_s, settings_.reconnect_max_s)));
+    backoff_.Failed(settings_);
   }
 
   void SetState(CameraState state) {
@@ -384,8 +377,7 @@ class LibcameraCamera final : public CameraSource {
   unsigned last_sequence_ = 0;
   std::int64_t next_index_ = 0;
   Clock::time_point last_frame_;
-  Clock::time_point next_attempt_;
-  int attempt_ = 0;
+  internal::ReconnectBackoff backoff_;
   FpsMeter fps_;
 
   std::mutex queue_mutex_;

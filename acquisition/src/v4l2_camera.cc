@@ -139,11 +139,11 @@ class V4l2Camera final : public CameraSource {
     if (!started_) return false;
     while (true) {
       if (!streaming_) {
-        if (Clock::now() >= next_attempt_) {
+        if (Clock::now() >= backoff_.next_attempt()) {
           Reconnect();
           if (streaming_) continue;
         }
-        std::this_thread::sleep_until(std::min(deadline, next_attempt_));
+        std::this_thread::sleep_until(std::min(deadline, backoff_.next_attempt()));
         if (Clock::now() >= deadline) return false;
         continue;
       }
@@ -370,10 +370,7 @@ class V4l2Camera final : public CameraSource {
     StopStream();
     CloseDevice();
     negotiated_ = false;
-    attempt_ = 0;
-    next_attempt_ =
-        Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                           std::chrono::duration<double>(settings_.reconnect_initial_s));
+    backoff_.Lost(settings_);
   }
 
   void Reconnect() {
@@ -391,11 +388,7 @@ class V4l2Camera final : public CameraSource {
       statistics_.last_error = uri_.text + ": reconnect failed: " + why;
       state_ = CameraState::kDisconnected;
     }
-    ++attempt_;
-    next_attempt_ =
-        Clock::now() +
-        std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
-            BackoffDelay(attempt_, settings_.reconnect_initial_s, settings_.reconnect_max_s)));
+    backoff_.Failed(settings_);
   }
 
   void SetState(CameraState state) {
@@ -418,8 +411,7 @@ class V4l2Camera final : public CameraSource {
   std::int64_t last_sequence_ = 0;
   std::int64_t next_index_ = 0;
   Clock::time_point last_frame_;
-  Clock::time_point next_attempt_;
-  int attempt_ = 0;
+  internal::ReconnectBackoff backoff_;
   FpsMeter fps_;
 
   mutable std::mutex mutex_;
