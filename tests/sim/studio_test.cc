@@ -235,6 +235,16 @@ TEST(StudioTest, BayerSessionsHoldTheMosaic) {
   EXPECT_GT(cv::norm(channels[0], channels[2], cv::NORM_L1) / raw.total(), 2.0);
 }
 
+// A row of groundtruth/board_poses.csv: frame_index, r00..r22, tx ty tz.
+Eigen::Isometry3d WorldFromBoard(const std::vector<double>& row) {
+  Eigen::Isometry3d world_from_board = Eigen::Isometry3d::Identity();
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) world_from_board.linear()(i, j) = row[1 + 3 * i + j];
+    world_from_board.translation()[i] = row[10 + i];
+  }
+  return world_from_board;
+}
+
 TEST(StudioTest, CalibrationFootageShowsTheBoardWhereTheTrueCalibrationSays) {
   SKIP_WITHOUT_OPENGL();
   TempFolder temp("studio");
@@ -278,14 +288,11 @@ TEST(StudioTest, CalibrationFootageShowsTheBoardWhereTheTrueCalibrationSays) {
                        cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 30, 0.01));
       ++views_with_board;
       const auto& row = poses.rows[k];
-      Eigen::Matrix3d R;
-      for (int i = 0; i < 3; ++i) {
-        for (int j = 0; j < 3; ++j) R(i, j) = row[1 + 3 * i + j];
-      }
-      const Eigen::Vector3d t(row[10], row[11], row[12]);
+      const Eigen::Isometry3d world_from_board = WorldFromBoard(row);
       for (std::size_t i = 0; i < corners.size(); ++i) {
         Eigen::Vector2d pixel;
-        ASSERT_TRUE(truth.cameras[c].Project(R * board.corners[corner_ids[i]] + t, &pixel));
+        ASSERT_TRUE(
+            truth.cameras[c].Project(world_from_board * board.corners[corner_ids[i]], &pixel));
         const Eigen::Vector2d error = Eigen::Vector2d(corners[i].x, corners[i].y) - pixel;
         errors.push_back(error.norm());
         mean_error += error;
@@ -336,19 +343,16 @@ TEST(StudioTest, CheckerboardFootageShowsTheBoardWhereTheTrueCalibrationSays) {
                        cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 30, 0.01));
       ++views_with_board;
       const auto& row = poses.rows[k];
-      Eigen::Matrix3d R;
-      for (int i = 0; i < 3; ++i) {
-        for (int j = 0; j < 3; ++j) R(i, j) = row[1 + 3 * i + j];
-      }
-      const Eigen::Vector3d t(row[10], row[11], row[12]);
+      const Eigen::Isometry3d world_from_board = WorldFromBoard(row);
       // The detector may report the grid from either end: compare with the
       // nearer of the two orders.
       double forward = 0, backward = 0;
       Eigen::Vector2d forward_sum = Eigen::Vector2d::Zero(), backward_sum = Eigen::Vector2d::Zero();
       for (std::size_t i = 0; i < corners.size(); ++i) {
         Eigen::Vector2d a, b;
-        ASSERT_TRUE(truth.cameras[c].Project(R * board.corners[i] + t, &a));
-        ASSERT_TRUE(truth.cameras[c].Project(R * board.corners[corners.size() - 1 - i] + t, &b));
+        ASSERT_TRUE(truth.cameras[c].Project(world_from_board * board.corners[i], &a));
+        ASSERT_TRUE(
+            truth.cameras[c].Project(world_from_board * board.corners[corners.size() - 1 - i], &b));
         const Eigen::Vector2d found(corners[i].x, corners[i].y);
         forward = std::max(forward, (a - found).norm());
         backward = std::max(backward, (b - found).norm());
