@@ -59,7 +59,7 @@ std::string GenicamName(ArvPixelFormat format) {
   return out.str();
 }
 
-class AravisCamera final : public CameraSource {
+class AravisCamera final : public ReportingCameraSource {
  public:
   AravisCamera(CameraUri uri, int camera_index) : uri_(std::move(uri)), index_(camera_index) {
     std::string why;
@@ -163,16 +163,6 @@ class AravisCamera final : public CameraSource {
       }
       if (Clock::now() >= deadline) return false;
     }
-  }
-
-  CameraState state() const override {
-    std::lock_guard lock(mutex_);
-    return state_;
-  }
-
-  CameraStatistics statistics() const override {
-    std::lock_guard lock(mutex_);
-    return statistics_;
   }
 
  private:
@@ -528,11 +518,6 @@ class AravisCamera final : public CameraSource {
     applied_ = applied;
   }
 
-  void SetState(CameraState state) {
-    std::lock_guard lock(mutex_);
-    state_ = state;
-  }
-
   const CameraUri uri_;
   const int index_;
   CameraSettings settings_;
@@ -552,9 +537,6 @@ class AravisCamera final : public CameraSource {
   FpsMeter fps_;
   std::vector<std::thread> releases_;  // releasing lost cameras; joined at destruction
 
-  mutable std::mutex mutex_;  // guards what state()/statistics()/applied() read
-  CameraState state_ = CameraState::kStopped;
-  CameraStatistics statistics_;
   CameraSettings applied_;
 };
 

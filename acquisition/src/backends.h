@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <deque>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -22,6 +23,21 @@ std::unique_ptr<CameraSource> OpenSimCamera(const CameraUri& uri, int camera_ind
 
 // CLOCK_REALTIME in nanoseconds (the host timestamp of every backend).
 std::int64_t HostNowNs();
+
+// The state and statistics a backend reports, behind one mutex, with the two
+// CameraSource getters that read them. Backends derive from it.
+class ReportingCameraSource : public CameraSource {
+ public:
+  CameraState state() const override;
+  CameraStatistics statistics() const override;
+
+ protected:
+  void SetState(CameraState state);
+
+  mutable std::mutex mutex_;  // guards state_, statistics_ and what a backend adds
+  CameraState state_ = CameraState::kStopped;
+  CameraStatistics statistics_;
+};
 
 // Measured frame rate over the last few deliveries.
 class FpsMeter {

@@ -256,6 +256,21 @@ double FpsMeter::fps() const {
   return seconds > 0 ? static_cast<double>(times_.size() - 1) / seconds : 0;
 }
 
+CameraState ReportingCameraSource::state() const {
+  std::lock_guard lock(mutex_);
+  return state_;
+}
+
+CameraStatistics ReportingCameraSource::statistics() const {
+  std::lock_guard lock(mutex_);
+  return statistics_;
+}
+
+void ReportingCameraSource::SetState(CameraState state) {
+  std::lock_guard lock(mutex_);
+  state_ = state;
+}
+
 void ReconnectBackoff::Lost(const CameraSettings& settings) {
   attempt_ = 0;
   next_attempt_ = Clock::now() + std::chrono::duration_cast<Clock::duration>(

@@ -37,7 +37,7 @@ libcamera::CameraManager* Manager(std::string* why) {
   return manager.get();
 }
 
-class LibcameraCamera final : public CameraSource {
+class LibcameraCamera final : public ReportingCameraSource {
  public:
   LibcameraCamera(CameraUri uri, int camera_index) : uri_(std::move(uri)), index_(camera_index) {
     std::string why;
@@ -119,15 +119,6 @@ class LibcameraCamera final : public CameraSource {
       if (delivered) return true;
       if (Clock::now() >= deadline) return false;
     }
-  }
-
-  CameraState state() const override {
-    std::lock_guard lock(mutex_);
-    return state_;
-  }
-  CameraStatistics statistics() const override {
-    std::lock_guard lock(mutex_);
-    return statistics_;
   }
 
  private:
@@ -353,11 +344,6 @@ class LibcameraCamera final : public CameraSource {
     backoff_.Failed(settings_);
   }
 
-  void SetState(CameraState state) {
-    std::lock_guard lock(mutex_);
-    state_ = state;
-  }
-
   const CameraUri uri_;
   const int index_;
   CameraSettings settings_;
@@ -384,9 +370,6 @@ class LibcameraCamera final : public CameraSource {
   std::condition_variable queue_ready_;
   std::deque<libcamera::Request*> completed_;
 
-  mutable std::mutex mutex_;
-  CameraState state_ = CameraState::kStopped;
-  CameraStatistics statistics_;
   CameraSettings applied_;
 };
 

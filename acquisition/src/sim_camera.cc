@@ -119,7 +119,7 @@ std::shared_ptr<SharedStudio> FindStudio(const CameraUri& uri) {
   return studio;
 }
 
-class SimCamera final : public CameraSource {
+class SimCamera final : public ReportingCameraSource {
  public:
   SimCamera(const CameraUri& uri, int camera_index) : uri_(uri), index_(camera_index) {
     for (const auto& [key, value] : uri.query) {
@@ -235,15 +235,6 @@ class SimCamera final : public CameraSource {
     }
   }
 
-  CameraState state() const override {
-    std::lock_guard lock(mutex_);
-    return state_;
-  }
-  CameraStatistics statistics() const override {
-    std::lock_guard lock(mutex_);
-    return statistics_;
-  }
-
  private:
   const CameraUri uri_;
   const int index_;
@@ -253,11 +244,8 @@ class SimCamera final : public CameraSource {
   Clock::time_point start_;
   std::int64_t next_ = 0;
   FpsMeter fps_;
-  mutable std::mutex mutex_;
   CameraSettings settings_;
   CameraSettings applied_;
-  CameraState state_ = CameraState::kStopped;
-  CameraStatistics statistics_;
 };
 
 }  // namespace

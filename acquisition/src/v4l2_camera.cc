@@ -82,7 +82,7 @@ std::vector<double> EnumerateRates(int fd, const V4l2Choice& choice) {
   return rates;
 }
 
-class V4l2Camera final : public CameraSource {
+class V4l2Camera final : public ReportingCameraSource {
  public:
   V4l2Camera(CameraUri uri, int camera_index) : uri_(std::move(uri)), index_(camera_index) {
     path_ = uri_.target;
@@ -205,15 +205,6 @@ class V4l2Camera final : public CameraSource {
       frame->image = std::move(image);
       return true;
     }
-  }
-
-  CameraState state() const override {
-    std::lock_guard lock(mutex_);
-    return state_;
-  }
-  CameraStatistics statistics() const override {
-    std::lock_guard lock(mutex_);
-    return statistics_;
   }
 
  private:
@@ -391,11 +382,6 @@ class V4l2Camera final : public CameraSource {
     backoff_.Failed(settings_);
   }
 
-  void SetState(CameraState state) {
-    std::lock_guard lock(mutex_);
-    state_ = state;
-  }
-
   const CameraUri uri_;
   const int index_;
   std::string path_;
@@ -414,9 +400,6 @@ class V4l2Camera final : public CameraSource {
   internal::ReconnectBackoff backoff_;
   FpsMeter fps_;
 
-  mutable std::mutex mutex_;
-  CameraState state_ = CameraState::kStopped;
-  CameraStatistics statistics_;
   CameraSettings applied_;
 };
 
