@@ -215,18 +215,22 @@ int Run(int argc, char** argv) {
   const double vga_mpix = 8.0 * 640 * 480 * 25 / 1e6;
   const double cores_vga = vga_mpix / main.mpix_per_s;
   std::printf("  8 x 640x480 at 25 fps (%.1f Mpixel/s): %.2f cores\n", vga_mpix, cores_vga);
+  std::string large_json;
   if (large_frames > 0) {
     const CaseResult large =
         RunCase(performer, motion, 1280, 1024, large_frames, bayer, options, dump);
     const double sxga_mpix = 8.0 * 1280 * 1024 * 30 / 1e6;
-    std::printf("  8 x 1280x1024 at 30 fps (%.1f Mpixel/s): %.2f cores\n", sxga_mpix,
-                sxga_mpix / large.mpix_per_s);
+    const double cores_sxga = sxga_mpix / large.mpix_per_s;
+    std::printf("  8 x 1280x1024 at 30 fps (%.1f Mpixel/s): %.2f cores\n", sxga_mpix, cores_sxga);
+    char buffer[64];
+    std::snprintf(buffer, sizeof buffer, ", \"cores_at_30fps_1280x1024\": %.3f", cores_sxga);
+    large_json = buffer;
   }
   std::printf(
       "{\"views\": %d, \"width\": %d, \"height\": %d, \"mpix_per_s\": %.1f, "
-      "\"cores_at_25fps_vga\": %.3f, \"iou_mean\": %.4f, \"iou_min\": %.4f}\n",
+      "\"cores_at_25fps_vga\": %.3f, \"iou_mean\": %.4f, \"iou_min\": %.4f%s}\n",
       main.views, main.width, main.height, main.mpix_per_s, cores_vga, main.iou_mean,
-      main.iou_min_view);
+      main.iou_min_view, large_json.c_str());
   return 0;
 }
 

@@ -99,8 +99,15 @@ struct SilhouetteExtractor::Impl {
   cv::Mat planar;
   cv::Ptr<cv::BackgroundSubtractor> subtractor;
   // Scratch, kept between frames.
-  cv::Mat bgr, filtered, vote_sum, interior, compensated, cross_element, raw, labels, stats,
-      centroids, open_element, close_element;
+  cv::Mat bgr, filtered, vote_sum, interior, compensated, cross_element, raw, open_element,
+      close_element;
+  // Full-frame buffers of which CleanUp uses a bounding box's worth.
+  cv::Mat labels_buffer, inverse_buffer;
+  struct Component {
+    int area = 0;
+    cv::Rect box;
+  };
+  std::vector<Component> components;
   std::vector<std::uint8_t> keep;
   std::vector<int> drop;
 
@@ -293,22 +300,40 @@ struct SilhouetteExtractor::Impl {
     const cv::Rect box = cv::boundingRect(m);
     if (box.area() == 0) return;
     cv::Mat roi = m(box);
-    const int n = cv::connectedComponentsWithStats(roi, labels, stats, centroids, 8, CV_32S);
+    cv::Mat labels = Labels(box.size());
+    const int n = cv::connectedComponents(roi, labels, 8, CV_32S);
     const int min_area = static_cast<int>(std::ceil(options.min_component_area_fraction * area));
-    keep.assign(n, 0);
-    for (int label = 1; label < n; ++label) {
-      if (stats.at<int>(label, cv::CC_STAT_AREA) >= min_area) {
-        keep[label] = 255;
-        ++stats_out->components_kept;
-      } else {
-        ++stats_out->components_dropped;
+    if (n == 2) {
+      // One component: its area is the box's foreground count.
+      if (cv::countNonZero(roi) < min_area) {
+        stats_out->components_dropped = 1;
+        roi.setTo(0);
+        return;
+      }
+      stats_out->components_kept = 1;
+    } else if (n > 2) {
+      MeasureComponents(labels, n);
+      keep.assign(n, 0);
+      for (int label = 1; label < n; ++label) {
+        if (components[label].area >= min_area) {
+          keep[label] = 1;
+          ++stats_out->components_kept;
+        } else {
+          ++stats_out->components_dropped;
+        }
       }
     }
     if (stats_out->components_dropped > 0) {
-      for (int y = 0; y < roi.rows; ++y) {
-        const int* l = labels.ptr<int>(y);
-        std::uint8_t* p = roi.ptr<std::uint8_t>(y);
-        for (int x = 0; x < roi.cols; ++x) p[x] = keep[l[x]];
+      for (int label = 1; label < n; ++label) {
+        if (keep[label]) continue;
+        // Small components: clear them inside their own boxes.
+        const cv::Rect& b = components[label].box;
+        for (int y = b.y; y < b.y + b.height; ++y) {
+          const int* l = labels.ptr<int>(y);
+          std::uint8_t* p = roi.ptr<std::uint8_t>(y);
+          for (int x = b.x; x < b.x + b.width; ++x)
+            if (l[x] == label) p[x] = 0;
+        }
       }
     }
     // Holes: background components of the foreground's bounding box that
@@ -317,32 +342,69 @@ struct SilhouetteExtractor::Impl {
     if (options.max_hole_area_fraction <= 0 || stats_out->components_kept == 0) return;
     const cv::Rect kept_box = cv::boundingRect(m);
     cv::Mat kept = m(kept_box);
-    cv::Mat inverse;
+    cv::Mat inverse(kept_box.size(), CV_8UC1, inverse_buffer.data);
     cv::bitwise_not(kept, inverse);
-    const int holes =
-        cv::connectedComponentsWithStats(inverse, labels, stats, centroids, 4, CV_32S);
+    labels = Labels(kept_box.size());
+    const int holes = cv::connectedComponents(inverse, labels, 4, CV_32S);
+    if (holes < 2) return;  // no background in the box at all
+    // One background component that reaches the box's border is the
+    // outside: no hole, and no need to measure.
+    if (holes == 2 && TouchesBorder(inverse)) return;
+    MeasureComponents(labels, holes);
     const int max_hole = static_cast<int>(options.max_hole_area_fraction * area);
-    keep.assign(holes, 0);
-    bool any = false;
     for (int label = 1; label < holes; ++label) {
-      const int x0 = stats.at<int>(label, cv::CC_STAT_LEFT),
-                y0 = stats.at<int>(label, cv::CC_STAT_TOP);
-      const int x1 = x0 + stats.at<int>(label, cv::CC_STAT_WIDTH),
-                y1 = y0 + stats.at<int>(label, cv::CC_STAT_HEIGHT);
-      const bool touches = x0 == 0 || y0 == 0 || x1 == kept.cols || y1 == kept.rows;
-      if (!touches && stats.at<int>(label, cv::CC_STAT_AREA) <= max_hole) {
-        keep[label] = 1;
-        any = true;
-        ++stats_out->holes_filled;
+      const cv::Rect& b = components[label].box;
+      const bool touches =
+          b.x == 0 || b.y == 0 || b.x + b.width == kept.cols || b.y + b.height == kept.rows;
+      if (touches || components[label].area > max_hole) continue;
+      ++stats_out->holes_filled;
+      for (int y = b.y; y < b.y + b.height; ++y) {
+        const int* l = labels.ptr<int>(y);
+        std::uint8_t* p = kept.ptr<std::uint8_t>(y);
+        for (int x = b.x; x < b.x + b.width; ++x)
+          if (l[x] == label) p[x] = 255;
       }
     }
-    if (!any) return;
-    for (int y = 0; y < kept.rows; ++y) {
-      const int* l = labels.ptr<int>(y);
-      std::uint8_t* p = kept.ptr<std::uint8_t>(y);
-      for (int x = 0; x < kept.cols; ++x)
-        if (keep[l[x]]) p[x] = 255;
+  }
+
+  // Whether `image` has a non-zero pixel on its border.
+  static bool TouchesBorder(const cv::Mat& image) {
+    const int last_row = image.rows - 1, last_col = image.cols - 1;
+    if (cv::countNonZero(image.row(0)) > 0 || cv::countNonZero(image.row(last_row)) > 0)
+      return true;
+    for (int y = 1; y < last_row; ++y) {
+      const std::uint8_t* p = image.ptr<std::uint8_t>(y);
+      if (p[0] || p[last_col]) return true;
     }
+    return false;
+  }
+
+  // A continuous view of the full-frame label buffer, so that labelling
+  // writes in place instead of allocating (and faulting in) a buffer of each
+  // frame's bounding-box size.
+  cv::Mat Labels(cv::Size roi) { return cv::Mat(roi, CV_32S, labels_buffer.data); }
+
+  // Area and bounding box of each label 0..n-1 of `labels` into
+  // `components`, in one pass (connectedComponentsWithStats takes about ten
+  // times as long as the labelling itself).
+  void MeasureComponents(const cv::Mat& labels, int n) {
+    components.assign(n, Component{});
+    std::vector<int> x0(n, labels.cols), y0(n, labels.rows), x1(n, -1), y1(n, -1);
+    for (int y = 0; y < labels.rows; ++y) {
+      const int* l = labels.ptr<int>(y);
+      for (int x = 0; x < labels.cols; ++x) {
+        const int label = l[x];
+        ++components[label].area;
+        x0[label] = std::min(x0[label], x);
+        x1[label] = std::max(x1[label], x);
+        y0[label] = std::min(y0[label], y);
+        y1[label] = y;
+      }
+    }
+    for (int label = 0; label < n; ++label)
+      if (components[label].area > 0)
+        components[label].box =
+            cv::Rect(x0[label], y0[label], x1[label] - x0[label] + 1, y1[label] - y0[label] + 1);
   }
 
   // The image box-filtered into `filtered` (or itself without prefilter).
@@ -442,6 +504,8 @@ SilhouetteExtractor::SilhouetteExtractor(const cv::Mat& background_plate,
   if (options.close_kernel > 1)
     impl.close_element = cv::getStructuringElement(
         cv::MORPH_RECT, cv::Size(options.close_kernel, options.close_kernel));
+  impl.labels_buffer.create(impl.size, CV_32S);
+  impl.inverse_buffer.create(impl.size, CV_8UC1);
   impl.cross_element = cv::getStructuringElement(cv::MORPH_CROSS, cv::Size(3, 3));
   cv::Mat ignored;
   if (options.method == SilhouetteMethod::kMog2) {

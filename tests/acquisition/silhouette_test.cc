@@ -170,6 +170,51 @@ TEST(SilhouetteTest, SmallBlobsAreDroppedAndSmallHolesFilled) {
   EXPECT_EQ(cv::countNonZero(mask), 80 * 100);
 }
 
+// The clean-up's special cases: a lone small blob, a ring whose only
+// background inside is a hole, and a speck inside the box of a U whose
+// pixels must not be touched when the speck is cleared.
+TEST(SilhouetteTest, ComponentCleanUpHandlesLoneBlobsRingsAndSpecksInsideOtherBoxes) {
+  const cv::Mat plate(200, 200, CV_8UC3, cv::Scalar(100, 140, 120));
+  const cv::Scalar red(40, 40, 200);
+  SilhouetteOptions options;
+  options.median_kernel = 0;
+  options.open_kernel = 0;
+  options.close_kernel = 0;
+  options.refine_edges = false;
+  SilhouetteExtractor extractor(plate, options);
+  cv::Mat mask;
+  SilhouetteStats stats;
+
+  cv::Mat lone = plate.clone();
+  lone(cv::Rect(30, 30, 3, 3)) = red;
+  extractor.Extract(lone, &mask, &stats);
+  EXPECT_EQ(stats.components_dropped, 1);
+  EXPECT_EQ(stats.components_kept, 0);
+  EXPECT_EQ(cv::countNonZero(mask), 0);
+
+  cv::Mat ring = plate.clone();
+  ring(cv::Rect(40, 40, 60, 60)) = red;
+  ring(cv::Rect(60, 60, 4, 4)) = plate.at<cv::Vec3b>(0, 0);  // the ring's inside
+  extractor.Extract(ring, &mask, &stats);
+  EXPECT_EQ(stats.components_kept, 1);
+  EXPECT_EQ(stats.holes_filled, 1);
+  EXPECT_EQ(cv::countNonZero(mask), 60 * 60);
+
+  // A U open at the top (its inside touches the box: not a hole) with a
+  // 4-pixel speck between its arms.
+  cv::Mat u = plate.clone();
+  u(cv::Rect(40, 40, 10, 100)) = red;
+  u(cv::Rect(110, 40, 10, 100)) = red;
+  u(cv::Rect(40, 130, 80, 10)) = red;
+  u(cv::Rect(80, 80, 2, 2)) = red;
+  extractor.Extract(u, &mask, &stats);
+  EXPECT_EQ(stats.components_kept, 1);
+  EXPECT_EQ(stats.components_dropped, 1);
+  EXPECT_EQ(stats.holes_filled, 0);
+  EXPECT_EQ(mask.at<uchar>(80, 80), 0);
+  EXPECT_EQ(cv::countNonZero(mask), 2 * 10 * 100 + 60 * 10);
+}
+
 TEST(SilhouetteTest, UpdateBackgroundFollowsASlowChangeOfTheStudio) {
   const cv::Mat plate(60, 80, CV_8UC3, cv::Scalar(100, 140, 120));
   cv::Mat changed = plate.clone();
