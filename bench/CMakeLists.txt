@@ -65,5 +65,5 @@ target_link_libraries(bench_silhouettes PRIVATE scanimate::acquisition scanimate
 if(SCANIMATE_BUILD_TESTS)
   add_test(NAME bench_silhouettes_quick COMMAND bench_silhouettes --quick)
   set_tests_properties(bench_silhouettes_quick PROPERTIES TIMEOUT 300 LABELS gl
-    PASS_REGULAR_EXPRESSION "\\{\"views\": [0-9]+, \"width\": [0-9]+, \"height\": [0-9]+, \"mpix_per_s\": [0-9.]+, \"cores_at_25fps_vga\": [0-9.]+, \"iou_mean\": [0-9.]+, \"iou_min\": [0-9.]+\\}")
+    PASS_REGULAR_EXPRESSION "\\{\"views\": [0-9]+, \"width\": [0-9]+, \"height\": [0-9]+, \"mpix_per_s\": [0-9.]+, \"cores_at_25fps_vga\": [0-9.]+, \"iou_mean\": [0-9.]+, \"iou_min\": [0-9.]+(, \"cores_at_30fps_1280x1024\": [0-9.]+)?\\}")
 endif()
