@@ -322,6 +322,89 @@ uint32_t HashSeed(uint32_t v) {  // PCG output permutation
   return (word >> 22u) ^ word;
 }
 
+// Small-triangle culling. A triangle that holds no sample centre (integer
+// image coordinates; texel centres of the shadow map) covers no sample and
+// changes nothing in the image, but on llvmpipe it still costs its vertex
+// processing and set-up. The performer's triangles are about a pixel, so
+// many are such. The margin covers the difference between this float
+// projection and the GPU's, and the rasteriser's snapping to 1/256 pixel.
+constexpr float kSampleMargin = 1.0f / 32;
+
+// floor(x) for |x| < 2^31 without a library call (std::floor is one on
+// baseline x86-64).
+int FloorToInt(float x) {
+  const int i = static_cast<int>(x);  // truncates towards zero
+  return i - (x < static_cast<float>(i) ? 1 : 0);
+}
+
+// Whether the triangle (u, v)[a, b, c] certainly holds no integer point: none
+// in its bounding box, or none of the few there inside its edges (each
+// widened by the margin). False when a vertex is NaN (could not be
+// projected) or far outside the image, and for large triangles.
+bool CoversNoSampleCentre(const float* u, const float* v, int a, int b, int c) {
+  const float ua = u[a], ub = u[b], uc = u[c], va = v[a], vb = v[b], vc = v[c];
+  const float u_lo = std::min({ua, ub, uc}) - kSampleMargin;
+  const float u_hi = std::max({ua, ub, uc}) + kSampleMargin;
+  const float v_lo = std::min({va, vb, vc}) - kSampleMargin;
+  const float v_hi = std::max({va, vb, vc}) + kSampleMargin;
+  // NaN fails every comparison: such a triangle is kept.
+  if (!(u_lo > -1e6f && u_hi < 1e6f && v_lo > -1e6f && v_hi < 1e6f)) return false;
+  const int x0 = -FloorToInt(-u_lo), x1 = FloorToInt(u_hi);  // ceil, floor
+  const int y0 = -FloorToInt(-v_lo), y1 = FloorToInt(v_hi);
+  if (x1 < x0 || y1 < y0) return true;  // no integer point in the box
+  if ((x1 - x0 + 1) * (y1 - y0 + 1) > 4) return false;
+  // Edge functions, positive inside for either winding.
+  const float area = (ub - ua) * (vc - va) - (uc - ua) * (vb - va);
+  if (std::abs(area) < 1e-6f) return false;  // degenerate: keep, to be safe
+  const float sign = area > 0 ? 1.0f : -1.0f;
+  const float eu[3] = {ub - ua, uc - ub, ua - uc}, ev[3] = {vb - va, vc - vb, va - vc};
+  const float ou[3] = {ua, ub, uc}, ov[3] = {va, vb, vc};
+  for (int y = y0; y <= y1; ++y) {
+    for (int x = x0; x <= x1; ++x) {
+      bool inside = true;
+      for (int e = 0; e < 3 && inside; ++e) {
+        const float w = sign * (eu[e] * (y - ov[e]) - ev[e] * (x - ou[e]));
+        // Inside the edge, or within the margin of it: w / |edge| >= -margin.
+        inside = w >= 0 || w * w <= kSampleMargin * kSampleMargin * (eu[e] * eu[e] + ev[e] * ev[e]);
+      }
+      if (inside) return false;
+    }
+  }
+  return true;
+}
+
+// The image coordinates (pixel centres at integers) of `n` points (stride 6
+// floats: position, normal) through one camera, in float with the vertex
+// shader's maths (ProjectToClip); NaN where the shader falls back to the
+// pinhole (behind the near plane or past the exactly drawn radius).
+void ProjectPoints(const CameraBlock& camera, const float* points, Eigen::Index n, float* u,
+                   float* v) {
+  const float* m = camera.cam_from_world;  // column-major
+  const float fx = camera.focal_centre[0], fy = camera.focal_centre[1];
+  const float cx = camera.focal_centre[2], cy = camera.focal_centre[3];
+  const float k1 = camera.k1_k2_p1_p2[0], k2 = camera.k1_k2_p1_p2[1];
+  const float p1 = camera.k1_k2_p1_p2[2], p2 = camera.k1_k2_p1_p2[3];
+  const float k3 = camera.k3_r2valid_w_h[0], r2_valid = camera.k3_r2valid_w_h[1];
+  constexpr float kNear = 0.05f;  // as the shaders' kNear
+  for (Eigen::Index k = 0; k < n; ++k) {
+    const float* p = points + 6 * k;
+    const float x = m[0] * p[0] + m[4] * p[1] + m[8] * p[2] + m[12];
+    const float y = m[1] * p[0] + m[5] * p[1] + m[9] * p[2] + m[13];
+    const float z = m[2] * p[0] + m[6] * p[1] + m[10] * p[2] + m[14];
+    const float xn = x / z, yn = y / z;
+    const float r2 = xn * xn + yn * yn;
+    if (!(z > kNear && r2 < r2_valid)) {
+      u[k] = v[k] = std::numeric_limits<float>::quiet_NaN();
+      continue;
+    }
+    const float radial = 1.0f + ((k3 * r2 + k2) * r2 + k1) * r2;
+    const float xd = xn * radial + 2.0f * p1 * xn * yn + p2 * (r2 + 2.0f * xn * xn);
+    const float yd = yn * radial + p1 * (r2 + 2.0f * yn * yn) + 2.0f * p2 * xn * yn;
+    u[k] = fx * xd + cx;
+    v[k] = fy * yd + cy;
+  }
+}
+
 struct Program {
   GLuint id = 0;
   GLint camera_index = -1, shadow_moments = -1, shadow_from_world = -1, shadows_on = -1,
@@ -403,12 +486,13 @@ struct StudioRenderer::Impl {
   std::vector<std::array<int, 2>> viewport_origin;
   int atlas_width = 0, atlas_height = 0;
   GLuint atlas_fbo = 0, atlas_colour = 0, atlas_depth = 0, pack_buffer = 0;
-  // Variance shadow map: moments rendered into shadow_moments[0], blurred
-  // through [1] back into [0].
-  GLuint shadow_depth = 0, shadow_moments[2] = {0, 0}, shadow_fbo[3] = {0, 0, 0};
+  // Variance shadow map: moments rendered into shadow_moments, read back,
+  // blurred on the CPU (cheaper there than two passes on llvmpipe) in
+  // shadow_blurred and uploaded again.
+  GLuint shadow_depth = 0, shadow_moments = 0, shadow_fbo = 0;
+  cv::Mat shadow_blurred;  // CV_32FC2
   GLuint camera_ubo = 0;
-  Program performer_program, textured_program, background_shadow_program, shadow_program,
-      blur_program;
+  Program performer_program, textured_program, background_shadow_program, shadow_program;
   GLint shadow_clip_from_model = -1;
   // The static studio per view, in atlas layout (rendered once).
   GLuint studio_lit = 0, studio_direct = 0, studio_offset_position = 0, empty_vao = 0;
@@ -416,12 +500,17 @@ struct StudioRenderer::Impl {
   GLuint performer_vao = 0, performer_dynamic = 0, performer_rest = 0, performer_ibo = 0;
   Triangles performer_F;
   Eigen::Index performer_vertices = 0;
-  std::vector<float> performer_upload;  // per vertex position + normal
-  // Per view, the triangles facing the camera (culled on the CPU: llvmpipe's
-  // cost is per triangle submitted), after all triangles (the shadow pass)
-  // in the index buffer.
-  std::vector<GLuint> front_indices;
-  std::vector<GLsizei> front_count;
+  std::vector<float> performer_upload;        // per vertex position + normal
+  std::vector<Eigen::Vector3f> face_normals;  // posed, area-weighted
+  // The triangles drawn, culled on the CPU (llvmpipe's cost is per triangle
+  // submitted): slot 0 for the shadow pass (facing the light), slot i + 1 for
+  // view i (facing the camera); each covers a sample centre. One slot holds
+  // up to all triangles, in the index buffer as here.
+  std::vector<GLuint> drawn_indices;
+  std::vector<GLsizei> drawn_count;
+  // What the shaders know of each camera, as the CPU projects with it.
+  std::vector<CameraBlock> camera_blocks;
+  std::vector<float> projected[2];  // CullPerformer's scratch, u then v, per thread
   Eigen::Vector3d rest_min = Eigen::Vector3d::Zero(), rest_max = Eigen::Vector3d::Zero();
   std::vector<Prop> props;
 
@@ -429,6 +518,10 @@ struct StudioRenderer::Impl {
   ~Impl();
   void RenderStudioGbuffer();
   void UploadPerformer(const Vertices& posed_V, Eigen::Vector3d* lo, Eigen::Vector3d* hi);
+  void CullPerformer(const Eigen::Matrix4d& shadow_clip);
+  GLsizei CullForView(std::size_t view, std::vector<float>* scratch, GLuint* out) const;
+  GLsizei CullForShadow(const Eigen::Matrix4d& shadow_clip, std::vector<float>* scratch,
+                        GLuint* out) const;
   Eigen::Matrix4d ShadowClipFromWorld(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) const;
   std::array<int, 4> ShadowRectangle(const Camera& camera, const Eigen::Vector3d& lo,
                                      const Eigen::Vector3d& hi) const;
@@ -497,6 +590,7 @@ StudioRenderer::Impl::Impl(const Calibration& rig, const StudioOptions& studio_o
   }
   std::vector<CameraBlock> blocks(kMaxCameras);
   for (int i = 0; i < n; ++i) blocks[i] = MakeCameraBlock(cameras[i]);
+  camera_blocks.assign(blocks.begin(), blocks.begin() + n);
   glGenBuffers(1, &camera_ubo);
   glBindBuffer(GL_UNIFORM_BUFFER, camera_ubo);
   glBufferData(GL_UNIFORM_BUFFER, blocks.size() * sizeof(CameraBlock), blocks.data(),
@@ -527,9 +621,9 @@ StudioRenderer::Impl::Impl(const Calibration& rig, const StudioOptions& studio_o
   glGenTextures(1, &shadow_depth);
   glBindTexture(GL_TEXTURE_2D, shadow_depth);
   glTexStorage2D(GL_TEXTURE_2D, 1, GL_DEPTH_COMPONENT24, shadow_size, shadow_size);
-  glGenTextures(2, shadow_moments);
-  for (GLuint texture : shadow_moments) {
-    glBindTexture(GL_TEXTURE_2D, texture);
+  glGenTextures(1, &shadow_moments);
+  {
+    glBindTexture(GL_TEXTURE_2D, shadow_moments);
     glTexStorage2D(GL_TEXTURE_2D, 1, GL_RG32F, shadow_size, shadow_size);
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
@@ -538,17 +632,12 @@ StudioRenderer::Impl::Impl(const Calibration& rig, const StudioOptions& studio_o
     const float border[4] = {1, 1, 1, 1};  // beyond the casters: far, lit
     glTexParameterfv(GL_TEXTURE_2D, GL_TEXTURE_BORDER_COLOR, border);
   }
-  glGenFramebuffers(3, shadow_fbo);
-  const GLuint targets[3] = {shadow_moments[0], shadow_moments[1], shadow_moments[0]};
-  for (int k = 0; k < 3; ++k) {
-    glBindFramebuffer(GL_FRAMEBUFFER, shadow_fbo[k]);
-    glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, targets[k], 0);
-    if (k == 0) {
-      glFramebufferTexture2D(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_TEXTURE_2D, shadow_depth, 0);
-    }
-    if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
-      throw std::runtime_error("StudioRenderer: a shadow map framebuffer is incomplete");
-    }
+  glGenFramebuffers(1, &shadow_fbo);
+  glBindFramebuffer(GL_FRAMEBUFFER, shadow_fbo);
+  glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, shadow_moments, 0);
+  glFramebufferTexture2D(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_TEXTURE_2D, shadow_depth, 0);
+  if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
+    throw std::runtime_error("StudioRenderer: the shadow map framebuffer is incomplete");
   }
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
 
@@ -565,8 +654,6 @@ StudioRenderer::Impl::Impl(const Calibration& rig, const StudioOptions& studio_o
   background_shadow_program.Locate();
   shadow_program.id = LinkProgram({kShadowVertex}, {kShadowFragment});
   shadow_clip_from_model = glGetUniformLocation(shadow_program.id, "clip_from_model");
-  blur_program.id = LinkProgram({kBackgroundVertex}, {kBlurFragment});
-  blur_program.Locate();
 
   glGenVertexArrays(1, &empty_vao);
   RenderStudioGbuffer();
@@ -723,20 +810,19 @@ StudioRenderer::Impl::~Impl() {
     glDeleteTextures(1, &prop.texture);
   }
   const GLuint textures[] = {studio_lit,  studio_direct, studio_offset_position, atlas_colour,
-                             atlas_depth, shadow_depth,  shadow_moments[0],      shadow_moments[1]};
-  glDeleteTextures(8, textures);
+                             atlas_depth, shadow_depth,  shadow_moments};
+  glDeleteTextures(7, textures);
   const GLuint buffers[] = {pack_buffer, camera_ubo, performer_dynamic, performer_rest,
                             performer_ibo};
   glDeleteBuffers(5, buffers);
   glDeleteVertexArrays(1, &performer_vao);
   glDeleteVertexArrays(1, &empty_vao);
   glDeleteFramebuffers(1, &atlas_fbo);
-  glDeleteFramebuffers(3, shadow_fbo);
+  glDeleteFramebuffers(1, &shadow_fbo);
   glDeleteProgram(performer_program.id);
   glDeleteProgram(textured_program.id);
   glDeleteProgram(background_shadow_program.id);
   glDeleteProgram(shadow_program.id);
-  glDeleteProgram(blur_program.id);
 }
 
 void StudioRenderer::Impl::UploadPerformer(const Vertices& posed_V, Eigen::Vector3d* lo,
@@ -748,10 +834,12 @@ void StudioRenderer::Impl::UploadPerformer(const Vertices& posed_V, Eigen::Vecto
     for (int k = 0; k < 3; ++k) data[6 * v + k] = static_cast<float>(posed_V(v, k));
   }
   // Area-weighted vertex normals (outward for counter-clockwise triangles).
+  face_normals.resize(static_cast<std::size_t>(performer_F.rows()));
   for (Eigen::Index f = 0; f < performer_F.rows(); ++f) {
     const int a = performer_F(f, 0), b = performer_F(f, 1), c = performer_F(f, 2);
     const Eigen::Vector3f pa(data + 6 * a), pb(data + 6 * b), pc(data + 6 * c);
     const Eigen::Vector3f normal = (pb - pa).cross(pc - pa);
+    face_normals[f] = normal;
     for (int v : {a, b, c}) {
       Eigen::Map<Eigen::Vector3f>(data + 6 * v + 3) += normal;
     }
@@ -767,37 +855,113 @@ void StudioRenderer::Impl::UploadPerformer(const Vertices& posed_V, Eigen::Vecto
   }
   *lo = low;
   *hi = high;
-  // Facing each camera (a little slack for edge-on triangles: GL culls too).
-  const std::size_t slots = static_cast<std::size_t>(performer_F.size());
-  front_indices.resize(cameras.size() * slots);
-  front_count.assign(cameras.size(), 0);
-  for (std::size_t i = 0; i < cameras.size(); ++i) {
-    const Eigen::Vector3f centre = cameras[i].CentreInWorld().cast<float>();
-    GLuint* out = front_indices.data() + i * slots;
-    GLsizei count = 0;
-    for (Eigen::Index f = 0; f < performer_F.rows(); ++f) {
-      const int a = performer_F(f, 0), b = performer_F(f, 1), c = performer_F(f, 2);
-      const Eigen::Vector3f pa(data + 6 * a), pb(data + 6 * b), pc(data + 6 * c);
-      const Eigen::Vector3f normal = (pb - pa).cross(pc - pa);
-      const Eigen::Vector3f to_camera = centre - pa;
-      if (normal.dot(to_camera) < -1e-3f * normal.norm() * to_camera.norm()) continue;
-      out[3 * count] = a;
-      out[3 * count + 1] = b;
-      out[3 * count + 2] = c;
-      ++count;
-    }
-    front_count[i] = count;
-  }
-  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, 0);
-  glBindVertexArray(performer_vao);
-  for (std::size_t i = 0; i < cameras.size(); ++i) {
-    glBufferSubData(GL_ELEMENT_ARRAY_BUFFER, (i + 1) * slots * sizeof(GLuint),
-                    3 * front_count[i] * sizeof(GLuint), front_indices.data() + i * slots);
-  }
-  glBindVertexArray(0);
   glBindBuffer(GL_ARRAY_BUFFER, performer_dynamic);
   glBufferSubData(GL_ARRAY_BUFFER, 0, performer_upload.size() * sizeof(float),
                   performer_upload.data());
+}
+
+// The triangles view `view` draws into `out`: facing its camera (a little
+// slack for edge-on triangles: GL culls too) and covering a pixel centre.
+GLsizei StudioRenderer::Impl::CullForView(std::size_t view, std::vector<float>* scratch,
+                                          GLuint* out) const {
+  const Eigen::Index n = performer_vertices;
+  scratch->resize(2 * static_cast<std::size_t>(n));
+  float* u = scratch->data();
+  float* v = u + n;
+  const float* data = performer_upload.data();
+  ProjectPoints(camera_blocks[view], data, n, u, v);
+  const Eigen::Vector3f centre = cameras[view].CentreInWorld().cast<float>();
+  GLsizei count = 0;
+  for (Eigen::Index f = 0; f < performer_F.rows(); ++f) {
+    const int a = performer_F(f, 0), b = performer_F(f, 1), c = performer_F(f, 2);
+    const Eigen::Vector3f& normal = face_normals[f];
+    const Eigen::Vector3f to_camera = centre - Eigen::Vector3f(data + 6 * a);
+    const float facing = normal.dot(to_camera);
+    if (facing < 0 && facing * facing > 1e-6f * normal.squaredNorm() * to_camera.squaredNorm())
+      continue;  // faces away by more than the slack (cos < -1e-3)
+    if (options.cull_small_triangles && CoversNoSampleCentre(u, v, a, b, c)) continue;
+    out[3 * count] = a;
+    out[3 * count + 1] = b;
+    out[3 * count + 2] = c;
+    ++count;
+  }
+  return count;
+}
+
+// The triangles the shadow pass draws into `out`: facing the light (along a
+// light ray into a closed body the nearest surface faces the light) and
+// covering a texel centre of the shadow map.
+GLsizei StudioRenderer::Impl::CullForShadow(const Eigen::Matrix4d& shadow_clip,
+                                            std::vector<float>* scratch, GLuint* out) const {
+  const Eigen::Index n = performer_vertices;
+  scratch->resize(2 * static_cast<std::size_t>(n));
+  float* s = scratch->data();
+  float* t = s + n;
+  // Texel coordinates (centres at integers) of the orthographic shadow map.
+  const float size = static_cast<float>(options.shadow_map_size);
+  const Eigen::Matrix<float, 2, 4> to_texel = shadow_clip.topRows<2>().cast<float>();
+  const float* data = performer_upload.data();
+  for (Eigen::Index k = 0; k < n; ++k) {
+    const Eigen::Vector2f clip = to_texel * Eigen::Vector3f(data + 6 * k).homogeneous();
+    s[k] = (clip.x() + 1.0f) * 0.5f * size - 0.5f;
+    t[k] = (clip.y() + 1.0f) * 0.5f * size - 0.5f;
+  }
+  const Eigen::Vector3f to_light = -options.light_direction.normalized().cast<float>();
+  GLsizei count = 0;
+  for (Eigen::Index f = 0; f < performer_F.rows(); ++f) {
+    const int a = performer_F(f, 0), b = performer_F(f, 1), c = performer_F(f, 2);
+    if (options.cull_small_triangles) {
+      const Eigen::Vector3f& normal = face_normals[f];
+      const float facing = normal.dot(to_light);
+      if (facing < 0 && facing * facing > 1e-6f * normal.squaredNorm()) continue;
+      if (CoversNoSampleCentre(s, t, a, b, c)) continue;
+    }
+    out[3 * count] = a;
+    out[3 * count + 1] = b;
+    out[3 * count + 2] = c;
+    ++count;
+  }
+  return count;
+}
+
+// Every slot's triangles, on two threads (the rasteriser's threads are idle
+// now), uploaded into the index buffer.
+void StudioRenderer::Impl::CullPerformer(const Eigen::Matrix4d& shadow_clip) {
+  const std::size_t slots = static_cast<std::size_t>(performer_F.size());
+  const std::size_t views = cameras.size();
+  drawn_indices.resize((views + 1) * slots);
+  drawn_count.assign(views + 1, 0);
+  // Slot k of thread t: t, t + 2, ...; slot 0 is the shadow pass.
+  auto cull = [&](std::size_t first, std::vector<float>* scratch) {
+    for (std::size_t slot = first; slot <= views; slot += 2) {
+      GLuint* out = drawn_indices.data() + slot * slots;
+      drawn_count[slot] = slot == 0 ? CullForShadow(shadow_clip, scratch, out)
+                                    : CullForView(slot - 1, scratch, out);
+    }
+  };
+  std::exception_ptr failure;
+  std::thread helper([&] {
+    try {
+      cull(1, &projected[1]);
+    } catch (...) {
+      failure = std::current_exception();
+    }
+  });
+  try {
+    cull(0, &projected[0]);
+  } catch (...) {
+    helper.join();
+    throw;
+  }
+  helper.join();
+  if (failure) std::rethrow_exception(failure);
+  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, 0);
+  glBindVertexArray(performer_vao);
+  for (std::size_t slot = 0; slot <= views; ++slot) {
+    glBufferSubData(GL_ELEMENT_ARRAY_BUFFER, slot * slots * sizeof(GLuint),
+                    3 * drawn_count[slot] * sizeof(GLuint), drawn_indices.data() + slot * slots);
+  }
+  glBindVertexArray(0);
 }
 
 // An orthographic projection along the light that holds the casters' box
@@ -948,8 +1112,9 @@ void StudioRenderer::Impl::Draw(bool with_performer, const FrameConditions& cond
   Eigen::Matrix4d shadow_clip = Eigen::Matrix4d::Identity();
   if (any_caster) {
     shadow_clip = ShadowClipFromWorld(lo, hi);
+    if (performer) CullPerformer(shadow_clip);
     const int size = options.shadow_map_size;
-    glBindFramebuffer(GL_FRAMEBUFFER, shadow_fbo[0]);
+    glBindFramebuffer(GL_FRAMEBUFFER, shadow_fbo);
     glViewport(0, 0, size, size);
     glClearColor(1, 1, 0, 0);
     glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
@@ -959,8 +1124,7 @@ void StudioRenderer::Impl::Draw(bool with_performer, const FrameConditions& cond
       const std::array<float, 16> m = ToGl(shadow_clip);
       glUniformMatrix4fv(shadow_clip_from_model, 1, GL_FALSE, m.data());
       glBindVertexArray(performer_vao);
-      glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(performer_F.size()), GL_UNSIGNED_INT,
-                     nullptr);
+      glDrawElements(GL_TRIANGLES, 3 * drawn_count[0], GL_UNSIGNED_INT, nullptr);
     }
     for (const Prop& prop : props) {
       if (!prop.visible) continue;
@@ -969,27 +1133,22 @@ void StudioRenderer::Impl::Draw(bool with_performer, const FrameConditions& cond
       glBindVertexArray(prop.mesh.vao);
       glDrawElements(GL_TRIANGLES, prop.mesh.index_count, GL_UNSIGNED_INT, nullptr);
     }
-    // Soften: box blur along x then y, radius = softness in texels.
+    // Soften: a box blur, radius = softness in texels.
     const double texel_m =
         2.0 / std::min(shadow_clip.row(0).head<3>().norm(), shadow_clip.row(1).head<3>().norm()) /
         size;
     const int radius =
         std::clamp(static_cast<int>(std::lround(options.shadow_softness_m / texel_m)), 0, 12);
     if (radius > 0) {
-      glDisable(GL_DEPTH_TEST);
-      glUseProgram(blur_program.id);
-      glUniform1i(blur_program.source, 1);
-      glUniform1i(blur_program.radius, radius);
-      glBindVertexArray(empty_vao);
-      glActiveTexture(GL_TEXTURE1);
-      for (int pass = 0; pass < 2; ++pass) {
-        glBindFramebuffer(GL_FRAMEBUFFER, shadow_fbo[pass + 1]);
-        glBindTexture(GL_TEXTURE_2D, shadow_moments[pass]);
-        glUniform2i(blur_program.step_texels, pass == 0 ? 1 : 0, pass == 0 ? 0 : 1);
-        glDrawArrays(GL_TRIANGLES, 0, 3);
-      }
-      glActiveTexture(GL_TEXTURE0);
-      glEnable(GL_DEPTH_TEST);
+      shadow_blurred.create(size, size, CV_32FC2);
+      glPixelStorei(GL_PACK_ALIGNMENT, 4);
+      glReadPixels(0, 0, size, size, GL_RG, GL_FLOAT, shadow_blurred.data);
+      // Edge texels repeat, as the shader's clamped taps did.
+      cv::blur(shadow_blurred, shadow_blurred, cv::Size(2 * radius + 1, 2 * radius + 1),
+               cv::Point(-1, -1), cv::BORDER_REPLICATE);
+      glBindTexture(GL_TEXTURE_2D, shadow_moments);
+      glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
+      glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, size, size, GL_RG, GL_FLOAT, shadow_blurred.data);
     }
   }
   Eigen::Matrix4d to_unit = Eigen::Matrix4d::Identity();
@@ -1005,7 +1164,7 @@ void StudioRenderer::Impl::Draw(bool with_performer, const FrameConditions& cond
   glClearColor(0, 0, 0, 0);
   glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
   glActiveTexture(GL_TEXTURE1);
-  glBindTexture(GL_TEXTURE_2D, shadow_moments[0]);
+  glBindTexture(GL_TEXTURE_2D, shadow_moments);
   glActiveTexture(GL_TEXTURE0);
   for (const Program* program :
        {&performer_program, &textured_program, &background_shadow_program}) {
@@ -1034,7 +1193,7 @@ void StudioRenderer::Impl::Draw(bool with_performer, const FrameConditions& cond
       glUniform1i(performer_program.camera_index, static_cast<GLint>(i));
       glEnable(GL_CULL_FACE);
       glBindVertexArray(performer_vao);
-      glDrawElements(GL_TRIANGLES, 3 * front_count[i], GL_UNSIGNED_INT,
+      glDrawElements(GL_TRIANGLES, 3 * drawn_count[i + 1], GL_UNSIGNED_INT,
                      reinterpret_cast<void*>((i + 1) * performer_F.size() * sizeof(GLuint)));
       glDisable(GL_CULL_FACE);
     }
@@ -1225,11 +1384,9 @@ void StudioRenderer::SetPerformer(const Triangles& F, const Vertices& rest_V) {
   glBindBuffer(GL_ARRAY_BUFFER, impl.performer_dynamic);
   glBufferData(GL_ARRAY_BUFFER, n * 6 * sizeof(float), nullptr, GL_STREAM_DRAW);
   glBindVertexArray(impl.performer_vao);
-  const Eigen::Matrix<GLuint, Eigen::Dynamic, 3, Eigen::RowMajor> indices = F.cast<GLuint>();
-  // All triangles, then room for each view's front-facing ones.
-  glBufferData(GL_ELEMENT_ARRAY_BUFFER, (impl.cameras.size() + 1) * indices.size() * sizeof(GLuint),
+  // Room for the shadow pass's and each view's culled triangles.
+  glBufferData(GL_ELEMENT_ARRAY_BUFFER, (impl.cameras.size() + 1) * F.size() * sizeof(GLuint),
                nullptr, GL_DYNAMIC_DRAW);
-  glBufferSubData(GL_ELEMENT_ARRAY_BUFFER, 0, indices.size() * sizeof(GLuint), indices.data());
   glBindVertexArray(0);
   CheckGl("SetPerformer");
 }

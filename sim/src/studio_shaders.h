@@ -239,22 +239,4 @@ void main() {
 }
 )";
 
-// Box blur of the shadow moments along one axis.
-inline constexpr const char* kBlurFragment = R"(
-#version 450 core
-uniform sampler2D source;
-uniform ivec2 step_texels;
-uniform int radius;
-layout(location = 0) out vec2 moments;
-void main() {
-  ivec2 p = ivec2(gl_FragCoord.xy);
-  ivec2 last = textureSize(source, 0) - 1;
-  vec2 sum = vec2(0.0);
-  for (int i = -radius; i <= radius; ++i) {
-    sum += texelFetch(source, clamp(p + i * step_texels, ivec2(0), last), 0).xy;
-  }
-  moments = sum / float(2 * radius + 1);
-}
-)";
-
 }  // namespace scanimate::sim::shaders

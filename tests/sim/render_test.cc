@@ -367,6 +367,38 @@ TEST_F(RenderTest, OnlyFrontFacesOfThePerformerAreDrawn) {
   EXPECT_EQ(cv::countNonZero(images[0].silhouette), 0);
 }
 
+// Culling the triangles that hold no sample centre (most of a fine mesh's,
+// at this resolution) changes no pixel of any view, shadows included.
+TEST_F(RenderTest, CullingSmallTrianglesChangesNoPixel) {
+  const Calibration rig = TestRig();
+  Mesh tube = LoopSubdivide(StandingTube(), 2);  // sub-pixel triangles at 320x240
+  ASSERT_GT(tube.F.rows(), 39000);
+  const Vertices posed = SmoothWarp(tube.V, 0.8);
+  StudioOptions options;
+  options.sensor_noise_sigma = 0;
+  std::vector<CameraImages> culled, all;
+  {
+    StudioRenderer renderer(rig, options);
+    renderer.SetPerformer(tube.F, tube.V);
+    renderer.Render(posed, FrameConditions{}, &culled);
+  }
+  options.cull_small_triangles = false;
+  {
+    StudioRenderer renderer(rig, options);
+    renderer.SetPerformer(tube.F, tube.V);
+    renderer.Render(posed, FrameConditions{}, &all);
+  }
+  ASSERT_EQ(culled.size(), all.size());
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    EXPECT_GT(cv::countNonZero(all[i].silhouette), 2000) << rig.cameras[i].name;
+    EXPECT_EQ(cv::countNonZero(culled[i].silhouette != all[i].silhouette), 0)
+        << rig.cameras[i].name;
+    cv::Mat difference;
+    cv::absdiff(culled[i].colour, all[i].colour, difference);
+    EXPECT_EQ(cv::countNonZero(difference.reshape(1)), 0) << rig.cameras[i].name;
+  }
+}
+
 TEST_F(RenderTest, BadInputIsRejected) {
   const Calibration rig = TestRig();
   StudioOptions options;

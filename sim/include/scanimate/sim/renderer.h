@@ -34,6 +34,11 @@ struct StudioOptions {
   double shadow_softness_m = 0.04;  // shadow edge blur (variance shadow map, box-filtered)
   int shadow_map_size = 256;  // texels per side, fitted to the shadow casters every frame
   bool bayer = false;               // also produce the BGGR mosaic of every colour image
+  // Skip the performer's triangles that hold no pixel centre (no texel centre
+  // of the shadow map, and those facing away from the light, in the shadow
+  // pass): the same images with less work per frame. False draws every
+  // triangle into the shadow map and every front face into the views.
+  bool cull_small_triangles = true;
   bool IsValid(std::string* why) const;
 };
 
