@@ -15,6 +15,7 @@
 #include <vector>
 
 #include <Eigen/Dense>
+#include <opencv2/core/hal/intrin.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "egl_context.h"
@@ -486,9 +487,10 @@ struct StudioRenderer::Impl {
   std::vector<std::array<int, 2>> viewport_origin;
   int atlas_width = 0, atlas_height = 0;
   GLuint atlas_fbo = 0, atlas_colour = 0, atlas_depth = 0, pack_buffer = 0;
-  // Variance shadow map: moments rendered into shadow_moments, read back,
-  // blurred on the CPU (cheaper there than two passes on llvmpipe) in
-  // shadow_blurred and uploaded again.
+  // Variance shadow map: moments rendered into shadow_moments, read back into
+  // shadow_blurred, blurred there on the CPU (cheaper than two passes on
+  // llvmpipe) and uploaded again; the performer's vertices are lit from it
+  // on the CPU.
   GLuint shadow_depth = 0, shadow_moments = 0, shadow_fbo = 0;
   cv::Mat shadow_blurred;  // CV_32FC2
   GLuint camera_ubo = 0;
@@ -497,11 +499,13 @@ struct StudioRenderer::Impl {
   // The static studio per view, in atlas layout (rendered once).
   GLuint studio_lit = 0, studio_direct = 0, studio_offset_position = 0, empty_vao = 0;
   // Performer.
-  GLuint performer_vao = 0, performer_dynamic = 0, performer_rest = 0, performer_ibo = 0;
+  GLuint performer_vao = 0, performer_dynamic = 0, performer_rest = 0, performer_ibo = 0,
+         performer_light = 0;
   Triangles performer_F;
   Eigen::Index performer_vertices = 0;
   std::vector<float> performer_upload;        // per vertex position + normal
   std::vector<Eigen::Vector3f> face_normals;  // posed, area-weighted
+  std::vector<float> performer_lighting;      // per vertex, uploaded to its buffer
   // The triangles drawn, culled on the CPU (llvmpipe's cost is per triangle
   // submitted): slot 0 for the shadow pass (facing the light), slot i + 1 for
   // view i (facing the camera); each covers a sample centre. One slot holds
@@ -519,6 +523,7 @@ struct StudioRenderer::Impl {
   void RenderStudioGbuffer();
   void UploadPerformer(const Vertices& posed_V, Eigen::Vector3d* lo, Eigen::Vector3d* hi);
   void CullPerformer(const Eigen::Matrix4d& shadow_clip);
+  void LightPerformer(const Eigen::Matrix4d& shadow_from_world);
   GLsizei CullForView(std::size_t view, std::vector<float>* scratch, GLuint* out) const;
   GLsizei CullForShadow(const Eigen::Matrix4d& shadow_clip, std::vector<float>* scratch,
                         GLuint* out) const;
@@ -644,7 +649,7 @@ StudioRenderer::Impl::Impl(const Calibration& rig, const StudioOptions& studio_o
   // Programs.
   using namespace shaders;  // NOLINT
   performer_program.id =
-      LinkProgram({kCommon, kShade, kProject, kPerformerVertex}, {kCommon, kPerformerFragment});
+      LinkProgram({kCommon, kProject, kPerformerVertex}, {kCommon, kPerformerFragment});
   performer_program.Locate();
   textured_program.id =
       LinkProgram({kCommon, kProject, kTexturedVertex}, {kCommon, kShade, kTexturedFragment});
@@ -661,14 +666,16 @@ StudioRenderer::Impl::Impl(const Calibration& rig, const StudioOptions& studio_o
   glGenVertexArrays(1, &performer_vao);
   glGenBuffers(1, &performer_dynamic);
   glGenBuffers(1, &performer_rest);
+  glGenBuffers(1, &performer_light);
   glGenBuffers(1, &performer_ibo);
   glBindVertexArray(performer_vao);
+  // Positions from the position + normal upload (normals light on the CPU).
   glBindBuffer(GL_ARRAY_BUFFER, performer_dynamic);
   glEnableVertexAttribArray(0);
   glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), nullptr);
+  glBindBuffer(GL_ARRAY_BUFFER, performer_light);
   glEnableVertexAttribArray(1);
-  glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float),
-                        reinterpret_cast<void*>(3 * sizeof(float)));
+  glVertexAttribPointer(1, 1, GL_FLOAT, GL_FALSE, sizeof(float), nullptr);
   glBindBuffer(GL_ARRAY_BUFFER, performer_rest);
   glEnableVertexAttribArray(2);
   glVertexAttribPointer(2, 3, GL_FLOAT, GL_FALSE, 3 * sizeof(float), nullptr);
@@ -812,9 +819,9 @@ StudioRenderer::Impl::~Impl() {
   const GLuint textures[] = {studio_lit,  studio_direct, studio_offset_position, atlas_colour,
                              atlas_depth, shadow_depth,  shadow_moments};
   glDeleteTextures(7, textures);
-  const GLuint buffers[] = {pack_buffer, camera_ubo, performer_dynamic, performer_rest,
-                            performer_ibo};
-  glDeleteBuffers(5, buffers);
+  const GLuint buffers[] = {pack_buffer,    camera_ubo,    performer_dynamic,
+                            performer_rest, performer_ibo, performer_light};
+  glDeleteBuffers(6, buffers);
   glDeleteVertexArrays(1, &performer_vao);
   glDeleteVertexArrays(1, &empty_vao);
   glDeleteFramebuffers(1, &atlas_fbo);
@@ -922,6 +929,53 @@ GLsizei StudioRenderer::Impl::CullForShadow(const Eigen::Matrix4d& shadow_clip,
     ++count;
   }
   return count;
+}
+
+// The key light's visibility at `world` (already moved off its surface)
+// from the variance shadow map's moments, exactly as the shaders'
+// VisibilityAt: bilinear between texel centres, (1, 1) beyond the map.
+float VisibilityFromMoments(const cv::Mat& moments, const Eigen::Matrix4f& shadow_from_world,
+                            const Eigen::Vector3f& world) {
+  const Eigen::Vector4f s = shadow_from_world * world.homogeneous();  // orthographic: w = 1
+  const int size = moments.cols;
+  const float x = s.x() * size - 0.5f, y = s.y() * size - 0.5f;
+  const int x0 = FloorToInt(x), y0 = FloorToInt(y);
+  const float fx = x - x0, fy = y - y0;
+  auto texel = [&](int i, int j) {
+    if (i < 0 || j < 0 || i >= size || j >= size) return cv::Vec2f(1, 1);
+    return moments.at<cv::Vec2f>(j, i);
+  };
+  const cv::Vec2f m = (texel(x0, y0) * (1 - fx) + texel(x0 + 1, y0) * fx) * (1 - fy) +
+                      (texel(x0, y0 + 1) * (1 - fx) + texel(x0 + 1, y0 + 1) * fx) * fy;
+  const float d = s.z() - m[0];
+  if (d <= 0) return 1.0f;
+  const float variance = std::max(m[1] - m[0] * m[0], 4e-7f);
+  return std::clamp((variance / (variance + d * d) - 0.3f) / 0.7f, 0.0f, 1.0f);
+}
+
+// Each vertex's light (ambient plus the key light through the shadow map),
+// the same from every view: once per frame here instead of once per vertex
+// and view in the vertex shader.
+void StudioRenderer::Impl::LightPerformer(const Eigen::Matrix4d& shadow_from_world) {
+  const Eigen::Index n = performer_vertices;
+  performer_lighting.resize(static_cast<std::size_t>(n));
+  const Eigen::Matrix4f to_map = shadow_from_world.cast<float>();
+  const Eigen::Vector3f to_light = -options.light_direction.normalized().cast<float>();
+  const float key = static_cast<float>(options.light_intensity);
+  const float ambient = static_cast<float>(options.ambient);
+  const float* data = performer_upload.data();
+  for (Eigen::Index v = 0; v < n; ++v) {
+    const Eigen::Vector3f position(data + 6 * v), normal(data + 6 * v + 3);
+    const float facing = normal.dot(to_light);
+    performer_lighting[v] =
+        ambient +
+        (facing > 0 ? key * facing *
+                          VisibilityFromMoments(shadow_blurred, to_map, position + 0.01f * normal)
+                    : 0.0f);
+  }
+  glBindBuffer(GL_ARRAY_BUFFER, performer_light);
+  glBufferSubData(GL_ARRAY_BUFFER, 0, performer_lighting.size() * sizeof(float),
+                  performer_lighting.data());
 }
 
 // Every slot's triangles, on two threads (the rasteriser's threads are idle
@@ -1139,11 +1193,11 @@ void StudioRenderer::Impl::Draw(bool with_performer, const FrameConditions& cond
         size;
     const int radius =
         std::clamp(static_cast<int>(std::lround(options.shadow_softness_m / texel_m)), 0, 12);
+    shadow_blurred.create(size, size, CV_32FC2);
+    glPixelStorei(GL_PACK_ALIGNMENT, 4);
+    glReadPixels(0, 0, size, size, GL_RG, GL_FLOAT, shadow_blurred.data);
     if (radius > 0) {
-      shadow_blurred.create(size, size, CV_32FC2);
-      glPixelStorei(GL_PACK_ALIGNMENT, 4);
-      glReadPixels(0, 0, size, size, GL_RG, GL_FLOAT, shadow_blurred.data);
-      // Edge texels repeat, as the shader's clamped taps did.
+      // Edge texels repeat, as a blur with clamped taps.
       cv::blur(shadow_blurred, shadow_blurred, cv::Size(2 * radius + 1, 2 * radius + 1),
                cv::Point(-1, -1), cv::BORDER_REPLICATE);
       glBindTexture(GL_TEXTURE_2D, shadow_moments);
@@ -1155,6 +1209,7 @@ void StudioRenderer::Impl::Draw(bool with_performer, const FrameConditions& cond
   to_unit.topLeftCorner<3, 3>() *= 0.5;
   to_unit.topRightCorner<3, 1>().setConstant(0.5);
   const Eigen::Matrix4d shadow_from_world = to_unit * shadow_clip;
+  if (performer) LightPerformer(shadow_from_world);
 
   // Views.
   glBindFramebuffer(GL_FRAMEBUFFER, atlas_fbo);
@@ -1253,7 +1308,15 @@ void StudioRenderer::Impl::ExposeAndAddNoise(const FrameConditions& conditions, 
     const std::size_t start = HashSeed(key ^ static_cast<uint32_t>(y)) % table_span;
     const uint8_t* up = noise_up.data() + start;
     const uint8_t* down = noise_down.data() + start;
-    for (int k = 0; k < row_bytes; ++k) {  // saturating add, then subtract
+    int k = 0;
+#if CV_SIMD128
+    // u8 + and - saturate: the same as the loop below, 16 bytes at a time.
+    for (; k + 16 <= row_bytes; k += 16) {
+      const cv::v_uint8x16 value = cv::v_load(row + k);
+      cv::v_store(row + k, (value + cv::v_load(up + k)) - cv::v_load(down + k));
+    }
+#endif
+    for (; k < row_bytes; ++k) {  // saturating add, then subtract
       const unsigned raised = std::min(static_cast<unsigned>(row[k]) + up[k], 255u);
       row[k] = static_cast<uint8_t>(raised > down[k] ? raised - down[k] : 0u);
     }
@@ -1383,6 +1446,8 @@ void StudioRenderer::SetPerformer(const Triangles& F, const Vertices& rest_V) {
   glBufferData(GL_ARRAY_BUFFER, rest.size() * sizeof(float), rest.data(), GL_STATIC_DRAW);
   glBindBuffer(GL_ARRAY_BUFFER, impl.performer_dynamic);
   glBufferData(GL_ARRAY_BUFFER, n * 6 * sizeof(float), nullptr, GL_STREAM_DRAW);
+  glBindBuffer(GL_ARRAY_BUFFER, impl.performer_light);
+  glBufferData(GL_ARRAY_BUFFER, n * sizeof(float), nullptr, GL_STREAM_DRAW);
   glBindVertexArray(impl.performer_vao);
   // Room for the shadow pass's and each view's culled triangles.
   glBufferData(GL_ELEMENT_ARRAY_BUFFER, (impl.cameras.size() + 1) * F.size() * sizeof(GLuint),

@@ -89,17 +89,17 @@ vec3 Shade(vec3 albedo, vec3 world, vec3 normal) {
 
 inline constexpr const char* kPerformerVertex = R"(
 layout(location = 0) in vec3 position;  // posed, world
-layout(location = 1) in vec3 normal;    // posed, world
+layout(location = 1) in float light;    // ambient + key light through the shadow map
 layout(location = 2) in vec3 rest;      // rest-pose position (texture coordinates)
 out vec3 rest_position;
 out float lighting;
-// Lit per vertex: the performer's triangles are about a pixel, so per-pixel
-// lighting would look the same and cost far more on llvmpipe; the clothing
-// texture stays per pixel. Back faces are culled, so normals face the camera.
+// Lit per vertex, on the CPU once per frame (the light is the same from every
+// view): the performer's triangles are about a pixel, so per-pixel lighting
+// would look the same and cost far more on llvmpipe; the clothing texture
+// stays per pixel.
 void main() {
   rest_position = rest;
-  vec3 n = normalize(normal);
-  lighting = ambient_light + key_light * max(dot(n, to_light), 0.0) * VisibilityAt(position + 0.01 * n);
+  lighting = light;
   gl_Position = ProjectToClip(position);
 }
 )";
