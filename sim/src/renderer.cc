@@ -406,6 +406,63 @@ void ProjectPoints(const CameraBlock& camera, const float* points, Eigen::Index 
   }
 }
 
+// The image rectangle (clamped to the image) holding the projection of the
+// box (lo, hi), with a margin for the curvature of distorted edges; the
+// whole image when the box reaches behind the camera.
+cv::Rect ImageRectangle(const Camera& camera, const Eigen::Vector3d& lo,
+                        const Eigen::Vector3d& hi) {
+  const int width = camera.intrinsics.width, height = camera.intrinsics.height;
+  double u0 = 1e30, v0 = 1e30, u1 = -1e30, v1 = -1e30;
+  for (int c = 0; c < 8; ++c) {
+    const Eigen::Vector3d corner((c & 1) ? hi.x() : lo.x(), (c & 2) ? hi.y() : lo.y(),
+                                 (c & 4) ? hi.z() : lo.z());
+    const Eigen::Vector3d in_camera =
+        camera.rotation_cam_from_world * corner + camera.translation_cam_from_world;
+    if (in_camera.z() < 0.1) return cv::Rect(0, 0, width, height);
+    Eigen::Vector2d pixel;
+    camera.Project(corner, &pixel);
+    u0 = std::min(u0, pixel.x());
+    v0 = std::min(v0, pixel.y());
+    u1 = std::max(u1, pixel.x());
+    v1 = std::max(v1, pixel.y());
+  }
+  const double pad = 8 + 0.03 * std::max(width, height);
+  const int x0 = std::clamp(static_cast<int>(std::floor(u0 - pad)), 0, width);
+  const int y0 = std::clamp(static_cast<int>(std::floor(v0 - pad)), 0, height);
+  const int x1 = std::clamp(static_cast<int>(std::ceil(u1 + pad)), 0, width);
+  const int y1 = std::clamp(static_cast<int>(std::ceil(v1 + pad)), 0, height);
+  return cv::Rect(x0, y0, std::max(0, x1 - x0), std::max(0, y1 - y0));
+}
+
+// The pixels (clamped to the image) that n points at image coordinates
+// (u, v) can touch: their bounding box and a pixel more all round; the whole
+// image when one could not be projected (NaN).
+cv::Rect PixelBox(const float* u, const float* v, Eigen::Index n, const CameraIntrinsics& image) {
+  float u0 = std::numeric_limits<float>::infinity(), v0 = u0, u1 = -u0, v1 = -u0;
+  for (Eigen::Index k = 0; k < n; ++k) {
+    if (u[k] != u[k]) return cv::Rect(0, 0, image.width, image.height);
+    u0 = std::min(u0, u[k]);
+    u1 = std::max(u1, u[k]);
+    v0 = std::min(v0, v[k]);
+    v1 = std::max(v1, v[k]);
+  }
+  const float limit = 1e6f;
+  const int x0 = static_cast<int>(std::clamp(std::floor(u0) - 1, 0.0f, float(image.width)));
+  const int y0 = static_cast<int>(std::clamp(std::floor(v0) - 1, 0.0f, float(image.height)));
+  const int x1 =
+      static_cast<int>(std::clamp(std::ceil(std::min(u1, limit)) + 2, 0.0f, float(image.width)));
+  const int y1 =
+      static_cast<int>(std::clamp(std::ceil(std::min(v1, limit)) + 2, 0.0f, float(image.height)));
+  return cv::Rect(x0, y0, std::max(0, x1 - x0), std::max(0, y1 - y0));
+}
+
+// The smallest rectangle holding both (an empty one holds nothing).
+cv::Rect Union(const cv::Rect& a, const cv::Rect& b) {
+  if (a.empty()) return b;
+  if (b.empty()) return a;
+  return a | b;
+}
+
 struct Program {
   GLuint id = 0;
   GLint camera_index = -1, shadow_moments = -1, shadow_from_world = -1, shadows_on = -1,
@@ -512,6 +569,10 @@ struct StudioRenderer::Impl {
   // up to all triangles, in the index buffer as here.
   std::vector<GLuint> drawn_indices;
   std::vector<GLsizei> drawn_count;
+  // Per view, the image rectangle of the performer's vertices (CullForView)
+  // and of everything drawn this frame; outside it the view is the static
+  // studio, neither cleared nor read back.
+  std::vector<cv::Rect> performer_box, drawn_box;
   // What the shaders know of each camera, as the CPU projects with it.
   std::vector<CameraBlock> camera_blocks;
   std::vector<float> projected[2];  // CullPerformer's scratch, u then v, per thread
@@ -524,12 +585,13 @@ struct StudioRenderer::Impl {
   void UploadPerformer(const Vertices& posed_V, Eigen::Vector3d* lo, Eigen::Vector3d* hi);
   void CullPerformer(const Eigen::Matrix4d& shadow_clip);
   void LightPerformer(const Eigen::Matrix4d& shadow_from_world);
-  GLsizei CullForView(std::size_t view, std::vector<float>* scratch, GLuint* out) const;
+  GLsizei CullForView(std::size_t view, std::vector<float>* scratch, GLuint* out,
+                      cv::Rect* box) const;
   GLsizei CullForShadow(const Eigen::Matrix4d& shadow_clip, std::vector<float>* scratch,
                         GLuint* out) const;
   Eigen::Matrix4d ShadowClipFromWorld(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) const;
-  std::array<int, 4> ShadowRectangle(const Camera& camera, const Eigen::Vector3d& lo,
-                                     const Eigen::Vector3d& hi) const;
+  cv::Rect ShadowRectangle(const Camera& camera, const Eigen::Vector3d& lo,
+                           const Eigen::Vector3d& hi) const;
   void Draw(bool with_performer, const FrameConditions& conditions,
             std::vector<CameraImages>* images, const Vertices* posed_V);
   void SetFrameUniforms(const Program& program, const Eigen::Matrix4d& shadow_from_world,
@@ -543,7 +605,10 @@ struct StudioRenderer::Impl {
   // The lit, unshadowed studio per camera (BGR), composited on the CPU where
   // nothing was drawn: cheaper on llvmpipe than drawing or copying it.
   std::vector<cv::Mat> static_studio;
-  cv::Mat scratch[2][2];  // ReadBack: alpha and "untouched" masks per thread
+  struct SplitScratch {
+    cv::Mat alpha, touched, converted;
+  };
+  SplitScratch scratch[2];  // ReadBack's, per thread
 };
 
 StudioRenderer::Impl::Impl(const Calibration& rig, const StudioOptions& studio_options)
@@ -870,13 +935,14 @@ void StudioRenderer::Impl::UploadPerformer(const Vertices& posed_V, Eigen::Vecto
 // The triangles view `view` draws into `out`: facing its camera (a little
 // slack for edge-on triangles: GL culls too) and covering a pixel centre.
 GLsizei StudioRenderer::Impl::CullForView(std::size_t view, std::vector<float>* scratch,
-                                          GLuint* out) const {
+                                          GLuint* out, cv::Rect* box) const {
   const Eigen::Index n = performer_vertices;
   scratch->resize(2 * static_cast<std::size_t>(n));
   float* u = scratch->data();
   float* v = u + n;
   const float* data = performer_upload.data();
   ProjectPoints(camera_blocks[view], data, n, u, v);
+  *box = PixelBox(u, v, n, cameras[view].intrinsics);
   const Eigen::Vector3f centre = cameras[view].CentreInWorld().cast<float>();
   GLsizei count = 0;
   for (Eigen::Index f = 0; f < performer_F.rows(); ++f) {
@@ -985,12 +1051,13 @@ void StudioRenderer::Impl::CullPerformer(const Eigen::Matrix4d& shadow_clip) {
   const std::size_t views = cameras.size();
   drawn_indices.resize((views + 1) * slots);
   drawn_count.assign(views + 1, 0);
+  performer_box.assign(views, cv::Rect());
   // Slot k of thread t: t, t + 2, ...; slot 0 is the shadow pass.
   auto cull = [&](std::size_t first, std::vector<float>* scratch) {
     for (std::size_t slot = first; slot <= views; slot += 2) {
       GLuint* out = drawn_indices.data() + slot * slots;
       drawn_count[slot] = slot == 0 ? CullForShadow(shadow_clip, scratch, out)
-                                    : CullForView(slot - 1, scratch, out);
+                                    : CullForView(slot - 1, scratch, out, &performer_box[slot - 1]);
     }
   };
   std::exception_ptr failure;
@@ -1069,11 +1136,10 @@ Eigen::Matrix4d StudioRenderer::Impl::ShadowClipFromWorld(const Eigen::Vector3d&
 // down to the floor, clipped to the room. Projected with a margin for the
 // curvature of distorted edges; the whole image when the region reaches
 // behind the camera or the light does not point down.
-std::array<int, 4> StudioRenderer::Impl::ShadowRectangle(const Camera& camera,
-                                                         const Eigen::Vector3d& lo,
-                                                         const Eigen::Vector3d& hi) const {
+cv::Rect StudioRenderer::Impl::ShadowRectangle(const Camera& camera, const Eigen::Vector3d& lo,
+                                               const Eigen::Vector3d& hi) const {
   const int width = camera.intrinsics.width, height = camera.intrinsics.height;
-  const std::array<int, 4> whole = {0, 0, width, height};
+  const cv::Rect whole(0, 0, width, height);
   const Eigen::Vector3d light = options.light_direction.normalized();
   if (light.y() > -0.05) return whole;
   const double s = options.studio_half_size_m, h = options.wall_height_m;
@@ -1098,28 +1164,8 @@ std::array<int, 4> StudioRenderer::Impl::ShadowRectangle(const Camera& camera,
     region_lo = region_lo.cwiseMax(Eigen::Vector3d(-s, 0, -s));
     region_hi = region_hi.cwiseMin(Eigen::Vector3d(s, h, s));
   }
-  if ((region_lo.array() > region_hi.array()).any()) return {0, 0, 0, 0};
-  double u0 = 1e30, v0 = 1e30, u1 = -1e30, v1 = -1e30;
-  for (int c = 0; c < 8; ++c) {
-    const Eigen::Vector3d corner((c & 1) ? region_hi.x() : region_lo.x(),
-                                 (c & 2) ? region_hi.y() : region_lo.y(),
-                                 (c & 4) ? region_hi.z() : region_lo.z());
-    const Eigen::Vector3d in_camera =
-        camera.rotation_cam_from_world * corner + camera.translation_cam_from_world;
-    if (in_camera.z() < 0.1) return whole;
-    Eigen::Vector2d pixel;
-    camera.Project(corner, &pixel);
-    u0 = std::min(u0, pixel.x());
-    v0 = std::min(v0, pixel.y());
-    u1 = std::max(u1, pixel.x());
-    v1 = std::max(v1, pixel.y());
-  }
-  const double pad = 8 + 0.03 * std::max(width, height);
-  const int x0 = std::clamp(static_cast<int>(std::floor(u0 - pad)), 0, width);
-  const int y0 = std::clamp(static_cast<int>(std::floor(v0 - pad)), 0, height);
-  const int x1 = std::clamp(static_cast<int>(std::ceil(u1 + pad)), 0, width);
-  const int y1 = std::clamp(static_cast<int>(std::ceil(v1 + pad)), 0, height);
-  return {x0, y0, std::max(0, x1 - x0), std::max(0, y1 - y0)};
+  if ((region_lo.array() > region_hi.array()).any()) return cv::Rect();
+  return ImageRectangle(camera, region_lo, region_hi);
 }
 
 void StudioRenderer::Impl::SetFrameUniforms(const Program& program,
@@ -1211,13 +1257,38 @@ void StudioRenderer::Impl::Draw(bool with_performer, const FrameConditions& cond
   const Eigen::Matrix4d shadow_from_world = to_unit * shadow_clip;
   if (performer) LightPerformer(shadow_from_world);
 
-  // Views.
+  // Views: each cleared and drawn only inside its rectangle of the
+  // performer, the props and their shadow.
+  drawn_box.assign(cameras.size(), cv::Rect());
+  for (std::size_t i = 0; i < cameras.size() && any_caster; ++i) {
+    cv::Rect box =
+        Union(performer ? performer_box[i] : cv::Rect(), ShadowRectangle(cameras[i], lo, hi));
+    for (const Prop& prop : props) {
+      if (!prop.visible) continue;
+      Eigen::Vector3d prop_lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+      Eigen::Vector3d prop_hi = -prop_lo;
+      for (Eigen::Index c = 0; c < prop.corners.rows(); ++c) {
+        const Eigen::Vector3d p = prop.world_from_prop * prop.corners.row(c).transpose();
+        prop_lo = prop_lo.cwiseMin(p);
+        prop_hi = prop_hi.cwiseMax(p);
+      }
+      box = Union(box, ImageRectangle(cameras[i], prop_lo, prop_hi));
+    }
+    drawn_box[i] = box;
+  }
   glBindFramebuffer(GL_FRAMEBUFFER, atlas_fbo);
   glViewport(0, 0, atlas_width, atlas_height);
   // Alpha 0 marks "the static studio" for ReadBack; performer pixels get
   // alpha 1, everything else drawn 0.5.
   glClearColor(0, 0, 0, 0);
-  glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+  glEnable(GL_SCISSOR_TEST);
+  for (std::size_t i = 0; i < cameras.size(); ++i) {
+    const cv::Rect& box = drawn_box[i];
+    if (box.empty()) continue;
+    glScissor(viewport_origin[i][0] + box.x, viewport_origin[i][1] + box.y, box.width, box.height);
+    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+  }
+  glDisable(GL_SCISSOR_TEST);
   glActiveTexture(GL_TEXTURE1);
   glBindTexture(GL_TEXTURE_2D, shadow_moments);
   glActiveTexture(GL_TEXTURE0);
@@ -1267,13 +1338,13 @@ void StudioRenderer::Impl::Draw(bool with_performer, const FrameConditions& cond
     // The shadows on the studio, behind everything drawn so far, only in the
     // screen rectangle that the casters' shadow can reach.
     if (any_caster) {
-      const std::array<int, 4> shadow = ShadowRectangle(cameras[i], lo, hi);
-      if (shadow[2] > 0 && shadow[3] > 0) {
+      const cv::Rect shadow = ShadowRectangle(cameras[i], lo, hi);
+      if (!shadow.empty()) {
         glDepthMask(GL_FALSE);
         glEnable(GL_SCISSOR_TEST);
         glUseProgram(background_shadow_program.id);
-        glScissor(viewport_origin[i][0] + shadow[0], viewport_origin[i][1] + shadow[1], shadow[2],
-                  shadow[3]);
+        glScissor(viewport_origin[i][0] + shadow.x, viewport_origin[i][1] + shadow.y, shadow.width,
+                  shadow.height);
         glBindVertexArray(empty_vao);
         glDrawArrays(GL_TRIANGLES, 0, 3);
         glDisable(GL_SCISSOR_TEST);
@@ -1331,7 +1402,16 @@ void StudioRenderer::Impl::ReadBack(const FrameConditions& conditions,
   images->resize(cameras.size());
   glBindBuffer(GL_PIXEL_PACK_BUFFER, pack_buffer);
   glPixelStorei(GL_PACK_ALIGNMENT, 4);
-  glReadPixels(0, 0, atlas_width, atlas_height, GL_BGRA, GL_UNSIGNED_BYTE, nullptr);
+  // Each view's drawn rectangle, at its place in an atlas-shaped buffer.
+  glPixelStorei(GL_PACK_ROW_LENGTH, atlas_width);
+  for (std::size_t i = 0; i < cameras.size(); ++i) {
+    const cv::Rect& box = drawn_box[i];
+    if (box.empty()) continue;
+    const int x = viewport_origin[i][0] + box.x, y = viewport_origin[i][1] + box.y;
+    glReadPixels(x, y, box.width, box.height, GL_BGRA, GL_UNSIGNED_BYTE,
+                 reinterpret_cast<void*>((static_cast<std::size_t>(y) * atlas_width + x) * 4));
+  }
+  glPixelStorei(GL_PACK_ROW_LENGTH, 0);
   const auto* atlas = static_cast<const uint8_t*>(
       glMapBufferRange(GL_PIXEL_PACK_BUFFER, 0,
                        static_cast<GLsizeiptr>(atlas_width) * atlas_height * 4, GL_MAP_READ_BIT));
@@ -1340,7 +1420,8 @@ void StudioRenderer::Impl::ReadBack(const FrameConditions& conditions,
     throw std::runtime_error("StudioRenderer: cannot map the readback buffer");
   }
   // Views split on two threads (the rasteriser threads are idle now).
-  auto split = [&](std::size_t first, std::size_t step, cv::Mat& alpha, cv::Mat& untouched) {
+  auto split = [&](std::size_t first, std::size_t step, SplitScratch& work) {
+    cv::Mat &alpha = work.alpha, &touched = work.touched, &converted = work.converted;
     for (std::size_t i = first; i < cameras.size(); i += step) {
       const int width = cameras[i].intrinsics.width, height = cameras[i].intrinsics.height;
       CameraImages& out = (*images)[i];
@@ -1356,11 +1437,20 @@ void StudioRenderer::Impl::ReadBack(const FrameConditions& conditions,
                               viewport_origin[i][0]) *
                                  4,
                          static_cast<std::size_t>(atlas_width) * 4);
-      cv::cvtColor(bgra, out.colour, cv::COLOR_BGRA2BGR);
-      cv::extractChannel(bgra, alpha, 3);
-      cv::compare(alpha, 0, untouched, cv::CMP_EQ);
-      static_studio[i].copyTo(out.colour, untouched);
-      cv::compare(alpha, 255, out.silhouette, cv::CMP_EQ);
+      // The static studio, and inside the drawn rectangle what was drawn
+      // (alpha > 0) over it.
+      static_studio[i].copyTo(out.colour);
+      out.silhouette.create(height, width, CV_8UC1);
+      out.silhouette.setTo(0);
+      const cv::Rect& box = drawn_box[i];
+      if (!box.empty()) {
+        const cv::Mat drawn = bgra(box);
+        cv::cvtColor(drawn, converted, cv::COLOR_BGRA2BGR);
+        cv::extractChannel(drawn, alpha, 3);
+        cv::compare(alpha, 0, touched, cv::CMP_NE);
+        converted.copyTo(out.colour(box), touched);
+        cv::compare(alpha, 255, out.silhouette(box), cv::CMP_EQ);
+      }
       ExposeAndAddNoise(conditions, static_cast<uint32_t>(i), &out.colour);
       if (options.bayer) {
         // BGGR: even rows B G B G, odd rows G R G R (channel 0 B, 1 G, 2 R).
@@ -1380,13 +1470,13 @@ void StudioRenderer::Impl::ReadBack(const FrameConditions& conditions,
   std::exception_ptr failure;
   std::thread helper([&] {
     try {
-      split(1, 2, scratch[1][0], scratch[1][1]);
+      split(1, 2, scratch[1]);
     } catch (...) {
       failure = std::current_exception();
     }
   });
   try {
-    split(0, 2, scratch[0][0], scratch[0][1]);
+    split(0, 2, scratch[0]);
   } catch (...) {
     helper.join();
     glUnmapBuffer(GL_PIXEL_PACK_BUFFER);
