@@ -597,7 +597,8 @@ struct StudioRenderer::Impl {
   void SetFrameUniforms(const Program& program, const Eigen::Matrix4d& shadow_from_world,
                         bool shadows_on) const;
   void ReadBack(const FrameConditions& conditions, std::vector<CameraImages>* images);
-  void ExposeAndAddNoise(const FrameConditions& conditions, uint32_t camera, cv::Mat* colour) const;
+  void ComposeView(const FrameConditions& conditions, std::size_t view, const uint8_t* bgra,
+                   std::size_t step, CameraImages* out) const;
   // Gaussian sensor noise in 8-bit levels, rounded, split into its positive
   // and negative parts; each row of each image reads it from an offset drawn
   // from the seed, the camera and the row.
@@ -605,10 +606,6 @@ struct StudioRenderer::Impl {
   // The lit, unshadowed studio per camera (BGR), composited on the CPU where
   // nothing was drawn: cheaper on llvmpipe than drawing or copying it.
   std::vector<cv::Mat> static_studio;
-  struct SplitScratch {
-    cv::Mat alpha, touched, converted;
-  };
-  SplitScratch scratch[2];  // ReadBack's, per thread
 };
 
 StudioRenderer::Impl::Impl(const Calibration& rig, const StudioOptions& studio_options)
@@ -1357,39 +1354,79 @@ void StudioRenderer::Impl::Draw(bool with_performer, const FrameConditions& cond
   CheckGl("Render");
 }
 
-// Exposure (light_gain) and sensor noise on a colour image, in place:
-// v -> clamp(clamp(v * gain) + noise). On the CPU because on
-// llvmpipe a full-screen pass costs far more than this loop; the loop is
-// plain byte arithmetic the compiler vectorises.
-void StudioRenderer::Impl::ExposeAndAddNoise(const FrameConditions& conditions, uint32_t camera,
-                                             cv::Mat* colour) const {
-  if (conditions.light_gain != 1.0) {
-    cv::Mat lut(1, 256, CV_8U);
-    for (int v = 0; v < 256; ++v) {
-      lut.at<uint8_t>(v) = cv::saturate_cast<uint8_t>(v * conditions.light_gain);
-    }
-    cv::LUT(*colour, lut, *colour);
+// One view's images from its part of the atlas (BGRA rows `step` bytes
+// apart), in one pass per row: the static studio; inside the drawn
+// rectangle, what was drawn over it (alpha > 0) and the silhouette (alpha
+// 255); exposure (light_gain): v -> clamp(v * gain); sensor noise:
+// v -> clamp(v + noise); and the BGGR mosaic. On the CPU because on llvmpipe
+// a full-screen pass costs far more.
+void StudioRenderer::Impl::ComposeView(const FrameConditions& conditions, std::size_t view,
+                                       const uint8_t* bgra, std::size_t step,
+                                       CameraImages* out) const {
+  const int width = cameras[view].intrinsics.width, height = cameras[view].intrinsics.height;
+  const int row_bytes = 3 * width;
+  out->colour.create(height, width, CV_8UC3);
+  out->silhouette.create(height, width, CV_8UC1);
+  if (options.bayer) {
+    out->bayer.create(height, width, CV_8UC1);
+  } else {
+    out->bayer.release();
   }
-  if (noise_up.empty()) return;
-  const int row_bytes = colour->cols * 3;
-  const uint32_t table_span = static_cast<uint32_t>(noise_up.size()) - row_bytes;
-  const uint32_t key = HashSeed(HashSeed(conditions.noise_seed) ^ (camera * 0x9E3779B9u));
-  for (int y = 0; y < colour->rows; ++y) {
-    uint8_t* row = colour->ptr<uint8_t>(y);
-    const std::size_t start = HashSeed(key ^ static_cast<uint32_t>(y)) % table_span;
-    const uint8_t* up = noise_up.data() + start;
-    const uint8_t* down = noise_down.data() + start;
-    int k = 0;
-#if CV_SIMD128
-    // u8 + and - saturate: the same as the loop below, 16 bytes at a time.
-    for (; k + 16 <= row_bytes; k += 16) {
-      const cv::v_uint8x16 value = cv::v_load(row + k);
-      cv::v_store(row + k, (value + cv::v_load(up + k)) - cv::v_load(down + k));
+  const bool expose = conditions.light_gain != 1.0;
+  std::array<uint8_t, 256> lut{};
+  for (int v = 0; v < 256; ++v) lut[v] = cv::saturate_cast<uint8_t>(v * conditions.light_gain);
+  const bool noisy = !noise_up.empty();
+  const uint32_t table_span = noisy ? static_cast<uint32_t>(noise_up.size()) - row_bytes : 1;
+  const uint32_t key =
+      HashSeed(HashSeed(conditions.noise_seed) ^ (static_cast<uint32_t>(view) * 0x9E3779B9u));
+  const cv::Rect& box = drawn_box[view];
+  for (int y = 0; y < height; ++y) {
+    uint8_t* row = out->colour.ptr<uint8_t>(y);
+    uint8_t* silhouette = out->silhouette.ptr<uint8_t>(y);
+    std::memcpy(row, static_studio[view].ptr<uint8_t>(y), row_bytes);
+    std::memset(silhouette, 0, width);
+    if (y >= box.y && y < box.y + box.height) {
+      const uint8_t* drawn = bgra + y * step + 4 * static_cast<std::size_t>(box.x);
+      uint8_t* target = row + 3 * box.x;
+      for (int x = 0; x < box.width; ++x, drawn += 4, target += 3) {
+        const uint8_t alpha = drawn[3];
+        if (alpha != 0) {
+          target[0] = drawn[0];
+          target[1] = drawn[1];
+          target[2] = drawn[2];
+        }
+        silhouette[box.x + x] = alpha == 255 ? 255 : 0;
+      }
     }
+    if (expose) {
+      for (int k = 0; k < row_bytes; ++k) row[k] = lut[row[k]];
+    }
+    if (noisy) {
+      const std::size_t start = HashSeed(key ^ static_cast<uint32_t>(y)) % table_span;
+      const uint8_t* up = noise_up.data() + start;
+      const uint8_t* down = noise_down.data() + start;
+      int k = 0;
+#if CV_SIMD128
+      // u8 + and - saturate: the same as the loop below, 16 bytes at a time.
+      for (; k + 16 <= row_bytes; k += 16) {
+        const cv::v_uint8x16 value = cv::v_load(row + k);
+        cv::v_store(row + k, (value + cv::v_load(up + k)) - cv::v_load(down + k));
+      }
 #endif
-    for (; k < row_bytes; ++k) {  // saturating add, then subtract
-      const unsigned raised = std::min(static_cast<unsigned>(row[k]) + up[k], 255u);
-      row[k] = static_cast<uint8_t>(raised > down[k] ? raised - down[k] : 0u);
+      for (; k < row_bytes; ++k) {  // saturating add, then subtract
+        const unsigned raised = std::min(static_cast<unsigned>(row[k]) + up[k], 255u);
+        row[k] = static_cast<uint8_t>(raised > down[k] ? raised - down[k] : 0u);
+      }
+    }
+    if (options.bayer) {
+      // BGGR: even rows B G B G, odd rows G R G R (channel 0 B, 1 G, 2 R).
+      uint8_t* bayer = out->bayer.ptr<uint8_t>(y);
+      const int first = (y % 2 == 0) ? 0 : 1, second = (y % 2 == 0) ? 1 : 2;
+      for (int x = 0; x + 1 < width; x += 2) {
+        bayer[x] = row[3 * x + first];
+        bayer[x + 1] = row[3 * (x + 1) + second];
+      }
+      if (width % 2 == 1) bayer[width - 1] = row[3 * (width - 1) + first];
     }
   }
 }
@@ -1420,63 +1457,25 @@ void StudioRenderer::Impl::ReadBack(const FrameConditions& conditions,
     throw std::runtime_error("StudioRenderer: cannot map the readback buffer");
   }
   // Views split on two threads (the rasteriser threads are idle now).
-  auto split = [&](std::size_t first, std::size_t step, SplitScratch& work) {
-    cv::Mat &alpha = work.alpha, &touched = work.touched, &converted = work.converted;
+  auto split = [&](std::size_t first, std::size_t step) {
     for (std::size_t i = first; i < cameras.size(); i += step) {
-      const int width = cameras[i].intrinsics.width, height = cameras[i].intrinsics.height;
-      CameraImages& out = (*images)[i];
-      if (options.bayer) {
-        out.bayer.create(height, width, CV_8UC1);
-      } else {
-        out.bayer.release();
-      }
-      // The view's rectangle of the atlas, rows in image order.
-      const cv::Mat bgra(height, width, CV_8UC4,
-                         const_cast<uint8_t*>(atlas) +
-                             (static_cast<std::size_t>(viewport_origin[i][1]) * atlas_width +
-                              viewport_origin[i][0]) *
-                                 4,
-                         static_cast<std::size_t>(atlas_width) * 4);
-      // The static studio, and inside the drawn rectangle what was drawn
-      // (alpha > 0) over it.
-      static_studio[i].copyTo(out.colour);
-      out.silhouette.create(height, width, CV_8UC1);
-      out.silhouette.setTo(0);
-      const cv::Rect& box = drawn_box[i];
-      if (!box.empty()) {
-        const cv::Mat drawn = bgra(box);
-        cv::cvtColor(drawn, converted, cv::COLOR_BGRA2BGR);
-        cv::extractChannel(drawn, alpha, 3);
-        cv::compare(alpha, 0, touched, cv::CMP_NE);
-        converted.copyTo(out.colour(box), touched);
-        cv::compare(alpha, 255, out.silhouette(box), cv::CMP_EQ);
-      }
-      ExposeAndAddNoise(conditions, static_cast<uint32_t>(i), &out.colour);
-      if (options.bayer) {
-        // BGGR: even rows B G B G, odd rows G R G R (channel 0 B, 1 G, 2 R).
-        for (int y = 0; y < height; ++y) {
-          const uint8_t* src = out.colour.ptr<uint8_t>(y);
-          uint8_t* bayer = out.bayer.ptr<uint8_t>(y);
-          const int first = (y % 2 == 0) ? 0 : 1, second = (y % 2 == 0) ? 1 : 2;
-          for (int x = 0; x + 1 < width; x += 2) {
-            bayer[x] = src[3 * x + first];
-            bayer[x + 1] = src[3 * (x + 1) + second];
-          }
-          if (width % 2 == 1) bayer[width - 1] = src[3 * (width - 1) + first];
-        }
-      }
+      const uint8_t* view = atlas + (static_cast<std::size_t>(viewport_origin[i][1]) * atlas_width +
+                                     viewport_origin[i][0]) *
+                                        4;
+      ComposeView(conditions, i, view, static_cast<std::size_t>(atlas_width) * 4, &(*images)[i]);
     }
   };
+
   std::exception_ptr failure;
   std::thread helper([&] {
     try {
-      split(1, 2, scratch[1]);
+      split(1, 2);
     } catch (...) {
       failure = std::current_exception();
     }
   });
   try {
-    split(0, 2, scratch[0]);
+    split(0, 2);
   } catch (...) {
     helper.join();
     glUnmapBuffer(GL_PIXEL_PACK_BUFFER);
