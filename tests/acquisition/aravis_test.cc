@@ -180,6 +180,29 @@ TEST(AravisFakeInterfaceTest, InProcessFakeCameraStreamsAndReportsStatistics) {
   camera->Stop();
 }
 
+// Software trigger: configured, and fired by every Grab without error (a
+// failed trigger counts as a loss). Aravis's fake camera keeps its frame rate
+// whatever the trigger, so the gating itself needs a real camera.
+TEST(AravisFakeInterfaceTest, SoftwareTriggerIsSetAndFiredByEveryGrab) {
+  const auto camera = OpenCamera("aravis://Fake_1", 0);
+  CameraSettings settings;
+  settings.frame_rate = 30;
+  settings.trigger = TriggerMode::kSoftware;
+  const SettingsResult result = camera->Configure(settings);
+  ASSERT_NE(result.status, SettingsResult::Status::kInvalid) << result.Summary();
+  EXPECT_EQ(camera->applied().trigger, TriggerMode::kSoftware);
+  camera->Start();
+  CameraFrame frame;
+  std::int64_t last = -1;
+  for (int i = 0; i < 3; ++i) {
+    ASSERT_TRUE(GrabWithin(*camera, &frame, 5s)) << camera->statistics().last_error;
+    EXPECT_GT(frame.stamp.frame_index, last);
+    last = frame.stamp.frame_index;
+  }
+  EXPECT_EQ(camera->statistics().losses, 0) << camera->statistics().last_error;
+  camera->Stop();
+}
+
 TEST(AravisSettingsTest, RefusedSettingsComeBackInvalidNotThrown) {
   const auto camera = OpenCamera("aravis://Fake_1", 0);
   CameraSettings settings;
