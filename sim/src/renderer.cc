@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstring>
 #include <exception>
+#include <functional>
 #include <limits>
 #include <random>
 #include <stdexcept>
@@ -454,6 +455,27 @@ cv::Rect PixelBox(const float* u, const float* v, Eigen::Index n, const CameraIn
   const int y1 =
       static_cast<int>(std::clamp(std::ceil(std::min(v1, limit)) + 2, 0.0f, float(image.height)));
   return cv::Rect(x0, y0, std::max(0, x1 - x0), std::max(0, y1 - y0));
+}
+
+// work(1) on a helper thread and work(0) on this one; the first failure of
+// either is rethrown here once both are done.
+void OnTwoThreads(const std::function<void(int)>& work) {
+  std::exception_ptr failure;
+  std::thread helper([&] {
+    try {
+      work(1);
+    } catch (...) {
+      failure = std::current_exception();
+    }
+  });
+  try {
+    work(0);
+  } catch (...) {
+    helper.join();
+    throw;
+  }
+  helper.join();
+  if (failure) std::rethrow_exception(failure);
 }
 
 // The smallest rectangle holding both (an empty one holds nothing).
@@ -1057,22 +1079,7 @@ void StudioRenderer::Impl::CullPerformer(const Eigen::Matrix4d& shadow_clip) {
                                     : CullForView(slot - 1, scratch, out, &performer_box[slot - 1]);
     }
   };
-  std::exception_ptr failure;
-  std::thread helper([&] {
-    try {
-      cull(1, &projected[1]);
-    } catch (...) {
-      failure = std::current_exception();
-    }
-  });
-  try {
-    cull(0, &projected[0]);
-  } catch (...) {
-    helper.join();
-    throw;
-  }
-  helper.join();
-  if (failure) std::rethrow_exception(failure);
+  OnTwoThreads([&](int thread) { cull(thread, &projected[thread]); });
   glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, 0);
   glBindVertexArray(performer_vao);
   for (std::size_t slot = 0; slot <= views; ++slot) {
@@ -1457,36 +1464,20 @@ void StudioRenderer::Impl::ReadBack(const FrameConditions& conditions,
     throw std::runtime_error("StudioRenderer: cannot map the readback buffer");
   }
   // Views split on two threads (the rasteriser threads are idle now).
-  auto split = [&](std::size_t first, std::size_t step) {
-    for (std::size_t i = first; i < cameras.size(); i += step) {
-      const uint8_t* view = atlas + (static_cast<std::size_t>(viewport_origin[i][1]) * atlas_width +
-                                     viewport_origin[i][0]) *
-                                        4;
-      ComposeView(conditions, i, view, static_cast<std::size_t>(atlas_width) * 4, &(*images)[i]);
-    }
-  };
-
-  std::exception_ptr failure;
-  std::thread helper([&] {
-    try {
-      split(1, 2);
-    } catch (...) {
-      failure = std::current_exception();
-    }
-  });
   try {
-    split(0, 2);
+    OnTwoThreads([&](int thread) {
+      for (std::size_t i = thread; i < cameras.size(); i += 2) {
+        const uint8_t* view =
+            atlas + (static_cast<std::size_t>(viewport_origin[i][1]) * atlas_width +
+                     viewport_origin[i][0]) *
+                        4;
+        ComposeView(conditions, i, view, static_cast<std::size_t>(atlas_width) * 4, &(*images)[i]);
+      }
+    });
   } catch (...) {
-    helper.join();
     glUnmapBuffer(GL_PIXEL_PACK_BUFFER);
     glBindBuffer(GL_PIXEL_PACK_BUFFER, 0);
     throw;
-  }
-  helper.join();
-  if (failure) {
-    glUnmapBuffer(GL_PIXEL_PACK_BUFFER);
-    glBindBuffer(GL_PIXEL_PACK_BUFFER, 0);
-    std::rethrow_exception(failure);
   }
   glUnmapBuffer(GL_PIXEL_PACK_BUFFER);
   glBindBuffer(GL_PIXEL_PACK_BUFFER, 0);
