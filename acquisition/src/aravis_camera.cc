@@ -263,12 +263,7 @@ class AravisCamera final : public ReportingCameraSource {
   }
 
   void Lose(const std::string& reason) {
-    {
-      std::lock_guard lock(mutex_);
-      ++statistics_.losses;
-      statistics_.last_error = uri_.text + ": " + reason;
-      state_ = CameraState::kDisconnected;
-    }
+    ReportLoss(uri_.text + ": " + reason);
     CloseDevice(/*lost=*/true);
     backoff_.Lost(settings_);
   }
@@ -280,17 +275,12 @@ class AravisCamera final : public ReportingCameraSource {
       SettingsResult ignored;
       ApplySettings(&ignored);
       if (StartStream(&why)) {
-        std::lock_guard lock(mutex_);
-        ++statistics_.reconnects;
+        ReportReconnected();
         return;
       }
       CloseDevice();
     }
-    {
-      std::lock_guard lock(mutex_);
-      statistics_.last_error = uri_.text + ": reconnect failed: " + why;
-      state_ = CameraState::kDisconnected;
-    }
+    ReportReconnectFailed(uri_.text + ": reconnect failed: " + why);
     backoff_.Failed(settings_);
   }
 

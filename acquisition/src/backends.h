@@ -33,6 +33,11 @@ class ReportingCameraSource : public CameraSource {
 
  protected:
   void SetState(CameraState state);
+  // The camera was lost (`message` names it and why): counted, disconnected.
+  void ReportLoss(const std::string& message);
+  // A reconnection attempt succeeded (counted) or failed (disconnected).
+  void ReportReconnected();
+  void ReportReconnectFailed(const std::string& message);
 
   mutable std::mutex mutex_;  // guards state_, statistics_ and what a backend adds
   CameraState state_ = CameraState::kStopped;

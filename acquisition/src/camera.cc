@@ -271,6 +271,24 @@ void ReportingCameraSource::SetState(CameraState state) {
   state_ = state;
 }
 
+void ReportingCameraSource::ReportLoss(const std::string& message) {
+  std::lock_guard lock(mutex_);
+  ++statistics_.losses;
+  statistics_.last_error = message;
+  state_ = CameraState::kDisconnected;
+}
+
+void ReportingCameraSource::ReportReconnected() {
+  std::lock_guard lock(mutex_);
+  ++statistics_.reconnects;
+}
+
+void ReportingCameraSource::ReportReconnectFailed(const std::string& message) {
+  std::lock_guard lock(mutex_);
+  statistics_.last_error = message;
+  state_ = CameraState::kDisconnected;
+}
+
 void ReconnectBackoff::Lost(const CameraSettings& settings) {
   attempt_ = 0;
   next_attempt_ = Clock::now() + std::chrono::duration_cast<Clock::duration>(

@@ -313,12 +313,7 @@ class LibcameraCamera final : public ReportingCameraSource {
   }
 
   void Lose(const std::string& reason) {
-    {
-      std::lock_guard lock(mutex_);
-      ++statistics_.losses;
-      statistics_.last_error = uri_.text + ": " + reason;
-      state_ = CameraState::kDisconnected;
-    }
+    ReportLoss(uri_.text + ": " + reason);
     StopStream();
     mapped_.clear();
     Release();
@@ -330,17 +325,12 @@ class LibcameraCamera final : public ReportingCameraSource {
     SetState(CameraState::kReconnecting);
     std::string why;
     if (Acquire(&why) && StartStream(&why)) {
-      std::lock_guard lock(mutex_);
-      ++statistics_.reconnects;
+      ReportReconnected();
       return;
     }
     StopStream();
     Release();
-    {
-      std::lock_guard lock(mutex_);
-      statistics_.last_error = uri_.text + ": reconnect failed: " + why;
-      state_ = CameraState::kDisconnected;
-    }
+    ReportReconnectFailed(uri_.text + ": reconnect failed: " + why);
     backoff_.Failed(settings_);
   }
 

@@ -352,12 +352,7 @@ class V4l2Camera final : public ReportingCameraSource {
   }
 
   void Lose(const std::string& reason) {
-    {
-      std::lock_guard lock(mutex_);
-      ++statistics_.losses;
-      statistics_.last_error = uri_.text + ": " + reason;
-      state_ = CameraState::kDisconnected;
-    }
+    ReportLoss(uri_.text + ": " + reason);
     StopStream();
     CloseDevice();
     negotiated_ = false;
@@ -368,17 +363,12 @@ class V4l2Camera final : public ReportingCameraSource {
     SetState(CameraState::kReconnecting);
     std::string why;
     if (OpenDevice(&why) && StartStream(&why)) {
-      std::lock_guard lock(mutex_);
-      ++statistics_.reconnects;
+      ReportReconnected();
       return;
     }
     StopStream();
     CloseDevice();
-    {
-      std::lock_guard lock(mutex_);
-      statistics_.last_error = uri_.text + ": reconnect failed: " + why;
-      state_ = CameraState::kDisconnected;
-    }
+    ReportReconnectFailed(uri_.text + ": reconnect failed: " + why);
     backoff_.Failed(settings_);
   }
 
