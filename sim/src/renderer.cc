@@ -339,6 +339,89 @@ int FloorToInt(float x) {
   return i - (x < static_cast<float>(i) ? 1 : 0);
 }
 
+// The key light's visibility at world points (already moved off their
+// surface) from the variance shadow map's moments, exactly as the shaders'
+// VisibilityAt: bilinear between texel centres, (1, 1) beyond the map. Per
+// pixel of the studio's shadows and per vertex of the performer, so the
+// common case (no caster near in the map: lit) is kept short.
+class ShadowLookup {
+ public:
+  ShadowLookup() = default;
+  // `moments`: CV_32FC2, square, kept by the caller; `shadow_from_world`:
+  // world -> [0, 1]^3 of the map (orthographic).
+  ShadowLookup(const cv::Mat& moments, const Eigen::Matrix4f& shadow_from_world)
+      : moments_(moments.ptr<cv::Vec2f>(0)),
+        size_(moments.cols),
+        blocks_((moments.cols + kBlock - 1) / kBlock),
+        to_map_(shadow_from_world.topRows<3>()) {
+    // Blocks of the map with a caster in them or a neighbour: elsewhere
+    // every tap is the cleared (1, 1) (to float rounding) and a point lit.
+    std::vector<uint8_t> busy(static_cast<std::size_t>(blocks_) * blocks_, 0);
+    for (int j = 0; j < size_; ++j) {
+      const cv::Vec2f* row = moments.ptr<cv::Vec2f>(j);
+      for (int i = 0; i < size_; ++i) {
+        if (row[i][0] < kEmpty) busy[(j / kBlock) * blocks_ + i / kBlock] = 1;
+      }
+    }
+    near_caster_.assign(busy.size(), 0);
+    for (int by = 0; by < blocks_; ++by) {
+      for (int bx = 0; bx < blocks_; ++bx) {
+        if (!busy[by * blocks_ + bx]) continue;
+        for (int y = std::max(by - 1, 0); y <= std::min(by + 1, blocks_ - 1); ++y) {
+          for (int x = std::max(bx - 1, 0); x <= std::min(bx + 1, blocks_ - 1); ++x) {
+            near_caster_[y * blocks_ + x] = 1;
+          }
+        }
+      }
+    }
+  }
+
+  float Visibility(const Eigen::Vector3f& world) const {
+    const Eigen::Vector3f s = to_map_.leftCols<3>() * world + to_map_.col(3);
+    const float x = s.x() * size_ - 0.5f, y = s.y() * size_ - 0.5f;
+    // Beyond the map (NaN too), every tap is the border (1, 1): lit.
+    if (!(x > -1.0f && y > -1.0f && x < size_ && y < size_)) return Vsm(1, 1, s.z());
+    const int x0 = FloorToInt(x), y0 = FloorToInt(y);
+    const int block = (std::max(y0, 0) / kBlock) * blocks_ + std::max(x0, 0) / kBlock;
+    if (!near_caster_[block]) return 1.0f;
+    const float fx = x - x0, fy = y - y0;
+    cv::Vec2f t00, t10, t01, t11;
+    if (x0 >= 0 && y0 >= 0 && x0 + 1 < size_ && y0 + 1 < size_) {
+      const cv::Vec2f* texel = moments_ + static_cast<std::ptrdiff_t>(y0) * size_ + x0;
+      t00 = texel[0], t10 = texel[1], t01 = texel[size_], t11 = texel[size_ + 1];
+    } else {
+      t00 = Texel(x0, y0), t10 = Texel(x0 + 1, y0), t01 = Texel(x0, y0 + 1),
+      t11 = Texel(x0 + 1, y0 + 1);
+    }
+    const float mean =
+        (t00[0] * (1 - fx) + t10[0] * fx) * (1 - fy) + (t01[0] * (1 - fx) + t11[0] * fx) * fy;
+    if (s.z() - mean <= 0) return 1.0f;
+    const float square =
+        (t00[1] * (1 - fx) + t10[1] * fx) * (1 - fy) + (t01[1] * (1 - fx) + t11[1] * fx) * fy;
+    return Vsm(mean, square, s.z());
+  }
+
+ private:
+  cv::Vec2f Texel(int i, int j) const {
+    if (i < 0 || j < 0 || i >= size_ || j >= size_) return cv::Vec2f(1, 1);
+    return moments_[static_cast<std::ptrdiff_t>(j) * size_ + i];
+  }
+  // Chebyshev's bound on the moments, with less light bleeding.
+  static float Vsm(float mean, float square, float depth) {
+    const float d = depth - mean;
+    if (d <= 0) return 1.0f;
+    const float variance = std::max(square - mean * mean, 4e-7f);
+    return std::clamp((variance / (variance + d * d) - 0.3f) / 0.7f, 0.0f, 1.0f);
+  }
+
+  static constexpr int kBlock = 8;          // texels per side of a block
+  static constexpr float kEmpty = 0.9999f;  // below: a caster's depth, not the clear value
+  const cv::Vec2f* moments_ = nullptr;
+  int size_ = 0, blocks_ = 0;
+  Eigen::Matrix<float, 3, 4> to_map_ = Eigen::Matrix<float, 3, 4>::Zero();
+  std::vector<uint8_t> near_caster_;  // per block
+};
+
 // Whether the triangle (u, v)[a, b, c] certainly holds no integer point: none
 // in its bounding box, or none of the few there inside its edges (each
 // widened by the margin). False when a vertex is NaN (could not be
@@ -490,8 +573,7 @@ struct Program {
   GLint camera_index = -1, shadow_moments = -1, shadow_from_world = -1, shadows_on = -1,
         source = -1, step_texels = -1, radius = -1, to_light = -1, key_light = -1,
         ambient_light = -1, noise_sigma = -1, noise_key = -1, world_from_model = -1, albedo = -1,
-        rest_min = -1, rest_max = -1, studio_lit = -1, studio_direct = -1,
-        studio_offset_position = -1;
+        rest_min = -1, rest_max = -1;
 
   void Locate() {
     auto at = [&](const char* name) { return glGetUniformLocation(id, name); };
@@ -509,9 +591,6 @@ struct Program {
     albedo = at("albedo");
     rest_min = at("rest_min");
     rest_max = at("rest_max");
-    studio_lit = at("studio_lit");
-    studio_direct = at("studio_direct");
-    studio_offset_position = at("studio_offset_position");
     const GLuint block = glGetUniformBlockIndex(id, "Cameras");
     if (block != GL_INVALID_INDEX) glUniformBlockBinding(id, block, 0);
   }
@@ -573,10 +652,8 @@ struct StudioRenderer::Impl {
   GLuint shadow_depth = 0, shadow_moments = 0, shadow_fbo = 0;
   cv::Mat shadow_blurred;  // CV_32FC2
   GLuint camera_ubo = 0;
-  Program performer_program, textured_program, background_shadow_program, shadow_program;
+  Program performer_program, textured_program, shadow_program;
   GLint shadow_clip_from_model = -1;
-  // The static studio per view, in atlas layout (rendered once).
-  GLuint studio_lit = 0, studio_direct = 0, studio_offset_position = 0, empty_vao = 0;
   // Performer.
   GLuint performer_vao = 0, performer_dynamic = 0, performer_rest = 0, performer_ibo = 0,
          performer_light = 0;
@@ -595,6 +672,10 @@ struct StudioRenderer::Impl {
   // and of everything drawn this frame; outside it the view is the static
   // studio, neither cleared nor read back.
   std::vector<cv::Rect> performer_box, drawn_box;
+  // Per view, the image rectangle where the casters' shadow can fall on the
+  // studio this frame (empty: no shadow), and the map's transform.
+  std::vector<cv::Rect> shadow_box;
+  ShadowLookup shadow_lookup;  // this frame's, over shadow_blurred
   // What the shaders know of each camera, as the CPU projects with it.
   std::vector<CameraBlock> camera_blocks;
   std::vector<float> projected[2];  // CullPerformer's scratch, u then v, per thread
@@ -606,7 +687,7 @@ struct StudioRenderer::Impl {
   void RenderStudioGbuffer();
   void UploadPerformer(const Vertices& posed_V, Eigen::Vector3d* lo, Eigen::Vector3d* hi);
   void CullPerformer(const Eigen::Matrix4d& shadow_clip);
-  void LightPerformer(const Eigen::Matrix4d& shadow_from_world);
+  void LightPerformer();
   GLsizei CullForView(std::size_t view, std::vector<float>* scratch, GLuint* out,
                       cv::Rect* box) const;
   GLsizei CullForShadow(const Eigen::Matrix4d& shadow_clip, std::vector<float>* scratch,
@@ -626,8 +707,13 @@ struct StudioRenderer::Impl {
   // from the seed, the camera and the row.
   std::vector<uint8_t> noise_up, noise_down;
   // The lit, unshadowed studio per camera (BGR), composited on the CPU where
-  // nothing was drawn: cheaper on llvmpipe than drawing or copying it.
-  std::vector<cv::Mat> static_studio;
+  // nothing was drawn: cheaper on llvmpipe than drawing or copying it. With
+  // it, for the shadows on the studio (also on the CPU: on llvmpipe a pass
+  // of four texture fetches per pixel cost a sixth of the frame), the key
+  // light's share of each pixel (BGR) and the world position 1 cm off its
+  // surface (CV_32FC3; zero where there is no surface).
+  std::vector<cv::Mat> static_studio, static_direct, static_offset_position;
+  void ShadeStudioRow(std::size_t view, int y, uint8_t* row) const;
 };
 
 StudioRenderer::Impl::Impl(const Calibration& rig, const StudioOptions& studio_options)
@@ -738,13 +824,9 @@ StudioRenderer::Impl::Impl(const Calibration& rig, const StudioOptions& studio_o
   textured_program.id =
       LinkProgram({kCommon, kProject, kTexturedVertex}, {kCommon, kShade, kTexturedFragment});
   textured_program.Locate();
-  background_shadow_program.id =
-      LinkProgram({kBackgroundVertex}, {kCommon, kShade, kBackgroundShadowFragment});
-  background_shadow_program.Locate();
   shadow_program.id = LinkProgram({kShadowVertex}, {kShadowFragment});
   shadow_clip_from_model = glGetUniformLocation(shadow_program.id, "clip_from_model");
 
-  glGenVertexArrays(1, &empty_vao);
   RenderStudioGbuffer();
 
   glGenVertexArrays(1, &performer_vao);
@@ -812,6 +894,7 @@ void StudioRenderer::Impl::RenderStudioGbuffer() {
   const GLuint floor_texture = MakeTexture(MakeFloorTexture(options.texture_seed, 8), true);
   const GLuint wall_texture = MakeTexture(MakeWallTexture(options.texture_seed), true);
 
+  GLuint studio_lit = 0, studio_direct = 0, studio_offset_position = 0;
   glGenTextures(1, &studio_lit);
   glBindTexture(GL_TEXTURE_2D, studio_lit);
   glTexStorage2D(GL_TEXTURE_2D, 1, GL_RGBA8, atlas_width, atlas_height);
@@ -879,6 +962,20 @@ void StudioRenderer::Impl::RenderStudioGbuffer() {
                  bgr, cv::COLOR_BGRA2BGR);
     static_studio.push_back(bgr);
   }
+  for (std::size_t i = 0; i < cameras.size(); ++i) {
+    const int x = viewport_origin[i][0], y = viewport_origin[i][1];
+    const int width = cameras[i].intrinsics.width, height = cameras[i].intrinsics.height;
+    cv::Mat direct(height, width, CV_8UC3), offset_position(height, width, CV_32FC3);
+    glReadBuffer(GL_COLOR_ATTACHMENT1);
+    glPixelStorei(GL_PACK_ALIGNMENT, 1);
+    glReadPixels(x, y, width, height, GL_BGR, GL_UNSIGNED_BYTE, direct.data);
+    glReadBuffer(GL_COLOR_ATTACHMENT2);
+    glPixelStorei(GL_PACK_ALIGNMENT, 4);
+    glReadPixels(x, y, width, height, GL_RGB, GL_FLOAT, offset_position.data);
+    static_direct.push_back(direct);
+    static_offset_position.push_back(offset_position);
+  }
+  glReadBuffer(GL_COLOR_ATTACHMENT0);
   glBindVertexArray(0);
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
   glDeleteFramebuffers(1, &fbo);
@@ -887,6 +984,8 @@ void StudioRenderer::Impl::RenderStudioGbuffer() {
   DeleteTextured(&walls);
   glDeleteTextures(1, &floor_texture);
   glDeleteTextures(1, &wall_texture);
+  const GLuint gbuffer_textures[] = {studio_lit, studio_direct, studio_offset_position};
+  glDeleteTextures(3, gbuffer_textures);
   CheckGl("studio G-buffer");
 }
 
@@ -900,19 +999,16 @@ StudioRenderer::Impl::~Impl() {
     DeleteTextured(&prop.mesh);
     glDeleteTextures(1, &prop.texture);
   }
-  const GLuint textures[] = {studio_lit,  studio_direct, studio_offset_position, atlas_colour,
-                             atlas_depth, shadow_depth,  shadow_moments};
-  glDeleteTextures(7, textures);
+  const GLuint textures[] = {atlas_colour, atlas_depth, shadow_depth, shadow_moments};
+  glDeleteTextures(4, textures);
   const GLuint buffers[] = {pack_buffer,    camera_ubo,    performer_dynamic,
                             performer_rest, performer_ibo, performer_light};
   glDeleteBuffers(6, buffers);
   glDeleteVertexArrays(1, &performer_vao);
-  glDeleteVertexArrays(1, &empty_vao);
   glDeleteFramebuffers(1, &atlas_fbo);
   glDeleteFramebuffers(1, &shadow_fbo);
   glDeleteProgram(performer_program.id);
   glDeleteProgram(textured_program.id);
-  glDeleteProgram(background_shadow_program.id);
   glDeleteProgram(shadow_program.id);
 }
 
@@ -1016,35 +1112,12 @@ GLsizei StudioRenderer::Impl::CullForShadow(const Eigen::Matrix4d& shadow_clip,
   return count;
 }
 
-// The key light's visibility at `world` (already moved off its surface)
-// from the variance shadow map's moments, exactly as the shaders'
-// VisibilityAt: bilinear between texel centres, (1, 1) beyond the map.
-float VisibilityFromMoments(const cv::Mat& moments, const Eigen::Matrix4f& shadow_from_world,
-                            const Eigen::Vector3f& world) {
-  const Eigen::Vector4f s = shadow_from_world * world.homogeneous();  // orthographic: w = 1
-  const int size = moments.cols;
-  const float x = s.x() * size - 0.5f, y = s.y() * size - 0.5f;
-  const int x0 = FloorToInt(x), y0 = FloorToInt(y);
-  const float fx = x - x0, fy = y - y0;
-  auto texel = [&](int i, int j) {
-    if (i < 0 || j < 0 || i >= size || j >= size) return cv::Vec2f(1, 1);
-    return moments.at<cv::Vec2f>(j, i);
-  };
-  const cv::Vec2f m = (texel(x0, y0) * (1 - fx) + texel(x0 + 1, y0) * fx) * (1 - fy) +
-                      (texel(x0, y0 + 1) * (1 - fx) + texel(x0 + 1, y0 + 1) * fx) * fy;
-  const float d = s.z() - m[0];
-  if (d <= 0) return 1.0f;
-  const float variance = std::max(m[1] - m[0] * m[0], 4e-7f);
-  return std::clamp((variance / (variance + d * d) - 0.3f) / 0.7f, 0.0f, 1.0f);
-}
-
 // Each vertex's light (ambient plus the key light through the shadow map),
 // the same from every view: once per frame here instead of once per vertex
 // and view in the vertex shader.
-void StudioRenderer::Impl::LightPerformer(const Eigen::Matrix4d& shadow_from_world) {
+void StudioRenderer::Impl::LightPerformer() {
   const Eigen::Index n = performer_vertices;
   performer_lighting.resize(static_cast<std::size_t>(n));
-  const Eigen::Matrix4f to_map = shadow_from_world.cast<float>();
   const Eigen::Vector3f to_light = -options.light_direction.normalized().cast<float>();
   const float key = static_cast<float>(options.light_intensity);
   const float ambient = static_cast<float>(options.ambient);
@@ -1054,9 +1127,7 @@ void StudioRenderer::Impl::LightPerformer(const Eigen::Matrix4d& shadow_from_wor
     const float facing = normal.dot(to_light);
     performer_lighting[v] =
         ambient +
-        (facing > 0 ? key * facing *
-                          VisibilityFromMoments(shadow_blurred, to_map, position + 0.01f * normal)
-                    : 0.0f);
+        (facing > 0 ? key * facing * shadow_lookup.Visibility(position + 0.01f * normal) : 0.0f);
   }
   glBindBuffer(GL_ARRAY_BUFFER, performer_light);
   glBufferSubData(GL_ARRAY_BUFFER, 0, performer_lighting.size() * sizeof(float),
@@ -1180,9 +1251,6 @@ void StudioRenderer::Impl::SetFrameUniforms(const Program& program,
   glUniformMatrix4fv(program.shadow_from_world, 1, GL_FALSE, m.data());
   glUniform1i(program.albedo, 0);
   glUniform1i(program.shadow_moments, 1);
-  glUniform1i(program.studio_lit, 2);
-  glUniform1i(program.studio_direct, 3);
-  glUniform1i(program.studio_offset_position, 4);
   glUniform1i(program.shadows_on, shadows_on ? 1 : 0);
   const Eigen::Vector3d to_light = -options.light_direction.normalized();
   glUniform3f(program.to_light, float(to_light.x()), float(to_light.y()), float(to_light.z()));
@@ -1259,14 +1327,17 @@ void StudioRenderer::Impl::Draw(bool with_performer, const FrameConditions& cond
   to_unit.topLeftCorner<3, 3>() *= 0.5;
   to_unit.topRightCorner<3, 1>().setConstant(0.5);
   const Eigen::Matrix4d shadow_from_world = to_unit * shadow_clip;
-  if (performer) LightPerformer(shadow_from_world);
+  if (any_caster) shadow_lookup = ShadowLookup(shadow_blurred, shadow_from_world.cast<float>());
+  if (performer) LightPerformer();
 
   // Views: each cleared and drawn only inside its rectangle of the
-  // performer, the props and their shadow.
+  // performer and the props; their shadow on the studio is composed on the
+  // CPU (ShadeStudioRow).
   drawn_box.assign(cameras.size(), cv::Rect());
+  shadow_box.assign(cameras.size(), cv::Rect());
   for (std::size_t i = 0; i < cameras.size() && any_caster; ++i) {
-    cv::Rect box =
-        Union(performer ? performer_box[i] : cv::Rect(), ShadowRectangle(cameras[i], lo, hi));
+    shadow_box[i] = ShadowRectangle(cameras[i], lo, hi);
+    cv::Rect box = performer ? performer_box[i] : cv::Rect();
     for (const Prop& prop : props) {
       if (!prop.visible) continue;
       Eigen::Vector3d prop_lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
@@ -1296,8 +1367,7 @@ void StudioRenderer::Impl::Draw(bool with_performer, const FrameConditions& cond
   glActiveTexture(GL_TEXTURE1);
   glBindTexture(GL_TEXTURE_2D, shadow_moments);
   glActiveTexture(GL_TEXTURE0);
-  for (const Program* program :
-       {&performer_program, &textured_program, &background_shadow_program}) {
+  for (const Program* program : {&performer_program, &textured_program}) {
     SetFrameUniforms(*program, shadow_from_world, any_caster);
   }
   if (performer) {
@@ -1307,13 +1377,6 @@ void StudioRenderer::Impl::Draw(bool with_performer, const FrameConditions& cond
     glUniform3f(performer_program.rest_max, float(rest_max.x()), float(rest_max.y()),
                 float(rest_max.z()));
   }
-  glActiveTexture(GL_TEXTURE2);
-  glBindTexture(GL_TEXTURE_2D, studio_lit);
-  glActiveTexture(GL_TEXTURE3);
-  glBindTexture(GL_TEXTURE_2D, studio_direct);
-  glActiveTexture(GL_TEXTURE4);
-  glBindTexture(GL_TEXTURE_2D, studio_offset_position);
-  glActiveTexture(GL_TEXTURE0);
   for (std::size_t i = 0; i < cameras.size(); ++i) {
     glViewport(viewport_origin[i][0], viewport_origin[i][1], cameras[i].intrinsics.width,
                cameras[i].intrinsics.height);
@@ -1339,26 +1402,36 @@ void StudioRenderer::Impl::Draw(bool with_performer, const FrameConditions& cond
         glDrawElements(GL_TRIANGLES, prop.mesh.index_count, GL_UNSIGNED_INT, nullptr);
       }
     }
-    // The shadows on the studio, behind everything drawn so far, only in the
-    // screen rectangle that the casters' shadow can reach.
-    if (any_caster) {
-      const cv::Rect shadow = ShadowRectangle(cameras[i], lo, hi);
-      if (!shadow.empty()) {
-        glDepthMask(GL_FALSE);
-        glEnable(GL_SCISSOR_TEST);
-        glUseProgram(background_shadow_program.id);
-        glScissor(viewport_origin[i][0] + shadow.x, viewport_origin[i][1] + shadow.y, shadow.width,
-                  shadow.height);
-        glBindVertexArray(empty_vao);
-        glDrawArrays(GL_TRIANGLES, 0, 3);
-        glDisable(GL_SCISSOR_TEST);
-        glDepthMask(GL_TRUE);
-      }
-    }
+    // llvmpipe rasterises a flushed batch on its threads while this one
+    // processes the next views' vertices (else one core idles meanwhile).
+    if (i % 2 == 1) glFlush();
   }
   glBindVertexArray(0);
   ReadBack(conditions, images);
   CheckGl("Render");
+}
+
+// The static studio's row `y` of view `view` (BGR) darkened where the key
+// light is shadowed, inside the view's shadow rectangle: lit - direct * (1 -
+// visibility), rounded as the GPU stores it. Pixels the performer or a prop
+// covers are overwritten afterwards.
+void StudioRenderer::Impl::ShadeStudioRow(std::size_t view, int y, uint8_t* row) const {
+  const cv::Rect& box = shadow_box[view];
+  if (y < box.y || y >= box.y + box.height) return;
+  const uint8_t* direct = static_direct[view].ptr<uint8_t>(y);
+  const auto* offset_position = static_offset_position[view].ptr<cv::Vec3f>(y);
+  for (int x = box.x; x < box.x + box.width; ++x) {
+    const uint8_t* d = direct + 3 * x;
+    if ((d[0] | d[1] | d[2]) == 0) continue;  // no key light here: nothing to shadow
+    const cv::Vec3f& p = offset_position[x];
+    const float shadowed = 1.0f - shadow_lookup.Visibility(Eigen::Vector3f(p[0], p[1], p[2]));
+    if (shadowed <= 0) continue;
+    uint8_t* target = row + 3 * x;
+    for (int c = 0; c < 3; ++c) {
+      const float value = static_cast<float>(target[c]) - static_cast<float>(d[c]) * shadowed;
+      target[c] = static_cast<uint8_t>(std::max(value, 0.0f) + 0.5f);
+    }
+  }
 }
 
 // One view's images from its part of the atlas (BGRA rows `step` bytes
@@ -1391,6 +1464,7 @@ void StudioRenderer::Impl::ComposeView(const FrameConditions& conditions, std::s
     uint8_t* row = out->colour.ptr<uint8_t>(y);
     uint8_t* silhouette = out->silhouette.ptr<uint8_t>(y);
     std::memcpy(row, static_studio[view].ptr<uint8_t>(y), row_bytes);
+    ShadeStudioRow(view, y, row);
     std::memset(silhouette, 0, width);
     if (y >= box.y && y < box.y + box.height) {
       const uint8_t* drawn = bgra + y * step + 4 * static_cast<std::size_t>(box.x);

@@ -197,32 +197,6 @@ void main() {
 }
 )";
 
-// Every frame, per view, over the screen rectangle that the casters' shadow
-// can reach, behind everything drawn so far: the studio minus the key light
-// where it is shadowed. Elsewhere the framebuffer keeps its clear value
-// (alpha 0) and the CPU puts in the static lit studio.
-inline constexpr const char* kBackgroundVertex = R"(
-#version 450 core
-void main() {
-  vec2 corner = vec2(float((gl_VertexID & 1) * 4 - 1), float((gl_VertexID & 2) * 2 - 1));
-  gl_Position = vec4(corner, 0.99999, 1.0);
-}
-)";
-
-inline constexpr const char* kBackgroundShadowFragment = R"(
-uniform sampler2D studio_lit;
-uniform sampler2D studio_direct;
-uniform sampler2D studio_offset_position;
-layout(location = 0) out vec4 frag;
-void main() {
-  ivec2 p = ivec2(gl_FragCoord.xy);
-  vec3 lit = texelFetch(studio_lit, p, 0).rgb;
-  vec3 direct = texelFetch(studio_direct, p, 0).rgb;
-  float visibility = VisibilityAt(texelFetch(studio_offset_position, p, 0).xyz);
-  frag = vec4(lit - direct * (1.0 - visibility), 0.5);
-}
-)";
-
 inline constexpr const char* kShadowVertex = R"(
 #version 450 core
 layout(location = 0) in vec3 position;  // model frame

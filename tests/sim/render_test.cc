@@ -212,6 +212,22 @@ TEST_F(RenderTest, PerformerCastsAShadowOnTheFloor) {
     ++checked;
   }
   EXPECT_GE(checked, 3);
+  // On the floor as far from the tube on the side of the light: no shadow,
+  // the same as the empty studio.
+  const Eigen::Vector3d toward_light(-on_floor.x(), 0, -on_floor.z());
+  int unshadowed = 0;
+  for (std::size_t i = 0; i < rig.cameras.size(); ++i) {
+    Eigen::Vector2d pixel;
+    if (!rig.cameras[i].Project(toward_light, &pixel)) continue;
+    const cv::Point p(static_cast<int>(std::lround(pixel.x())),
+                      static_cast<int>(std::lround(pixel.y())));
+    if (!cv::Rect(0, 0, 320, 240).contains(p) || frame[i].silhouette.at<uint8_t>(p) != 0) continue;
+    const cv::Vec3b colour = frame[i].colour.at<cv::Vec3b>(p),
+                    empty = plate[i].colour.at<cv::Vec3b>(p);
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(colour[c], empty[c], 1) << rig.cameras[i].name;
+    ++unshadowed;
+  }
+  EXPECT_GE(unshadowed, 3);
 }
 
 TEST_F(RenderTest, NoiseFollowsTheSeedAndLightGainChangesBrightness) {
