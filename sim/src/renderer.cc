@@ -673,7 +673,7 @@ struct StudioRenderer::Impl {
   // studio, neither cleared nor read back.
   std::vector<cv::Rect> performer_box, drawn_box;
   // Per view, the image rectangle where the casters' shadow can fall on the
-  // studio this frame (empty: no shadow), and the map's transform.
+  // studio this frame (empty: no shadow), and the shadow map to look it up.
   std::vector<cv::Rect> shadow_box;
   ShadowLookup shadow_lookup;  // this frame's, over shadow_blurred
   // What the shaders know of each camera, as the CPU projects with it.

@@ -197,15 +197,19 @@ TEST_F(RenderTest, PerformerCastsAShadowOnTheFloor) {
   const Eigen::Vector3d light = options.light_direction.normalized();
   const Eigen::Vector3d middle(0, 1.0, 0);
   const Eigen::Vector3d on_floor = middle - (middle.y() / light.y()) * light;
+  // The pixel of `world` in view i, where it is in the image and not behind
+  // the performer.
+  auto visible_floor_pixel = [&](std::size_t i, const Eigen::Vector3d& world, cv::Point* p) {
+    Eigen::Vector2d pixel;
+    if (!rig.cameras[i].Project(world, &pixel)) return false;
+    *p = cv::Point(static_cast<int>(std::lround(pixel.x())),
+                   static_cast<int>(std::lround(pixel.y())));
+    return cv::Rect(0, 0, 320, 240).contains(*p) && frame[i].silhouette.at<uint8_t>(*p) == 0;
+  };
   int checked = 0;
   for (std::size_t i = 0; i < rig.cameras.size(); ++i) {
-    Eigen::Vector2d pixel;
-    if (!rig.cameras[i].Project(on_floor, &pixel)) continue;
-    const cv::Point p(static_cast<int>(std::lround(pixel.x())),
-                      static_cast<int>(std::lround(pixel.y())));
-    if (!cv::Rect(0, 0, 320, 240).contains(p) || frame[i].silhouette.at<uint8_t>(p) != 0) {
-      continue;  // out of view or hidden behind the performer
-    }
+    cv::Point p;
+    if (!visible_floor_pixel(i, on_floor, &p)) continue;
     const cv::Vec3b shadowed = frame[i].colour.at<cv::Vec3b>(p);
     const cv::Vec3b lit = plate[i].colour.at<cv::Vec3b>(p);
     EXPECT_LT(shadowed[1], 0.75 * lit[1]) << rig.cameras[i].name;
@@ -217,11 +221,8 @@ TEST_F(RenderTest, PerformerCastsAShadowOnTheFloor) {
   const Eigen::Vector3d toward_light(-on_floor.x(), 0, -on_floor.z());
   int unshadowed = 0;
   for (std::size_t i = 0; i < rig.cameras.size(); ++i) {
-    Eigen::Vector2d pixel;
-    if (!rig.cameras[i].Project(toward_light, &pixel)) continue;
-    const cv::Point p(static_cast<int>(std::lround(pixel.x())),
-                      static_cast<int>(std::lround(pixel.y())));
-    if (!cv::Rect(0, 0, 320, 240).contains(p) || frame[i].silhouette.at<uint8_t>(p) != 0) continue;
+    cv::Point p;
+    if (!visible_floor_pixel(i, toward_light, &p)) continue;
     const cv::Vec3b colour = frame[i].colour.at<cv::Vec3b>(p),
                     empty = plate[i].colour.at<cv::Vec3b>(p);
     for (int c = 0; c < 3; ++c) EXPECT_NEAR(colour[c], empty[c], 1) << rig.cameras[i].name;
