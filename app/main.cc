@@ -5,6 +5,7 @@
 
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
+#include <opencv2/core/utils/logger.hpp>
 
 #include "commands.h"
 #include "scanimate/core/error.h"
@@ -14,6 +15,9 @@ int main(int argc, char** argv) {
   auto logger = spdlog::stderr_color_mt("scanimate");
   spdlog::set_default_logger(logger);
   spdlog::set_pattern("%^%l%$: %v");
+  // OpenCV's own "[ WARN ]" lines (imread of a missing file, say) would come
+  // before, and repeat, the one error line the command itself reports.
+  cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_ERROR);
 
   CLI::App app{"scanimate: marker-less capture, tracking and motion transfer onto body scans"};
   app.require_subcommand(1);
@@ -28,6 +32,13 @@ int main(int argc, char** argv) {
   runners["acquire"] = AddAcquireCommand(app);
   runners["record"] = AddRecordCommand(app);
 
+  // CLI11 reports a misspelt subcommand as "A subcommand is required"; name it.
+  if (argc > 1 && argv[1][0] != '-' && runners.count(argv[1]) == 0) {
+    std::string known;
+    for (const auto& runner : runners) known += (known.empty() ? "" : ", ") + runner.first;
+    spdlog::error("unknown subcommand '{}' (one of: {}); see scanimate --help", argv[1], known);
+    return kExitBadInput;
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

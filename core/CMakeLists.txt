@@ -11,7 +11,7 @@ add_custom_command(
 add_custom_target(wire_schema DEPENDS ${SCANIMATE_WIRE_GENERATED_DIR}/messages_generated.h)
 
 scanimate_add_library(core
-  SOURCES src/mesh.cc src/mesh_io.cc src/mesh_check.cc src/pc2.cc src/progress.cc src/file_util.cc
+  SOURCES src/mesh.cc src/mesh_io.cc src/mesh_check.cc src/pc2.cc src/progress.cc src/file_util.cc src/output_location.cc
     src/session.cc src/camera.cc
     src/wire.cc src/mask_codec.cc src/wire_socket.cc src/secure_socket.cc
     ${SCANIMATE_WIRE_GENERATED_DIR}/messages_generated.h
