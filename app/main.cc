@@ -9,6 +9,7 @@
 
 #include "commands.h"
 #include "scanimate/core/error.h"
+#include "scanimate/sim/sim_camera.h"
 
 int main(int argc, char** argv) {
   using namespace scanimate::app;
@@ -18,6 +19,7 @@ int main(int argc, char** argv) {
   // OpenCV's own "[ WARN ]" lines (imread of a missing file, say) would come
   // before, and repeat, the one error line the command itself reports.
   cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_ERROR);
+  scanimate::sim::RegisterSimCameraBackend();  // sim:// cameras (acquire, record)
 
   CLI::App app{"scanimate: marker-less capture, tracking and motion transfer onto body scans"};
   app.require_subcommand(1);

@@ -5,3 +5,9 @@ scanimate_add_library(sim
           src/gl_functions.cc src/studio.cc
   PUBLIC_DEPS scanimate::core scanimate::tracking Eigen3::Eigen opencv_core
   PRIVATE_DEPS Ceres::ceres nlohmann_json::nlohmann_json opencv_imgproc opencv_aruco OpenGL::EGL)
+# sim://, the live simulated studio as a camera backend: its own target so
+# that acquisition need not link the renderer (scanimate/sim/sim_camera.h).
+scanimate_add_library(sim_camera
+  SOURCES src/sim_camera.cc
+  PUBLIC_DEPS scanimate::acquisition
+  PRIVATE_DEPS scanimate::sim opencv_imgproc)

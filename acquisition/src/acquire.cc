@@ -278,7 +278,9 @@ struct AcquireDaemon::Impl {
     cv::Mat mask;
     std::uint64_t sequence = 0;
     while (!stop.load()) {
-      if (!camera.source->Grab(&frame, std::chrono::milliseconds(200))) continue;
+      if (camera.source->Grab(&frame, std::chrono::milliseconds(200)) != GrabResult::kFrame) {
+        continue;  // a timeout, or a loss or end that the camera's state reports
+      }
       const Clock::time_point grabbed = Clock::now();
       // A monochrome camera (Mono8) is segmented as grey colour.
       if (frame.image.type() == CV_8UC1) cv::cvtColor(frame.image, frame.image, cv::COLOR_GRAY2BGR);
@@ -452,7 +454,8 @@ std::string AcquireDaemon::StatusJson() const {
                        {"published", s.published},
                        {"extraction_failures", s.extraction_failures},
                        {"latency_ms", s.latency_ms},
-                       {"last_error", s.camera.last_error}});
+                       {"last_error", s.camera.last_error},
+                       {"stream_destination", s.camera.stream_destination}});
   }
   return nlohmann::json{{"host", impl_->config.host}, {"cameras", cameras}}.dump();
 }

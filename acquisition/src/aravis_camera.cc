@@ -1,7 +1,25 @@
 // aravis://DEVICE-ID: GigE Vision and USB3 Vision cameras through libaravis
 // (C API over GObject). DEVICE-ID is what arv_get_device_id reports
 // ("Aravis-Fake-TEST1", "Basler-21234567") or a GigE camera's IP address.
+//
+// A GigE Vision camera streams to an address of this host, which the
+// backend chooses rather than Aravis: Aravis's discovery can report a
+// camera on any interface that heard it answer (the fake camera on
+// 127.0.0.1 answers on eth0 too), and its packet socket then filters for
+// the wrong address. The destination is, in order: the URI's
+// stream_address=IP or interface=NAME, else the address this host's routing
+// uses to reach the camera. A camera on one of this host's own addresses
+// (the fake camera) streams over loopback, which a packet socket bound to a
+// NIC never sees: it gets the standard socket. Query keys:
+//   aravis://ID?interface=eth1      stream to eth1's IPv4 address
+//   aravis://ID?stream_address=IP   stream to IP (an address of this host)
+#include <arpa/inet.h>
 #include <arv.h>
+#include <ifaddrs.h>
+#include <net/if.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
@@ -59,110 +77,159 @@ std::string GenicamName(ArvPixelFormat format) {
   return out.str();
 }
 
-class AravisCamera final : public ReportingCameraSource {
+// Guards Aravis's process-wide device list between discovery and lookup.
+std::mutex discovery_mutex;
+
+// This host's IPv4 addresses with their interfaces.
+struct HostAddress {
+  std::string interface;
+  in_addr address{};
+  bool loopback = false;
+};
+
+std::vector<HostAddress> HostAddresses() {
+  std::vector<HostAddress> found;
+  ifaddrs* list = nullptr;
+  if (getifaddrs(&list) != 0) return found;
+  for (const ifaddrs* entry = list; entry != nullptr; entry = entry->ifa_next) {
+    if (entry->ifa_addr == nullptr || entry->ifa_addr->sa_family != AF_INET) continue;
+    HostAddress host;
+    host.interface = entry->ifa_name;
+    host.address = reinterpret_cast<const sockaddr_in*>(entry->ifa_addr)->sin_addr;
+    host.loopback = (entry->ifa_flags & IFF_LOOPBACK) != 0;
+    found.push_back(host);
+  }
+  freeifaddrs(list);
+  return found;
+}
+
+std::string Dotted(in_addr address) {
+  char text[INET_ADDRSTRLEN] = {};
+  inet_ntop(AF_INET, &address, text, sizeof text);
+  return text;
+}
+
+// The local address this host's routing sends from to reach `camera` (a
+// connected UDP socket sends nothing).
+bool RouteSource(in_addr camera, in_addr* source) {
+  const int fd = socket(AF_INET, SOCK_DGRAM, 0);
+  if (fd < 0) return false;
+  sockaddr_in peer{};
+  peer.sin_family = AF_INET;
+  peer.sin_port = htons(3956);  // GVCP
+  peer.sin_addr = camera;
+  sockaddr_in local{};
+  socklen_t length = sizeof local;
+  const bool ok = connect(fd, reinterpret_cast<const sockaddr*>(&peer), sizeof peer) == 0 &&
+                  getsockname(fd, reinterpret_cast<sockaddr*>(&local), &length) == 0;
+  close(fd);
+  if (ok) *source = local.sin_addr;
+  return ok;
+}
+
+// Where a GigE Vision camera streams, and how this host receives it.
+struct StreamRoute {
+  std::string camera_address;  // the camera's IPv4 address
+  std::string interface;       // this host's interface: "lo", "eth1"
+  std::string address;         // the stream's destination, an address of `interface`
+  bool packet_socket = true;   // false: the camera is this host, the stream comes over lo
+};
+
+// The GigE Vision camera `target` names: its IPv4 address, or "" when it is
+// not a GigE Vision camera Aravis can see (USB3 Vision, the Fake interface,
+// or absent: arv_camera_new then says why).
+std::string GigECameraAddress(const std::string& target) {
+  in_addr parsed{};
+  if (inet_pton(AF_INET, target.c_str(), &parsed) == 1) return target;
+  std::lock_guard lock(discovery_mutex);
+  arv_update_device_list();
+  const unsigned n = arv_get_n_devices();
+  for (unsigned i = 0; i < n; ++i) {
+    const char* id = arv_get_device_id(i);
+    const char* protocol = arv_get_device_protocol(i);
+    const char* address = arv_get_device_address(i);
+    if (id == nullptr || target != id) continue;
+    if (protocol == nullptr || std::string(protocol) != "GigEVision" || address == nullptr) {
+      return "";
+    }
+    return address;
+  }
+  return "";
+}
+
+// The host address the URI's stream_address= or interface= key names, or
+// nullptr when it names none. Throws InputError naming the URI and key.
+const HostAddress* AddressByKey(const CameraUri& uri, const std::vector<HostAddress>& host) {
+  const std::string wanted = uri.Get("stream_address");
+  if (!wanted.empty()) {
+    in_addr address{};
+    if (inet_pton(AF_INET, wanted.c_str(), &address) != 1) {
+      throw InputError(uri.text + ": query key 'stream_address' must be an IPv4 address, not '" +
+                       wanted + "'");
+    }
+    for (const HostAddress& entry : host) {
+      if (entry.address.s_addr == address.s_addr) return &entry;
+    }
+    throw InputError(uri.text + ": query key 'stream_address': " + wanted +
+                     " is not an address of this host");
+  }
+  const std::string interface = uri.Get("interface");
+  if (!interface.empty()) {
+    for (const HostAddress& entry : host) {
+      if (entry.interface == interface) return &entry;
+    }
+    throw InputError(uri.text + ": query key 'interface': this host has no interface '" +
+                     interface + "' with an IPv4 address");
+  }
+  return nullptr;
+}
+
+// The route for a camera at `camera_address`: the URI's key, else this
+// host's routing. Throws InputError as AddressByKey.
+StreamRoute ResolveRoute(const CameraUri& uri, const std::string& camera_address) {
+  StreamRoute route;
+  route.camera_address = camera_address;
+  in_addr camera{};
+  inet_pton(AF_INET, camera_address.c_str(), &camera);
+  const std::vector<HostAddress> host = HostAddresses();
+  const HostAddress* chosen = AddressByKey(uri, host);
+  in_addr source{};
+  if (chosen == nullptr && RouteSource(camera, &source)) {
+    for (const HostAddress& entry : host) {
+      if (entry.address.s_addr == source.s_addr && chosen == nullptr) chosen = &entry;
+    }
+  }
+  if (chosen == nullptr) return route;  // no route: Aravis chooses
+  route.interface = chosen->interface;
+  route.address = Dotted(chosen->address);
+  // A camera on one of this host's addresses: the kernel delivers its
+  // stream over loopback whatever the destination.
+  for (const HostAddress& entry : host) {
+    if (entry.address.s_addr == camera.s_addr) route.packet_socket = false;
+  }
+  if ((ntohl(camera.s_addr) >> 24) == 127) route.packet_socket = false;
+  return route;
+}
+
+class AravisCamera final : public HardwareCameraSource {
  public:
-  AravisCamera(CameraUri uri, int camera_index) : uri_(std::move(uri)), index_(camera_index) {
+  AravisCamera(const CameraUri& uri, int camera_index) : HardwareCameraSource(uri, camera_index) {
+    for (const auto& [key, value] : uri.query) {
+      if (key != "interface" && key != "stream_address") {
+        throw InputError(uri.text + ": unknown query key '" + key +
+                         "' (interface, stream_address)");
+      }
+    }
+    if (uri.query.count("interface") && uri.query.count("stream_address")) {
+      throw InputError(uri.text + ": give 'interface' or 'stream_address', not both");
+    }
+    AddressByKey(uri, HostAddresses());  // a bad key is the user's, not a missing camera
     std::string why;
-    if (!OpenDevice(&why)) throw InputError(uri_.text + ": no camera found (" + why + ")");
+    if (!OpenDevice(&why)) throw InputError(uri.text + ": no camera found (" + why + ")");
   }
   ~AravisCamera() override {
-    CloseDevice();
+    Shutdown();
     for (std::thread& release : releases_) release.join();
-  }
-
-  std::string uri() const override { return uri_.text; }
-
-  SettingsResult Configure(const CameraSettings& settings) override {
-    SettingsResult result;
-    std::string why;
-    if (!settings.IsValid(&why)) {
-      result.Refuse(why);
-      return result;
-    }
-    settings_ = settings;
-    if (camera_ == nullptr) {
-      result.Adjust("camera is disconnected; the settings apply when it reconnects");
-      return result;
-    }
-    ApplySettings(&result);
-    return result;
-  }
-
-  CameraSettings applied() const override {
-    std::lock_guard lock(mutex_);
-    return applied_;
-  }
-
-  void Start() override {
-    started_ = true;
-    if (camera_ == nullptr) return;  // reconnects on Grab
-    std::string why;
-    if (!StartStream(&why)) Lose("start failed: " + why);
-  }
-
-  void Stop() override {
-    started_ = false;
-    StopStream();
-    SetState(CameraState::kStopped);
-  }
-
-  bool Grab(CameraFrame* frame, std::chrono::milliseconds timeout) override {
-    const auto deadline = Clock::now() + timeout;
-    if (!started_) return false;
-    while (true) {
-      if (stream_ == nullptr) {
-        if (Clock::now() >= backoff_.next_attempt()) {
-          TryReconnect();
-          if (stream_ == nullptr) {
-            const auto now = Clock::now();
-            if (now >= deadline) return false;
-            std::this_thread::sleep_until(std::min(deadline, backoff_.next_attempt()));
-            if (Clock::now() >= deadline) return false;
-            continue;
-          }
-        } else {
-          std::this_thread::sleep_until(std::min(deadline, backoff_.next_attempt()));
-          if (Clock::now() >= deadline) return false;
-          continue;
-        }
-      }
-      if (control_lost_.load()) {
-        Lose("control lost (the camera stopped answering)");
-        continue;
-      }
-      if (settings_.trigger == TriggerMode::kSoftware && !trigger_sent_) {
-        GError* error = nullptr;
-        arv_camera_software_trigger(camera_, &error);
-        const std::string message = Take(error);
-        if (!message.empty()) {
-          Lose("software trigger failed: " + message);
-          continue;
-        }
-        trigger_sent_ = true;
-      }
-      const auto now = Clock::now();
-      const auto remaining = std::max<std::int64_t>(
-          0, std::chrono::duration_cast<std::chrono::microseconds>(deadline - now).count());
-      // Pop in short slices so a loss is noticed within the timeout.
-      const std::int64_t slice = std::min<std::int64_t>(remaining, 200000);
-      ArvBuffer* buffer = arv_stream_timeout_pop_buffer(stream_, static_cast<guint64>(slice));
-      if (buffer == nullptr) {
-        const double silent = std::chrono::duration<double>(Clock::now() - last_frame_).count();
-        if (silent > settings_.loss_timeout_s) {
-          Lose("no frame for " + Number(std::round(silent * 10) / 10) + " s");
-          continue;
-        }
-        if (Clock::now() >= deadline) return false;
-        continue;
-      }
-      const bool delivered = Deliver(buffer, frame);
-      arv_stream_push_buffer(stream_, buffer);
-      if (delivered) {
-        trigger_sent_ = false;
-        return true;
-      }
-      if (Clock::now() >= deadline) return false;
-    }
   }
 
  private:
@@ -170,9 +237,38 @@ class AravisCamera final : public ReportingCameraSource {
     static_cast<AravisCamera*>(self)->control_lost_.store(true);
   }
 
-  bool OpenDevice(std::string* why) {
+  bool device_open() const override { return camera_ != nullptr; }
+  bool streaming() const override { return stream_ != nullptr; }
+
+  bool OpenDevice(std::string* why) override {
     GError* error = nullptr;
-    camera_ = arv_camera_new(uri_.target.empty() ? nullptr : uri_.target.c_str(), &error);
+    const std::string& target = camera_uri().target;
+    // A GigE Vision camera is opened on the route chosen here; anything
+    // else (USB3 Vision, the Fake interface) by Aravis's own lookup.
+    const std::string address = target.empty() ? "" : GigECameraAddress(target);
+    try {
+      route_ = address.empty() ? StreamRoute{} : ResolveRoute(camera_uri(), address);
+    } catch (const InputError& bad_key) {  // an interface gone since the camera was opened
+      *why = bad_key.what();
+      return false;
+    }
+    if (!route_.address.empty()) {
+      GInetAddress* local = g_inet_address_new_from_string(route_.address.c_str());
+      GInetAddress* remote = g_inet_address_new_from_string(route_.camera_address.c_str());
+      ArvDevice* device = arv_gv_device_new(local, remote, &error);
+      g_object_unref(local);
+      g_object_unref(remote);
+      if (device != nullptr) {
+        arv_gv_device_set_stream_options(ARV_GV_DEVICE(device),
+                                         route_.packet_socket
+                                             ? ARV_GV_STREAM_OPTION_NONE
+                                             : ARV_GV_STREAM_OPTION_PACKET_SOCKET_DISABLED);
+        camera_ = arv_camera_new_with_device(device, &error);
+        g_object_unref(device);  // the camera holds its own reference
+      }
+    } else {
+      camera_ = arv_camera_new(target.empty() ? nullptr : target.c_str(), &error);
+    }
     if (camera_ == nullptr) {
       *why = Take(error);
       if (why->empty()) *why = "no such device";
@@ -188,7 +284,7 @@ class AravisCamera final : public ReportingCameraSource {
   // `lost`: the camera is gone; its object is released on a background
   // thread, since libaravis then waits seconds for control-release and
   // heartbeat answers that will not come, and Grab must not.
-  void CloseDevice(bool lost = false) {
+  void CloseDevice(bool lost) override {
     if (lost) {
       resent_before_ += StreamResent();
     } else {
@@ -210,7 +306,7 @@ class AravisCamera final : public ReportingCameraSource {
     }
   }
 
-  bool StartStream(std::string* why) {
+  bool StartStream(std::string* why) override {
     GError* error = nullptr;
     stream_ = arv_camera_create_stream(camera_, nullptr, nullptr, &error);
     if (stream_ == nullptr) {
@@ -219,13 +315,16 @@ class AravisCamera final : public ReportingCameraSource {
     }
     if (ARV_IS_GV_STREAM(stream_)) {
       g_object_set(stream_, "packet-resend",
-                   settings_.packet_resend ? ARV_GV_STREAM_PACKET_RESEND_ALWAYS
-                                           : ARV_GV_STREAM_PACKET_RESEND_NEVER,
+                   settings().packet_resend ? ARV_GV_STREAM_PACKET_RESEND_ALWAYS
+                                            : ARV_GV_STREAM_PACKET_RESEND_NEVER,
                    nullptr);
     }
     const guint payload = arv_camera_get_payload(camera_, &error);
-    if ((*why = Take(error)) != "") return false;
-    for (int i = 0; i < settings_.num_buffers; ++i) {
+    if ((*why = Take(error)) != "") {
+      g_clear_object(&stream_);
+      return false;
+    }
+    for (int i = 0; i < settings().num_buffers; ++i) {
       arv_stream_push_buffer(stream_, arv_buffer_new(payload, nullptr));
     }
     arv_camera_set_acquisition_mode(camera_, ARV_ACQUISITION_MODE_CONTINUOUS, &error);
@@ -235,19 +334,26 @@ class AravisCamera final : public ReportingCameraSource {
       g_clear_object(&stream_);
       return false;
     }
-    last_frame_ = Clock::now();
     have_last_id_ = false;
     trigger_sent_ = false;
-    fps_.Reset();
-    SetState(CameraState::kStreaming);
+    std::lock_guard lock(mutex_);
+    statistics_.stream_destination = StreamDestination();
     return true;
   }
 
-  // `lost`: the camera is gone, so do not wait for it to answer.
-  void StopStream(bool lost = false) {
+  // "lo 127.0.0.1:40000 (socket)"; "" when not GigE Vision.
+  std::string StreamDestination() const {
+    if (stream_ == nullptr || !ARV_IS_GV_STREAM(stream_)) return "";
+    const std::string port = std::to_string(arv_gv_stream_get_port(ARV_GV_STREAM(stream_)));
+    if (route_.address.empty()) return "port " + port + " (chosen by Aravis)";
+    return route_.interface + " " + route_.address + ":" + port +
+           (route_.packet_socket ? " (packet socket)" : " (socket)");
+  }
+
+  void StopStream() override {
     if (stream_ == nullptr) return;
     resent_before_ += StreamResent();
-    if (camera_ != nullptr && !lost && !control_lost_.load()) {
+    if (camera_ != nullptr && !control_lost_.load()) {
       GError* error = nullptr;
       arv_camera_stop_acquisition(camera_, &error);
       Take(error);
@@ -262,26 +368,34 @@ class AravisCamera final : public ReportingCameraSource {
         arv_stream_get_info_uint64_by_name(stream_, "n_resent_packets"));
   }
 
-  void Lose(const std::string& reason) {
-    ReportLoss(uri_.text + ": " + reason);
-    CloseDevice(/*lost=*/true);
-    backoff_.Lost(settings_);
+  bool BeforeWait(std::string* why) override {
+    if (control_lost_.load()) {
+      *why = "control lost (the camera stopped answering)";
+      return false;
+    }
+    if (settings().trigger == TriggerMode::kSoftware && !trigger_sent_) {
+      GError* error = nullptr;
+      arv_camera_software_trigger(camera_, &error);
+      const std::string message = Take(error);
+      if (!message.empty()) {
+        *why = "software trigger failed: " + message;
+        return false;
+      }
+      trigger_sent_ = true;
+    }
+    return true;
   }
 
-  void TryReconnect() {
-    SetState(CameraState::kReconnecting);
-    std::string why;
-    if (OpenDevice(&why)) {
-      SettingsResult ignored;
-      ApplySettings(&ignored);
-      if (StartStream(&why)) {
-        ReportReconnected();
-        return;
-      }
-      CloseDevice();
-    }
-    ReportReconnectFailed(uri_.text + ": reconnect failed: " + why);
-    backoff_.Failed(settings_);
+  Wait WaitForFrame(Clock::time_point until, CameraFrame* frame, std::string*) override {
+    const auto left = std::max<std::int64_t>(
+        0, std::chrono::duration_cast<std::chrono::microseconds>(until - Clock::now()).count());
+    ArvBuffer* buffer = arv_stream_timeout_pop_buffer(stream_, static_cast<guint64>(left));
+    if (buffer == nullptr) return Wait::kNothing;
+    const bool delivered = Deliver(buffer, frame);
+    arv_stream_push_buffer(stream_, buffer);
+    if (!delivered) return Wait::kSkipped;
+    trigger_sent_ = false;
+    return Wait::kFrame;
   }
 
   bool Deliver(ArvBuffer* buffer, CameraFrame* frame) {
@@ -317,7 +431,7 @@ class AravisCamera final : public ReportingCameraSource {
       format = PixelFormat::kMono8;
     } else if (const auto code = BayerToBgrCode(name); code && size >= bytes) {
       const cv::Mat mosaic(height, width, CV_8UC1, raw);
-      if (!settings_.debayer && name == "BayerBG8") {
+      if (!settings().debayer && name == "BayerBG8") {
         image = mosaic.clone();
         format = PixelFormat::kBayerBggr8;
       } else {
@@ -333,18 +447,15 @@ class AravisCamera final : public ReportingCameraSource {
     } else {
       std::lock_guard lock(mutex_);
       ++statistics_.dropped;
-      statistics_.last_error = uri_.text + ": unsupported pixel format " + name;
+      statistics_.last_error = camera_uri().text + ": unsupported pixel format " + name;
       return false;
     }
     const std::uint64_t id = arv_buffer_get_frame_id(buffer);
     {
       std::lock_guard lock(mutex_);
-      if (have_last_id_ && id > last_id_ + 1)
-        statistics_.dropped += static_cast<std::int64_t>(id - last_id_ - 1);
-      ++statistics_.frames;
+      RecordFrameLocked(
+          have_last_id_ && id > last_id_ + 1 ? static_cast<std::int64_t>(id - last_id_ - 1) : 0);
       statistics_.resent_packets = resent_before_ + StreamResent();
-      fps_.Tick(Clock::now());
-      statistics_.fps = fps_.fps();
     }
     // Frame indices keep increasing across reconnections (the camera's
     // counter restarts) and 16-bit GigE Vision wrap-arounds.
@@ -355,8 +466,7 @@ class AravisCamera final : public ReportingCameraSource {
     }
     have_last_id_ = true;
     last_id_ = id;
-    last_frame_ = Clock::now();
-    frame->camera = index_;
+    frame->camera = camera_index();
     frame->stamp.frame_index = index_base_ + static_cast<std::int64_t>(id);
     next_index_ = frame->stamp.frame_index + 1;
     frame->stamp.device_timestamp_ns = static_cast<std::int64_t>(arv_buffer_get_timestamp(buffer));
@@ -367,33 +477,34 @@ class AravisCamera final : public ReportingCameraSource {
     return true;
   }
 
-  // Applies settings_ to the open camera, recording what was adjusted.
-  void ApplySettings(SettingsResult* result) {
+  // Applies settings() to the open camera, recording what was adjusted.
+  void ApplySettings(SettingsResult* result) override {
+    const CameraSettings& wanted = settings();
     GError* error = nullptr;
-    CameraSettings applied = settings_;
-    if (!settings_.pixel_format.empty()) {
+    CameraSettings applied = wanted;
+    if (!wanted.pixel_format.empty()) {
       guint n = 0;
       const char** formats = arv_camera_dup_available_pixel_formats_as_strings(camera_, &n, &error);
       Take(error);
       bool offered = false;
       std::string list;
       for (guint i = 0; formats != nullptr && i < n; ++i) {
-        offered = offered || settings_.pixel_format == formats[i];
+        offered = offered || wanted.pixel_format == formats[i];
         list += std::string(i ? ", " : "") + formats[i];
       }
       g_free(formats);
       if (!offered) {
-        result->Refuse("pixel format " + settings_.pixel_format + " is not offered (" + list + ")");
+        result->Refuse("pixel format " + wanted.pixel_format + " is not offered (" + list + ")");
       } else {
-        arv_camera_set_pixel_format_from_string(camera_, settings_.pixel_format.c_str(), &error);
+        arv_camera_set_pixel_format_from_string(camera_, wanted.pixel_format.c_str(), &error);
         if (auto message = Take(error); !message.empty()) {
-          result->Refuse("pixel format " + settings_.pixel_format + ": " + message);
+          result->Refuse("pixel format " + wanted.pixel_format + ": " + message);
         }
       }
     }
     const std::string current = GenicamName(arv_camera_get_pixel_format(camera_, &error));
     Take(error);
-    if (!settings_.debayer && BayerToBgrCode(current) && current != "BayerBG8") {
+    if (!wanted.debayer && BayerToBgrCode(current) && current != "BayerBG8") {
       result->Adjust("raw " + current +
                      " is delivered debayered: only the BGGR mosaic (BayerBG8) is kept raw");
     }
@@ -435,17 +546,16 @@ class AravisCamera final : public ReportingCameraSource {
         *read_back = actual;
       }
     };
-    set_float("exposure_us", settings_.exposure_us, arv_camera_is_exposure_time_available,
+    set_float("exposure_us", wanted.exposure_us, arv_camera_is_exposure_time_available,
               arv_camera_get_exposure_time_bounds, arv_camera_set_exposure_time,
               arv_camera_get_exposure_time, &applied.exposure_us);
-    set_float("gain_db", settings_.gain_db, arv_camera_is_gain_available,
-              arv_camera_get_gain_bounds, arv_camera_set_gain, arv_camera_get_gain,
-              &applied.gain_db);
-    set_float("frame_rate", settings_.frame_rate, arv_camera_is_frame_rate_available,
+    set_float("gain_db", wanted.gain_db, arv_camera_is_gain_available, arv_camera_get_gain_bounds,
+              arv_camera_set_gain, arv_camera_get_gain, &applied.gain_db);
+    set_float("frame_rate", wanted.frame_rate, arv_camera_is_frame_rate_available,
               arv_camera_get_frame_rate_bounds, arv_camera_set_frame_rate,
               arv_camera_get_frame_rate, &applied.frame_rate);
 
-    switch (settings_.trigger) {
+    switch (wanted.trigger) {
       case TriggerMode::kFreeRun:
         arv_camera_clear_triggers(camera_, &error);
         Take(error);  // a camera without triggers runs free anyway
@@ -456,14 +566,14 @@ class AravisCamera final : public ReportingCameraSource {
         Take(error);
         bool offered = false;
         for (guint i = 0; sources != nullptr && i < n; ++i) {
-          offered = offered || settings_.trigger_line == sources[i];
+          offered = offered || wanted.trigger_line == sources[i];
         }
         g_free(sources);
         if (!offered) {
-          result->Refuse("trigger line " + settings_.trigger_line + " is not a trigger source");
+          result->Refuse("trigger line " + wanted.trigger_line + " is not a trigger source");
           break;
         }
-        arv_camera_set_trigger(camera_, settings_.trigger_line.c_str(), &error);
+        arv_camera_set_trigger(camera_, wanted.trigger_line.c_str(), &error);
         if (auto message = Take(error); !message.empty()) {
           result->Refuse("hardware trigger: " + message);
         }
@@ -484,7 +594,7 @@ class AravisCamera final : public ReportingCameraSource {
       }
     }
 
-    if (settings_.ptp) {
+    if (wanted.ptp) {
       bool done = false;
       for (const char* feature : {"PtpEnable", "GevIEEE1588"}) {
         const bool has = arv_camera_is_feature_available(camera_, feature, &error);
@@ -508,26 +618,18 @@ class AravisCamera final : public ReportingCameraSource {
     applied_ = applied;
   }
 
-  const CameraUri uri_;
-  const int index_;
-  CameraSettings settings_;
   ArvCamera* camera_ = nullptr;
   ArvDevice* device_ = nullptr;  // owned by camera_
   ArvStream* stream_ = nullptr;
+  StreamRoute route_;  // of a GigE Vision camera; empty otherwise
   std::atomic<bool> control_lost_{false};
-  bool started_ = false;
   bool trigger_sent_ = false;
   bool have_last_id_ = false;
   std::uint64_t last_id_ = 0;
   std::int64_t index_base_ = 0;
   std::int64_t next_index_ = 0;
-  std::int64_t resent_before_ = 0;  // resent packets of earlier streams
-  Clock::time_point last_frame_;
-  internal::ReconnectBackoff backoff_;
-  FpsMeter fps_;
+  std::int64_t resent_before_ = 0;     // resent packets of earlier streams
   std::vector<std::thread> releases_;  // releasing lost cameras; joined at destruction
-
-  CameraSettings applied_;
 };
 
 }  // namespace
@@ -539,6 +641,7 @@ std::unique_ptr<CameraSource> OpenAravisCamera(const CameraUri& uri, int camera_
 }
 
 std::vector<std::string> DiscoverAravisCameras() {
+  std::lock_guard lock(discovery_mutex);
   arv_update_device_list();
   std::vector<std::string> uris;
   const unsigned n = arv_get_n_devices();

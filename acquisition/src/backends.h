@@ -1,14 +1,14 @@
 #pragma once
-// Internal: the built-in backends' factories and helpers they share.
+// Internal: the built-in backends' factories, and the base the hardware
+// backends (aravis, v4l2, libcamera) share.
 #include <chrono>
 #include <cstdint>
-#include <deque>
 #include <memory>
-#include <mutex>
 #include <string>
 #include <vector>
 
 #include "scanimate/acquisition/camera.h"
+#include "scanimate/acquisition/camera_backend.h"
 
 namespace scanimate::acquisition::internal {
 
@@ -19,56 +19,74 @@ std::vector<std::string> DiscoverV4l2Cameras();
 std::unique_ptr<CameraSource> OpenLibcameraCamera(const CameraUri& uri, int camera_index);
 std::vector<std::string> DiscoverLibcameraCameras();
 std::unique_ptr<CameraSource> OpenReplayCamera(const CameraUri& uri, int camera_index);
-std::unique_ptr<CameraSource> OpenSimCamera(const CameraUri& uri, int camera_index);
 
-// CLOCK_REALTIME in nanoseconds (the host timestamp of every backend).
-std::int64_t HostNowNs();
-
-// The state and statistics a backend reports, behind one mutex, with the two
-// CameraSource getters that read them. Backends derive from it.
-class ReportingCameraSource : public CameraSource {
+// What a hardware camera has in common, written once: the Configure
+// prologue (validation, refusals known without the device, settings kept
+// for a reconnection), Start and Stop, the grab loop that notices a silent
+// camera as lost, and reconnection with back-off. A backend supplies the
+// device calls below; none of them throws once the source is open.
+class HardwareCameraSource : public ReportingCameraSource {
  public:
-  CameraState state() const override;
-  CameraStatistics statistics() const override;
+  std::string uri() const final { return uri_.text; }
+  SettingsResult Configure(const CameraSettings& settings) final;
+  void Start() final;
+  void Stop() final;
+  GrabResult Grab(CameraFrame* frame, std::chrono::milliseconds timeout) final;
 
  protected:
-  void SetState(CameraState state);
-  // The camera was lost (`message` names it and why): counted, disconnected.
-  void ReportLoss(const std::string& message);
-  // A reconnection attempt succeeded (counted) or failed (disconnected).
-  void ReportReconnected();
-  void ReportReconnectFailed(const std::string& message);
-
-  mutable std::mutex mutex_;  // guards state_, statistics_ and what a backend adds
-  CameraState state_ = CameraState::kStopped;
-  CameraStatistics statistics_;
-};
-
-// Measured frame rate over the last few deliveries.
-class FpsMeter {
- public:
-  void Tick(std::chrono::steady_clock::time_point now);
-  double fps() const;
-  void Reset() { times_.clear(); }
-
- private:
-  std::deque<std::chrono::steady_clock::time_point> times_;
-};
-
-// When a lost camera is tried again: first after reconnect_initial_s, then
-// after delays doubling up to reconnect_max_s (BackoffDelay).
-class ReconnectBackoff {
- public:
   using Clock = std::chrono::steady_clock;
-  // The camera was just lost: the first attempt is due after the initial delay.
-  void Lost(const CameraSettings& settings);
-  // An attempt failed: the next one is due after a longer delay.
-  void Failed(const CameraSettings& settings);
-  Clock::time_point next_attempt() const { return next_attempt_; }
+  // What one wait for a buffer got.
+  enum class Wait {
+    kFrame,    // *frame filled (the backend called RecordFrameLocked)
+    kNothing,  // no buffer before `until`
+    kSkipped,  // a buffer the backend counted as incomplete or dropped
+    kLost,     // the device failed; *why says how
+  };
+
+  HardwareCameraSource(CameraUri uri, int camera_index)
+      : uri_(std::move(uri)), index_(camera_index) {}
+  // Derived destructors call this: it stops the stream and closes the
+  // device (a base destructor cannot reach the backend's overrides).
+  void Shutdown();
+
+  // Refusals and adjustments known without the device (trigger modes or
+  // clocks the backend lacks). settings() is already the new settings.
+  virtual void CheckSettings(SettingsResult* /*result*/) {}
+  virtual bool device_open() const = 0;
+  virtual bool OpenDevice(std::string* why) = 0;
+  // Applies settings() to the open device, recording what it adjusted or
+  // refused, and sets applied_.
+  virtual void ApplySettings(SettingsResult* result) = 0;
+  virtual bool StartStream(std::string* why) = 0;
+  virtual bool streaming() const = 0;
+  virtual void StopStream() = 0;
+  // Stops the stream and closes the device. `lost`: the device is gone, so
+  // wait for no answer from it.
+  virtual void CloseDevice(bool lost) = 0;
+  // Before each wait: false, saying why, when the device is known to be
+  // lost (a disconnect signal) or a per-frame command failed (a trigger).
+  virtual bool BeforeWait(std::string* /*why*/) { return true; }
+  virtual Wait WaitForFrame(Clock::time_point until, CameraFrame* frame, std::string* why) = 0;
+
+  // A frame delivered after `gap` missing ones: counted, the frame rate
+  // measured, the silence clock reset. Call with mutex_ held.
+  void RecordFrameLocked(std::int64_t gap);
+  const CameraSettings& settings() const { return settings_; }
+  const CameraUri& camera_uri() const { return uri_; }
+  int camera_index() const { return index_; }
 
  private:
-  int attempt_ = 0;
-  Clock::time_point next_attempt_ = Clock::now();
+  void Streaming();  // a stream just started
+  void Lose(const std::string& reason);
+  void TryReconnect();
+
+  const CameraUri uri_;
+  const int index_;
+  CameraSettings settings_;
+  bool started_ = false;
+  Clock::time_point last_frame_;
+  ReconnectBackoff backoff_;
+  FpsMeter fps_;
 };
 
 }  // namespace scanimate::acquisition::internal

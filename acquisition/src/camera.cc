@@ -8,6 +8,7 @@
 #include <mutex>
 
 #include "backends.h"
+#include "scanimate/acquisition/camera_backend.h"
 #include "scanimate/acquisition/negotiation.h"
 #include "scanimate/core/error.h"
 
@@ -24,7 +25,6 @@ std::map<std::string, CameraBackend>& Registry() {
     add({"v4l2", internal::OpenV4l2Camera, internal::DiscoverV4l2Cameras});
     add({"libcamera", internal::OpenLibcameraCamera, internal::DiscoverLibcameraCameras});
     add({"replay", internal::OpenReplayCamera, nullptr});
-    add({"sim", internal::OpenSimCamera, nullptr});
     return table;
   }();
   return registry;
@@ -63,6 +63,20 @@ std::string_view TriggerModeName(TriggerMode mode) {
       return "hardware";
     case TriggerMode::kSoftware:
       return "software";
+  }
+  return "?";
+}
+
+std::string_view GrabResultName(GrabResult result) {
+  switch (result) {
+    case GrabResult::kFrame:
+      return "frame";
+    case GrabResult::kTimeout:
+      return "timeout";
+    case GrabResult::kEnded:
+      return "ended";
+    case GrabResult::kLost:
+      return "lost";
   }
   return "?";
 }
@@ -237,8 +251,6 @@ std::vector<std::string> DiscoverCameras() {
   return uris;
 }
 
-namespace internal {
-
 std::int64_t HostNowNs() {
   timespec now{};
   clock_gettime(CLOCK_REALTIME, &now);
@@ -266,6 +278,16 @@ CameraStatistics ReportingCameraSource::statistics() const {
   return statistics_;
 }
 
+CameraSettings ReportingCameraSource::applied() const {
+  std::lock_guard lock(mutex_);
+  return applied_;
+}
+
+void ReportingCameraSource::SetApplied(CameraSettings applied) {
+  std::lock_guard lock(mutex_);
+  applied_ = std::move(applied);
+}
+
 void ReportingCameraSource::SetState(CameraState state) {
   std::lock_guard lock(mutex_);
   state_ = state;
@@ -276,6 +298,13 @@ void ReportingCameraSource::ReportLoss(const std::string& message) {
   ++statistics_.losses;
   statistics_.last_error = message;
   state_ = CameraState::kDisconnected;
+}
+
+void ReportingCameraSource::ReportFailure(const std::string& message) {
+  std::lock_guard lock(mutex_);
+  ++statistics_.losses;
+  statistics_.last_error = message;
+  state_ = CameraState::kStopped;
 }
 
 void ReportingCameraSource::ReportReconnected() {
@@ -303,5 +332,4 @@ void ReconnectBackoff::Failed(const CameraSettings& settings) {
                   std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(delay));
 }
 
-}  // namespace internal
 }  // namespace scanimate::acquisition

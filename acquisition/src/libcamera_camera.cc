@@ -17,8 +17,6 @@
 namespace scanimate::acquisition::internal {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-
 libcamera::CameraManager* Manager(std::string* why) {
   static std::mutex mutex;
   static std::unique_ptr<libcamera::CameraManager> manager;
@@ -37,95 +35,58 @@ libcamera::CameraManager* Manager(std::string* why) {
   return manager.get();
 }
 
-class LibcameraCamera final : public ReportingCameraSource {
+class LibcameraCamera final : public HardwareCameraSource {
  public:
-  LibcameraCamera(CameraUri uri, int camera_index) : uri_(std::move(uri)), index_(camera_index) {
+  LibcameraCamera(const CameraUri& uri, int camera_index)
+      : HardwareCameraSource(uri, camera_index) {
     std::string why;
-    if (!Acquire(&why)) throw InputError(uri_.text + ": no camera found (" + why + ")");
+    if (!OpenDevice(&why)) throw InputError(uri.text + ": no camera found (" + why + ")");
   }
-  ~LibcameraCamera() override {
-    StopStream();
-    Release();
-  }
-
-  std::string uri() const override { return uri_.text; }
-
-  SettingsResult Configure(const CameraSettings& settings) override {
-    SettingsResult result;
-    std::string why;
-    if (!settings.IsValid(&why)) {
-      result.Refuse(why);
-      return result;
-    }
-    settings_ = settings;
-    if (settings.trigger != TriggerMode::kFreeRun) result.Refuse("libcamera cameras run free only");
-    if (settings.ptp) result.Adjust("ptp: not available through libcamera");
-    if (!camera_) {
-      result.Adjust("camera is disconnected; the settings apply when it reconnects");
-      return result;
-    }
-    ConfigureStream(&result);
-    return result;
-  }
-
-  CameraSettings applied() const override {
-    std::lock_guard lock(mutex_);
-    return applied_;
-  }
-
-  void Start() override {
-    started_ = true;
-    std::string why;
-    if (camera_ && !StartStream(&why)) Lose(why);
-  }
-  void Stop() override {
-    started_ = false;
-    StopStream();
-    SetState(CameraState::kStopped);
-  }
-
-  bool Grab(CameraFrame* frame, std::chrono::milliseconds timeout) override {
-    const auto deadline = Clock::now() + timeout;
-    if (!started_) return false;
-    while (true) {
-      if (lost_.load()) Lose("camera disconnected");
-      if (!streaming_) {
-        if (Clock::now() >= backoff_.next_attempt()) {
-          Reconnect();
-          if (streaming_) continue;
-        }
-        std::this_thread::sleep_until(std::min(deadline, backoff_.next_attempt()));
-        if (Clock::now() >= deadline) return false;
-        continue;
-      }
-      libcamera::Request* request = nullptr;
-      {
-        std::unique_lock lock(queue_mutex_);
-        if (!queue_ready_.wait_until(lock, deadline,
-                                     [&] { return !completed_.empty() || lost_.load(); })) {
-          const double silent = std::chrono::duration<double>(Clock::now() - last_frame_).count();
-          lock.unlock();
-          if (silent > settings_.loss_timeout_s)
-            Lose("no frame for " + std::to_string(silent) + " s");
-          return false;
-        }
-        if (completed_.empty()) continue;
-        request = completed_.front();
-        completed_.pop_front();
-      }
-      const bool delivered = Deliver(request, frame);
-      request->reuse(libcamera::Request::ReuseBuffers);
-      camera_->queueRequest(request);
-      if (delivered) return true;
-      if (Clock::now() >= deadline) return false;
-    }
-  }
+  ~LibcameraCamera() override { Shutdown(); }
 
  private:
-  bool Acquire(std::string* why) {
+  void CheckSettings(SettingsResult* result) override {
+    if (settings().trigger != TriggerMode::kFreeRun) {
+      result->Refuse("libcamera cameras run free only");
+    }
+    if (settings().ptp) result->Adjust("ptp: not available through libcamera");
+  }
+
+  bool device_open() const override { return camera_ != nullptr; }
+  bool streaming() const override { return streaming_; }
+  void ApplySettings(SettingsResult* result) override { ConfigureStream(result); }
+
+  bool BeforeWait(std::string* why) override {
+    if (!lost_.load()) return true;
+    *why = "camera disconnected";
+    return false;
+  }
+
+  Wait WaitForFrame(Clock::time_point until, CameraFrame* frame, std::string* why) override {
+    libcamera::Request* request = nullptr;
+    {
+      std::unique_lock lock(queue_mutex_);
+      if (!queue_ready_.wait_until(lock, until,
+                                   [&] { return !completed_.empty() || lost_.load(); })) {
+        return Wait::kNothing;
+      }
+      if (completed_.empty()) {
+        *why = "camera disconnected";
+        return Wait::kLost;
+      }
+      request = completed_.front();
+      completed_.pop_front();
+    }
+    const bool delivered = Deliver(request, frame);
+    request->reuse(libcamera::Request::ReuseBuffers);
+    camera_->queueRequest(request);
+    return delivered ? Wait::kFrame : Wait::kSkipped;
+  }
+
+  bool OpenDevice(std::string* why) override {
     libcamera::CameraManager* manager = Manager(why);
     if (manager == nullptr) return false;
-    camera_ = manager->get(uri_.target);
+    camera_ = manager->get(camera_uri().target);
     if (!camera_) {
       *why = manager->cameras().empty() ? "libcamera sees no cameras" : "no camera with that id";
       return false;
@@ -141,7 +102,10 @@ class LibcameraCamera final : public ReportingCameraSource {
     return true;
   }
 
-  void Release() {
+  void CloseDevice(bool /*lost*/) override {
+    StopStream();
+    mapped_.clear();
+    configured_ = false;
     if (!camera_) return;
     camera_->requestCompleted.disconnect(this);
     camera_->disconnected.disconnect(this);
@@ -178,12 +142,12 @@ class LibcameraCamera final : public ReportingCameraSource {
     if (!chosen) return;
     stream.pixelFormat = libcamera::PixelFormat::fromString(*chosen);
     std::optional<FrameSize> asked;
-    if (settings_.width) {
-      asked = FrameSize{*settings_.width, *settings_.height};
-      stream.size = libcamera::Size(static_cast<unsigned>(*settings_.width),
-                                    static_cast<unsigned>(*settings_.height));
+    if (settings().width) {
+      asked = FrameSize{*settings().width, *settings().height};
+      stream.size = libcamera::Size(static_cast<unsigned>(*settings().width),
+                                    static_cast<unsigned>(*settings().height));
     }
-    stream.bufferCount = static_cast<unsigned>(settings_.num_buffers);
+    stream.bufferCount = static_cast<unsigned>(settings().num_buffers);
     if (config_->validate() == libcamera::CameraConfiguration::Invalid) {
       result->Refuse("libcamera rejects the configuration " + stream.toString());
       return;
@@ -207,13 +171,13 @@ class LibcameraCamera final : public ReportingCameraSource {
     stride_ = static_cast<int>(stream.stride);
     configured_ = true;
     std::lock_guard lock(mutex_);
-    applied_ = settings_;
+    applied_ = settings();
     applied_.width = width_;
     applied_.height = height_;
     applied_.pixel_format = stream.pixelFormat.toString();
   }
 
-  bool StartStream(std::string* why) {
+  bool StartStream(std::string* why) override {
     if (!configured_) {
       SettingsResult result;
       ConfigureStream(&result);
@@ -242,12 +206,10 @@ class LibcameraCamera final : public ReportingCameraSource {
     }
     for (auto& request : requests_) camera_->queueRequest(request.get());
     streaming_ = true;
-    last_frame_ = Clock::now();
-    SetState(CameraState::kStreaming);
     return true;
   }
 
-  void StopStream() {
+  void StopStream() override {
     if (streaming_ && camera_) camera_->stop();
     streaming_ = false;
     {
@@ -292,16 +254,12 @@ class LibcameraCamera final : public ReportingCameraSource {
       ++statistics_.incomplete;
       return false;
     }
-    if (have_sequence_ && metadata.sequence > last_sequence_ + 1) {
-      statistics_.dropped += metadata.sequence - last_sequence_ - 1;
-    }
+    RecordFrameLocked(have_sequence_ && metadata.sequence > last_sequence_ + 1
+                          ? static_cast<std::int64_t>(metadata.sequence - last_sequence_ - 1)
+                          : 0);
     have_sequence_ = true;
     last_sequence_ = metadata.sequence;
-    ++statistics_.frames;
-    fps_.Tick(Clock::now());
-    statistics_.fps = fps_.fps();
-    last_frame_ = Clock::now();
-    frame->camera = index_;
+    frame->camera = camera_index();
     frame->stamp.frame_index = next_index_++;
     const auto sensor = request->metadata().get(libcamera::controls::SensorTimestamp);
     frame->stamp.device_timestamp_ns =
@@ -312,31 +270,6 @@ class LibcameraCamera final : public ReportingCameraSource {
     return true;
   }
 
-  void Lose(const std::string& reason) {
-    ReportLoss(uri_.text + ": " + reason);
-    StopStream();
-    mapped_.clear();
-    Release();
-    configured_ = false;
-    backoff_.Lost(settings_);
-  }
-
-  void Reconnect() {
-    SetState(CameraState::kReconnecting);
-    std::string why;
-    if (Acquire(&why) && StartStream(&why)) {
-      ReportReconnected();
-      return;
-    }
-    StopStream();
-    Release();
-    ReportReconnectFailed(uri_.text + ": reconnect failed: " + why);
-    backoff_.Failed(settings_);
-  }
-
-  const CameraUri uri_;
-  const int index_;
-  CameraSettings settings_;
   std::shared_ptr<libcamera::Camera> camera_;
   std::unique_ptr<libcamera::CameraConfiguration> config_;
   std::unique_ptr<libcamera::FrameBufferAllocator> allocator_;
@@ -346,21 +279,15 @@ class LibcameraCamera final : public ReportingCameraSource {
   RawFormat raw_ = RawFormat::kBgr24;
   int width_ = 0, height_ = 0, stride_ = 0;
   bool configured_ = false;
-  bool started_ = false;
   bool streaming_ = false;
   std::atomic<bool> lost_{false};
   bool have_sequence_ = false;
   unsigned last_sequence_ = 0;
   std::int64_t next_index_ = 0;
-  Clock::time_point last_frame_;
-  internal::ReconnectBackoff backoff_;
-  FpsMeter fps_;
 
   std::mutex queue_mutex_;
   std::condition_variable queue_ready_;
   std::deque<libcamera::Request*> completed_;
-
-  CameraSettings applied_;
 };
 
 }  // namespace

@@ -105,7 +105,8 @@ RecordSummary Record(const AcquireConfig& config, const RecordOptions& options,
   info.has_masks = options.write_masks;
   for (Camera& camera : cameras) {
     const auto deadline = Clock::now() + std::chrono::seconds(10);
-    while (!camera.source->Grab(&camera.first, std::chrono::milliseconds(200))) {
+    while (camera.source->Grab(&camera.first, std::chrono::milliseconds(200)) !=
+           GrabResult::kFrame) {
       if (Clock::now() > deadline || stop.load()) {
         throw InputError(where + ": camera " + camera.config->name + " (" + camera.config->uri +
                          ") delivered no frame within 10 s");
@@ -168,7 +169,8 @@ RecordSummary Record(const AcquireConfig& config, const RecordOptions& options,
     std::int64_t written = 0;
     try {
       for (bool have = true; !stop.load() && !failed.load() && Clock::now() < end;
-           have = camera.source->Grab(&frame, std::chrono::milliseconds(200))) {
+           have =
+               camera.source->Grab(&frame, std::chrono::milliseconds(200)) == GrabResult::kFrame) {
         if (!have) {
           if (camera.source->state() == CameraState::kStopped) break;  // a replay ran out
           continue;

@@ -1,7 +1,8 @@
 // replay:///SESSION?camera=K[&rate=recorded|fast][&loop=1]: a recorded
 // session (core/session.h) played back as a camera. K is a camera index or
-// name. Frames come in order with their recorded FrameStamp.
-#include <atomic>
+// name. Frames come in order with their recorded FrameStamp. A frame whose
+// file is missing or unreadable stops the replay (kLost, last_error names
+// the file and frame): the session is broken, and no retry mends it.
 #include <mutex>
 #include <thread>
 
@@ -15,7 +16,7 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-class ReplayCamera final : public CameraSource {
+class ReplayCamera final : public ReportingCameraSource {
  public:
   ReplayCamera(const CameraUri& uri, int camera_index)
       : uri_(uri), index_(camera_index), reader_(OpenReader(uri)) {
@@ -70,33 +71,32 @@ class ReplayCamera final : public CameraSource {
     }
     if (settings.trigger != TriggerMode::kFreeRun) result.Refuse("a replay runs free only");
     if (settings.ptp) result.Adjust("ptp: a replay has the recorded timestamps");
-    applied_ = settings;
-    applied_.exposure_us.reset();
-    applied_.gain_db.reset();
-    applied_.width = reader_.info().width;
-    applied_.height = reader_.info().height;
-    if (!settings.frame_rate) applied_.frame_rate = reader_.info().fps;
-    applied_.pixel_format = std::string(PixelFormatName(reader_.info().pixel_format));
+    CameraSettings applied = settings;
+    applied.exposure_us.reset();
+    applied.gain_db.reset();
+    applied.width = reader_.info().width;
+    applied.height = reader_.info().height;
+    if (!settings.frame_rate) applied.frame_rate = reader_.info().fps;
+    applied.pixel_format = std::string(PixelFormatName(reader_.info().pixel_format));
+    SetApplied(std::move(applied));
     return result;
   }
 
-  CameraSettings applied() const override { return applied_; }
-
   void Start() override {
-    state_ = CameraState::kStreaming;
     start_ = Clock::now();
     next_ = 0;
     loops_ = 0;
+    SetState(CameraState::kStreaming);
   }
-  void Stop() override { state_ = CameraState::kStopped; }
+  void Stop() override { SetState(CameraState::kStopped); }
 
-  bool Grab(CameraFrame* frame, std::chrono::milliseconds timeout) override {
-    if (state_ != CameraState::kStreaming) return false;
+  GrabResult Grab(CameraFrame* frame, std::chrono::milliseconds timeout) override {
+    if (state() != CameraState::kStreaming) return GrabResult::kEnded;
     const auto& frames = reader_.frames(session_camera_);
     if (next_ >= frames.size()) {
       if (!loop_) {
-        state_ = CameraState::kStopped;
-        return false;
+        SetState(CameraState::kStopped);
+        return GrabResult::kEnded;
       }
       next_ = 0;
       ++loops_;
@@ -124,11 +124,18 @@ class ReplayCamera final : public CameraSource {
       const auto deadline = Clock::now() + timeout;
       if (due > deadline) {
         std::this_thread::sleep_until(deadline);
-        return false;
+        return GrabResult::kTimeout;
       }
       std::this_thread::sleep_until(due);
     }
-    cv::Mat image = reader_.ReadFrame(session_camera_, next_);
+    cv::Mat image;
+    try {
+      image = reader_.ReadFrame(session_camera_, next_);
+    } catch (const std::exception& error) {  // InputError, or OpenCV's on a broken file
+      ReportFailure(uri_.text + ": frame " + std::to_string(frames[next_].frame_index) + ": " +
+                    error.what());
+      return GrabResult::kLost;
+    }
     PixelFormat format = reader_.info().pixel_format;
     if (format == PixelFormat::kBayerBggr8 && settings_.debayer) {
       cv::Mat bgr;
@@ -150,13 +157,7 @@ class ReplayCamera final : public CameraSource {
     frame->stamp = stamp;
     frame->format = format;
     frame->image = std::move(image);
-    return true;
-  }
-
-  CameraState state() const override { return state_; }
-  CameraStatistics statistics() const override {
-    std::lock_guard lock(mutex_);
-    return statistics_;
+    return GrabResult::kFrame;
   }
 
  private:
@@ -177,14 +178,10 @@ class ReplayCamera final : public CameraSource {
   bool fast_ = false;
   bool loop_ = false;
   CameraSettings settings_;
-  CameraSettings applied_;
   Clock::time_point start_;
   std::size_t next_ = 0;
   std::int64_t loops_ = 0;
   FpsMeter fps_;
-  std::atomic<CameraState> state_{CameraState::kStopped};
-  mutable std::mutex mutex_;  // guards statistics_ (read from other threads)
-  CameraStatistics statistics_;
 };
 
 }  // namespace

@@ -22,8 +22,6 @@
 namespace scanimate::acquisition::internal {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-
 int Ioctl(int fd, unsigned long request, void* argument) {
   int result;
   do {
@@ -82,133 +80,77 @@ std::vector<double> EnumerateRates(int fd, const V4l2Choice& choice) {
   return rates;
 }
 
-class V4l2Camera final : public ReportingCameraSource {
+class V4l2Camera final : public HardwareCameraSource {
  public:
-  V4l2Camera(CameraUri uri, int camera_index) : uri_(std::move(uri)), index_(camera_index) {
-    path_ = uri_.target;
+  V4l2Camera(const CameraUri& uri, int camera_index)
+      : HardwareCameraSource(uri, camera_index), path_(uri.target) {
     std::string why;
-    if (!OpenDevice(&why)) throw InputError(uri_.text + ": no camera found (" + why + ")");
+    if (!OpenDevice(&why)) throw InputError(uri.text + ": no camera found (" + why + ")");
   }
-  ~V4l2Camera() override {
-    StopStream();
-    CloseDevice();
-  }
-
-  std::string uri() const override { return uri_.text; }
-
-  SettingsResult Configure(const CameraSettings& settings) override {
-    SettingsResult result;
-    std::string why;
-    if (!settings.IsValid(&why)) {
-      result.Refuse(why);
-      return result;
-    }
-    settings_ = settings;
-    if (settings.exposure_us || settings.gain_db) {
-      result.Adjust("exposure and gain are left to the V4L2 driver's controls");
-    }
-    if (settings.trigger != TriggerMode::kFreeRun) result.Refuse("V4L2 devices run free only");
-    if (settings.ptp) result.Adjust("ptp: V4L2 devices have no IEEE 1588 clock");
-    if (fd_ < 0) {
-      result.Adjust("device is disconnected; the settings apply when it reconnects");
-      return result;
-    }
-    Negotiate(&result);
-    return result;
-  }
-
-  CameraSettings applied() const override {
-    std::lock_guard lock(mutex_);
-    return applied_;
-  }
-
-  void Start() override {
-    started_ = true;
-    std::string why;
-    if (fd_ >= 0 && !StartStream(&why)) Lose(why);
-  }
-
-  void Stop() override {
-    started_ = false;
-    StopStream();
-    SetState(CameraState::kStopped);
-  }
-
-  bool Grab(CameraFrame* frame, std::chrono::milliseconds timeout) override {
-    const auto deadline = Clock::now() + timeout;
-    if (!started_) return false;
-    while (true) {
-      if (!streaming_) {
-        if (Clock::now() >= backoff_.next_attempt()) {
-          Reconnect();
-          if (streaming_) continue;
-        }
-        std::this_thread::sleep_until(std::min(deadline, backoff_.next_attempt()));
-        if (Clock::now() >= deadline) return false;
-        continue;
-      }
-      const auto left =
-          std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
-      pollfd descriptor{fd_, POLLIN, 0};
-      const int ready =
-          poll(&descriptor, 1, static_cast<int>(std::max<std::int64_t>(0, left.count())));
-      if (ready < 0 && errno == EINTR) continue;
-      if (ready < 0 || (descriptor.revents & (POLLERR | POLLHUP | POLLNVAL))) {
-        Lose(std::string("device error: ") + std::strerror(errno));
-        continue;
-      }
-      if (ready == 0) {
-        const double silent = std::chrono::duration<double>(Clock::now() - last_frame_).count();
-        if (silent > settings_.loss_timeout_s)
-          Lose("no frame for " + std::to_string(silent) + " s");
-        return false;
-      }
-      v4l2_buffer buffer{};
-      buffer.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-      buffer.memory = V4L2_MEMORY_MMAP;
-      if (Ioctl(fd_, VIDIOC_DQBUF, &buffer) != 0) {
-        if (errno == EAGAIN) continue;
-        Lose(std::string("VIDIOC_DQBUF: ") + std::strerror(errno));
-        continue;
-      }
-      cv::Mat image;
-      if (buffer.index < maps_.size() && !(buffer.flags & V4L2_BUF_FLAG_ERROR)) {
-        image =
-            DecodeFrame(choice_.raw, maps_[buffer.index].first, buffer.bytesused,
-                        choice_.size.width, choice_.size.height,
-                        choice_.raw == RawFormat::kMjpeg ? 0 : static_cast<int>(bytes_per_line_));
-      }
-      const std::int64_t sequence = buffer.sequence;
-      const std::int64_t device_ns =
-          static_cast<std::int64_t>(buffer.timestamp.tv_sec) * 1000000000LL +
-          static_cast<std::int64_t>(buffer.timestamp.tv_usec) * 1000LL;
-      Ioctl(fd_, VIDIOC_QBUF, &buffer);
-      std::lock_guard lock(mutex_);
-      if (image.empty()) {
-        ++statistics_.incomplete;
-        if (Clock::now() >= deadline) return false;
-        continue;
-      }
-      if (have_sequence_ && sequence > last_sequence_ + 1)
-        statistics_.dropped += sequence - last_sequence_ - 1;
-      have_sequence_ = true;
-      last_sequence_ = sequence;
-      ++statistics_.frames;
-      fps_.Tick(Clock::now());
-      statistics_.fps = fps_.fps();
-      last_frame_ = Clock::now();
-      frame->camera = index_;
-      frame->stamp.frame_index = next_index_++;
-      frame->stamp.device_timestamp_ns = device_ns;  // the driver's CLOCK_MONOTONIC stamp
-      frame->stamp.host_timestamp_ns = HostNowNs();
-      frame->format = image.channels() == 1 ? PixelFormat::kMono8 : PixelFormat::kBgr8;
-      frame->image = std::move(image);
-      return true;
-    }
-  }
+  ~V4l2Camera() override { Shutdown(); }
 
  private:
-  bool OpenDevice(std::string* why) {
+  void CheckSettings(SettingsResult* result) override {
+    if (settings().exposure_us || settings().gain_db) {
+      result->Adjust("exposure and gain are left to the V4L2 driver's controls");
+    }
+    if (settings().trigger != TriggerMode::kFreeRun) result->Refuse("V4L2 devices run free only");
+    if (settings().ptp) result->Adjust("ptp: V4L2 devices have no IEEE 1588 clock");
+  }
+
+  bool device_open() const override { return fd_ >= 0; }
+  bool streaming() const override { return streaming_; }
+  void ApplySettings(SettingsResult* result) override { Negotiate(result); }
+
+  Wait WaitForFrame(Clock::time_point until, CameraFrame* frame, std::string* why) override {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(until - Clock::now());
+    pollfd descriptor{fd_, POLLIN, 0};
+    const int ready =
+        poll(&descriptor, 1, static_cast<int>(std::max<std::int64_t>(0, left.count())));
+    if (ready < 0 && errno == EINTR) return Wait::kNothing;
+    if (ready < 0 || (descriptor.revents & (POLLERR | POLLHUP | POLLNVAL))) {
+      *why = std::string("device error: ") + std::strerror(errno);
+      return Wait::kLost;
+    }
+    if (ready == 0) return Wait::kNothing;
+    v4l2_buffer buffer{};
+    buffer.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+    buffer.memory = V4L2_MEMORY_MMAP;
+    if (Ioctl(fd_, VIDIOC_DQBUF, &buffer) != 0) {
+      if (errno == EAGAIN) return Wait::kNothing;
+      *why = std::string("VIDIOC_DQBUF: ") + std::strerror(errno);
+      return Wait::kLost;
+    }
+    cv::Mat image;  // decoded into its own pixels: the buffer goes back to the driver
+    if (buffer.index < maps_.size() && !(buffer.flags & V4L2_BUF_FLAG_ERROR)) {
+      image = DecodeFrame(choice_.raw, maps_[buffer.index].first, buffer.bytesused,
+                          choice_.size.width, choice_.size.height,
+                          choice_.raw == RawFormat::kMjpeg ? 0 : static_cast<int>(bytes_per_line_));
+    }
+    const std::int64_t sequence = buffer.sequence;
+    const std::int64_t device_ns =
+        static_cast<std::int64_t>(buffer.timestamp.tv_sec) * 1000000000LL +
+        static_cast<std::int64_t>(buffer.timestamp.tv_usec) * 1000LL;
+    Ioctl(fd_, VIDIOC_QBUF, &buffer);
+    std::lock_guard lock(mutex_);
+    if (image.empty()) {
+      ++statistics_.incomplete;
+      return Wait::kSkipped;
+    }
+    RecordFrameLocked(
+        have_sequence_ && sequence > last_sequence_ + 1 ? sequence - last_sequence_ - 1 : 0);
+    have_sequence_ = true;
+    last_sequence_ = sequence;
+    frame->camera = camera_index();
+    frame->stamp.frame_index = next_index_++;
+    frame->stamp.device_timestamp_ns = device_ns;  // the driver's CLOCK_MONOTONIC stamp
+    frame->stamp.host_timestamp_ns = HostNowNs();
+    frame->format = image.channels() == 1 ? PixelFormat::kMono8 : PixelFormat::kBgr8;
+    frame->image = std::move(image);
+    return Wait::kFrame;
+  }
+
+  bool OpenDevice(std::string* why) override {
     if (!std::filesystem::exists(path_)) {
       *why = "no such device";
       return false;
@@ -221,7 +163,7 @@ class V4l2Camera final : public ReportingCameraSource {
     v4l2_capability capability{};
     if (Ioctl(fd_, VIDIOC_QUERYCAP, &capability) != 0) {
       *why = std::string("VIDIOC_QUERYCAP: ") + std::strerror(errno);
-      CloseDevice();
+      CloseDevice(false);
       return false;
     }
     const std::uint32_t caps = (capability.capabilities & V4L2_CAP_DEVICE_CAPS)
@@ -229,20 +171,22 @@ class V4l2Camera final : public ReportingCameraSource {
                                    : capability.capabilities;
     if (!(caps & V4L2_CAP_VIDEO_CAPTURE) || !(caps & V4L2_CAP_STREAMING)) {
       *why = "not a streaming video capture device";
-      CloseDevice();
+      CloseDevice(false);
       return false;
     }
     return true;
   }
 
-  void CloseDevice() {
+  void CloseDevice(bool /*lost*/) override {
+    StopStream();
     if (fd_ >= 0) close(fd_);
     fd_ = -1;
+    negotiated_ = false;
   }
 
   void Negotiate(SettingsResult* result) {
     std::optional<FrameSize> requested;
-    if (settings_.width) requested = FrameSize{*settings_.width, *settings_.height};
+    if (settings().width) requested = FrameSize{*settings().width, *settings().height};
     const auto choice = NegotiateV4l2Format(EnumerateFormats(fd_), requested, result);
     if (!choice) return;
     v4l2_format format{};
@@ -264,13 +208,13 @@ class V4l2Camera final : public ReportingCameraSource {
     bytes_per_line_ = format.fmt.pix.bytesperline;
     negotiated_ = true;
     std::lock_guard lock(mutex_);
-    applied_ = settings_;
+    applied_ = settings();
     applied_.width = choice_.size.width;
     applied_.height = choice_.size.height;
     applied_.pixel_format = V4l2FourccName(choice_.fourcc);
-    if (settings_.frame_rate) {
+    if (settings().frame_rate) {
       const double rate =
-          NegotiateFrameRate(EnumerateRates(fd_, choice_), *settings_.frame_rate, result);
+          NegotiateFrameRate(EnumerateRates(fd_, choice_), *settings().frame_rate, result);
       v4l2_streamparm parameters{};
       parameters.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
       parameters.parm.capture.timeperframe.numerator = 1000;
@@ -287,7 +231,7 @@ class V4l2Camera final : public ReportingCameraSource {
     }
   }
 
-  bool StartStream(std::string* why) {
+  bool StartStream(std::string* why) override {
     if (!negotiated_) {
       SettingsResult result;
       Negotiate(&result);
@@ -297,7 +241,7 @@ class V4l2Camera final : public ReportingCameraSource {
       }
     }
     v4l2_requestbuffers request{};
-    request.count = static_cast<unsigned>(settings_.num_buffers);
+    request.count = static_cast<unsigned>(settings().num_buffers);
     request.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
     request.memory = V4L2_MEMORY_MMAP;
     if (Ioctl(fd_, VIDIOC_REQBUFS, &request) != 0 || request.count < 2) {
@@ -332,12 +276,10 @@ class V4l2Camera final : public ReportingCameraSource {
     }
     streaming_ = true;
     have_sequence_ = false;
-    last_frame_ = Clock::now();
-    SetState(CameraState::kStreaming);
     return true;
   }
 
-  void StopStream() {
+  void StopStream() override {
     if (streaming_ && fd_ >= 0) {
       v4l2_buf_type type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
       Ioctl(fd_, VIDIOC_STREAMOFF, &type);
@@ -351,33 +293,8 @@ class V4l2Camera final : public ReportingCameraSource {
     maps_.clear();
   }
 
-  void Lose(const std::string& reason) {
-    ReportLoss(uri_.text + ": " + reason);
-    StopStream();
-    CloseDevice();
-    negotiated_ = false;
-    backoff_.Lost(settings_);
-  }
-
-  void Reconnect() {
-    SetState(CameraState::kReconnecting);
-    std::string why;
-    if (OpenDevice(&why) && StartStream(&why)) {
-      ReportReconnected();
-      return;
-    }
-    StopStream();
-    CloseDevice();
-    ReportReconnectFailed(uri_.text + ": reconnect failed: " + why);
-    backoff_.Failed(settings_);
-  }
-
-  const CameraUri uri_;
-  const int index_;
-  std::string path_;
-  CameraSettings settings_;
+  const std::string path_;
   int fd_ = -1;
-  bool started_ = false;
   bool streaming_ = false;
   bool negotiated_ = false;
   V4l2Choice choice_;
@@ -386,11 +303,6 @@ class V4l2Camera final : public ReportingCameraSource {
   bool have_sequence_ = false;
   std::int64_t last_sequence_ = 0;
   std::int64_t next_index_ = 0;
-  Clock::time_point last_frame_;
-  internal::ReconnectBackoff backoff_;
-  FpsMeter fps_;
-
-  CameraSettings applied_;
 };
 
 }  // namespace

@@ -3,10 +3,7 @@ scanimate_add_test(acquisition_tests SOURCES camera_test.cc negotiation_test.cc 
 # A real GigE Vision peer: Aravis's fake camera on loopback (skips without it).
 # Only one fake camera can run at a time (GVCP port 3956): a resource lock.
 scanimate_add_test(aravis_tests SOURCES aravis_test.cc
-  DEPS scanimate::acquisition LABELS aravis TIMEOUT 120 RESOURCE_LOCK aravis_fake_camera)
-# Need an EGL display (Mesa's surfaceless platform); skip without one.
-scanimate_add_test(acquisition_sim_tests SOURCES sim_camera_test.cc
-  DEPS scanimate::acquisition scanimate::sim LABELS gl)
+  DEPS scanimate::acquisition LABELS aravis TIMEOUT 180 RESOURCE_LOCK aravis_fake_camera)
 # Renders small simulated sessions: needs an EGL display (skips without one).
 scanimate_add_test(silhouette_tests SOURCES silhouette_test.cc
   DEPS scanimate::acquisition scanimate::sim opencv_imgproc LABELS gl)

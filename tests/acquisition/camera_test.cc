@@ -45,7 +45,7 @@ TEST(CameraUriTest, MalformedUrisNameTheUri) {
 
 TEST(CameraRegistryTest, KnowsEveryBuiltInSchemeAndRejectsOthers) {
   const auto schemes = CameraBackendSchemes();
-  for (const char* scheme : {"aravis", "v4l2", "libcamera", "replay", "sim"}) {
+  for (const char* scheme : {"aravis", "v4l2", "libcamera", "replay"}) {
     EXPECT_THAT(schemes, ::testing::Contains(scheme));
   }
   const std::string message = InputErrorOf([] { OpenCamera("gopro://1", 0); });
@@ -62,7 +62,7 @@ class NullCamera : public CameraSource {
   CameraSettings applied() const override { return {}; }
   void Start() override {}
   void Stop() override {}
-  bool Grab(CameraFrame*, std::chrono::milliseconds) override { return false; }
+  GrabResult Grab(CameraFrame*, std::chrono::milliseconds) override { return GrabResult::kEnded; }
   CameraState state() const override { return CameraState::kStopped; }
   CameraStatistics statistics() const override { return {}; }
 
@@ -126,6 +126,18 @@ TEST(NoDeviceTest, AravisSaysNoCameraFoundPlainly) {
   EXPECT_THAT(message, HasSubstr("aravis://No-Such-Camera-XYZ: no camera found ("));
 }
 
+TEST(NoDeviceTest, AravisRefusesBadStreamKeys) {
+  EXPECT_THAT(InputErrorOf([] { OpenCamera("aravis://Fake_1?colour=red", 0); }),
+              HasSubstr("unknown query key 'colour' (interface, stream_address)"));
+  EXPECT_THAT(
+      InputErrorOf([] { OpenCamera("aravis://Fake_1?interface=lo&stream_address=1.2.3.4", 0); }),
+      HasSubstr("not both"));
+  EXPECT_THAT(InputErrorOf([] { OpenCamera("aravis://127.0.0.1?interface=no-such-nic", 0); }),
+              HasSubstr("query key 'interface': this host has no interface 'no-such-nic'"));
+  EXPECT_THAT(InputErrorOf([] { OpenCamera("aravis://127.0.0.1?stream_address=203.0.113.9", 0); }),
+              HasSubstr("203.0.113.9 is not an address of this host"));
+}
+
 TEST(NoDeviceTest, DiscoveryListsOnlyUrisOfKnownSchemes) {
   for (const std::string& uri : DiscoverCameras()) {
     const CameraUri parsed = ParseCameraUri(uri);
@@ -133,10 +145,20 @@ TEST(NoDeviceTest, DiscoveryListsOnlyUrisOfKnownSchemes) {
   }
 }
 
+// sim:// lives in sim/ (sim_camera): acquisition alone does not know it,
+// and a program registers it explicitly.
+TEST(CameraRegistryTest, AcquisitionAloneHasNoSimulatedCamera) {
+  EXPECT_THAT(CameraBackendSchemes(), ::testing::Not(::testing::Contains("sim")));
+  EXPECT_THAT(InputErrorOf([] { OpenCamera("sim://?camera=0", 0); }),
+              HasSubstr("unknown camera scheme 'sim'"));
+}
+
 TEST(CameraNamesTest, StatesAndTriggers) {
   EXPECT_EQ(CameraStateName(CameraState::kReconnecting), "reconnecting");
   EXPECT_EQ(CameraStateName(CameraState::kDisconnected), "disconnected");
   EXPECT_EQ(TriggerModeName(TriggerMode::kSoftware), "software");
+  EXPECT_EQ(GrabResultName(GrabResult::kTimeout), "timeout");
+  EXPECT_EQ(GrabResultName(GrabResult::kLost), "lost");
 }
 
 }  // namespace

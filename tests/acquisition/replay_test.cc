@@ -1,4 +1,7 @@
 // replay://: a recorded session played back as a camera.
+#include <filesystem>
+#include <functional>
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -48,7 +51,7 @@ TEST(ReplayCameraTest, FastReplayDeliversEveryRecordedFrameWithItsStamp) {
   EXPECT_EQ(camera->state(), CameraState::kStreaming);
   std::vector<FrameStamp> stamps;
   CameraFrame frame;
-  while (camera->Grab(&frame, std::chrono::milliseconds(100))) {
+  while (camera->Grab(&frame, std::chrono::milliseconds(100)) == GrabResult::kFrame) {
     EXPECT_EQ(frame.camera, 5);
     EXPECT_EQ(frame.format, PixelFormat::kBgr8);
     ASSERT_EQ(frame.image.size(), cv::Size(32, 24));
@@ -57,6 +60,7 @@ TEST(ReplayCameraTest, FastReplayDeliversEveryRecordedFrameWithItsStamp) {
   }
   EXPECT_EQ(stamps, session.frames(1));
   EXPECT_EQ(camera->state(), CameraState::kStopped);
+  EXPECT_EQ(camera->Grab(&frame, std::chrono::milliseconds(1)), GrabResult::kEnded);
   EXPECT_EQ(camera->statistics().frames, 4);
   EXPECT_EQ(camera->statistics().dropped, 1);  // rig frame 12 was not recorded
 }
@@ -67,11 +71,11 @@ TEST(ReplayCameraTest, RecordedRateWaitsForTheNextFrameAndLoops) {
   const auto camera = OpenCamera("replay://" + folder.string() + "?camera=0&loop=1", 0);
   camera->Start();
   CameraFrame frame;
-  ASSERT_TRUE(camera->Grab(&frame, std::chrono::milliseconds(1000)));
+  ASSERT_EQ(camera->Grab(&frame, std::chrono::milliseconds(1000)), GrabResult::kFrame);
   EXPECT_EQ(frame.stamp.frame_index, 10);
   // The next frame is due 300 ms after the first: not within 1 ms.
-  EXPECT_FALSE(camera->Grab(&frame, std::chrono::milliseconds(1)));
-  ASSERT_TRUE(camera->Grab(&frame, std::chrono::milliseconds(2000)));
+  EXPECT_EQ(camera->Grab(&frame, std::chrono::milliseconds(1)), GrabResult::kTimeout);
+  ASSERT_EQ(camera->Grab(&frame, std::chrono::milliseconds(2000)), GrabResult::kFrame);
   EXPECT_EQ(frame.stamp.frame_index, 11);
 }
 
@@ -83,11 +87,49 @@ TEST(ReplayCameraTest, LoopContinuesTheFrameIndices) {
   CameraFrame frame;
   std::int64_t previous = -1;
   for (int i = 0; i < 12; ++i) {
-    ASSERT_TRUE(camera->Grab(&frame, std::chrono::milliseconds(100)));
+    ASSERT_EQ(camera->Grab(&frame, std::chrono::milliseconds(100)), GrabResult::kFrame);
     EXPECT_EQ(frame.stamp.frame_index, previous < 0 ? 10 : previous + 1);
     previous = frame.stamp.frame_index;
   }
   EXPECT_EQ(camera->state(), CameraState::kStreaming);
+}
+
+// A listed frame whose PNG is broken stops that camera, saying which file
+// and frame; Grab does not throw (the daemon grabbing it must not die).
+void ExpectBrokenFrameStopsTheReplay(const std::function<void(const std::filesystem::path&)>& harm,
+                                     const std::string& why) {
+  TempFolder temp("replay");
+  const auto folder = WriteSession(temp, 40);
+  const auto broken = folder / "cam0" / "frames" / "000012.png";
+  harm(broken);
+  const auto camera = OpenCamera("replay://" + folder.string() + "?camera=cam0&rate=fast", 0);
+  camera->Start();
+  CameraFrame frame;
+  for (int k = 10; k < 12; ++k) {
+    ASSERT_EQ(camera->Grab(&frame, std::chrono::milliseconds(100)), GrabResult::kFrame);
+    EXPECT_EQ(frame.stamp.frame_index, k);
+  }
+  GrabResult result = GrabResult::kFrame;
+  EXPECT_NO_THROW(result = camera->Grab(&frame, std::chrono::milliseconds(100)));
+  EXPECT_EQ(result, GrabResult::kLost);
+  EXPECT_EQ(frame.stamp.frame_index, 11) << "a failed Grab leaves the frame alone";
+  EXPECT_EQ(camera->state(), CameraState::kStopped);
+  const CameraStatistics statistics = camera->statistics();
+  EXPECT_EQ(statistics.frames, 2);
+  EXPECT_EQ(statistics.losses, 1);
+  EXPECT_THAT(statistics.last_error, HasSubstr("frame 12"));
+  EXPECT_THAT(statistics.last_error, HasSubstr(broken.string()));
+  EXPECT_THAT(statistics.last_error, HasSubstr(why));
+  EXPECT_EQ(camera->Grab(&frame, std::chrono::milliseconds(1)), GrabResult::kEnded);
+}
+
+TEST(ReplayCameraTest, MissingFrameFileStopsTheCameraWithoutThrowing) {
+  ExpectBrokenFrameStopsTheReplay([](const auto& png) { std::filesystem::remove(png); }, "missing");
+}
+
+TEST(ReplayCameraTest, TruncatedFrameFileStopsTheCameraWithoutThrowing) {
+  ExpectBrokenFrameStopsTheReplay([](const auto& png) { std::filesystem::resize_file(png, 40); },
+                                  "cannot be decoded");
 }
 
 TEST(ReplayCameraTest, BadUrisSayWhat) {

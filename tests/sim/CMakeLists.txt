@@ -7,3 +7,6 @@ scanimate_add_test(render_tests SOURCES render_test.cc
   DEPS scanimate::sim opencv_imgproc opencv_calib3d LABELS gl)
 scanimate_add_test(studio_tests SOURCES studio_test.cc
   DEPS scanimate::sim opencv_imgproc opencv_calib3d opencv_aruco LABELS gl)
+# sim:// through the camera registry; needs an EGL display (skips without one).
+scanimate_add_test(sim_camera_tests SOURCES sim_camera_test.cc
+  DEPS scanimate::sim_camera scanimate::sim LABELS gl)

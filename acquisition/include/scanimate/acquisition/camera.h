@@ -5,13 +5,25 @@
 //   v4l2:///dev/videoN            V4L2 memory-mapped streaming
 //   libcamera://CAMERA-ID         libcamera
 //   replay:///SESSION?camera=K    a recorded session (core/session.h)
-//   sim://?camera=K&...           the live simulated studio (sim/studio.h)
+//   sim://?camera=K&...           the live simulated studio (sim/, registered
+//                                 by the program: RegisterSimCameraBackend)
 //
 // In libcamera's PipelineHandler spirit: one abstract CameraSource, one
 // factory per URI scheme in a registry, a configuration that comes back
-// Valid, Adjusted (with the reason) or Invalid. A source never throws on
-// camera loss once open: it reports the loss through state() and
-// statistics() and reconnects with exponential back-off on later Grab calls.
+// Valid, Adjusted (with the reason) or Invalid.
+//
+// The contract every source keeps (a daemon never dies of one camera):
+// - Only opening throws (InputError: a bad URI, "no camera found"). Once
+//   open, no call throws for a camera's or a file's fault (a lost device, a
+//   missing or truncated replayed frame): the fault becomes the source's
+//   state() and statistics().last_error, and Grab says kLost.
+// - Threads: one thread drives a source (Configure, Start, Stop, Grab, never
+//   two at once); uri(), applied(), state() and statistics() may be called
+//   from any thread at any time (a status thread reads them while the
+//   capture thread grabs).
+// - Pixels: the CameraFrame's image owns its pixels (never a view of a
+//   driver or stream buffer), so the caller may keep or change it after the
+//   next Grab.
 #include <chrono>
 #include <cstdint>
 #include <functional>
@@ -19,6 +31,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -89,7 +102,23 @@ struct CameraStatistics {
   std::int64_t losses = 0;          // times the camera was lost
   double fps = 0;                   // measured over the last frames delivered
   std::string last_error;           // the most recent loss or failure, "" if none
+  // Where the frames stream to, for backends that choose it: GigE Vision's
+  // "lo 127.0.0.1:PORT (socket)" (interface, address, receive method); "" else.
+  std::string stream_destination;
 };
+
+// What one Grab call got.
+enum class GrabResult {
+  kFrame,    // *frame holds the next frame
+  kTimeout,  // no frame within the timeout; the camera streams: call again
+  kEnded,    // no more frames: not started, stopped, or a replay or finite
+             // simulation at its end (state() kStopped)
+  kLost,     // no frame because the camera is lost or failed (state() not
+             // kStreaming, statistics().last_error says why); a hardware
+             // camera reconnects on later calls, a replay with a missing or
+             // broken frame file stays stopped
+};
+std::string_view GrabResultName(GrabResult result);  // "frame", "timeout", "ended", "lost"
 
 class CameraSource {
  public:
@@ -103,9 +132,10 @@ class CameraSource {
   virtual CameraSettings applied() const = 0;
   virtual void Start() = 0;
   virtual void Stop() = 0;
-  // The next frame within `timeout`; false when none came (timeout, loss, end
-  // of a replay). After a loss, later calls reconnect with back-off.
-  virtual bool Grab(CameraFrame* frame, std::chrono::milliseconds timeout) = 0;
+  // The next frame within `timeout` (returns at most a little after it).
+  // `*frame` is written only for kFrame. Never throws (see the contract
+  // above). After a loss, later calls reconnect with back-off.
+  virtual GrabResult Grab(CameraFrame* frame, std::chrono::milliseconds timeout) = 0;
   virtual CameraState state() const = 0;
   virtual CameraStatistics statistics() const = 0;
 };
@@ -126,8 +156,10 @@ struct CameraUri {
 CameraUri ParseCameraUri(const std::string& uri);
 
 // The registry: a factory per scheme. The built-in backends (aravis, v4l2,
-// libcamera, replay, sim) are always registered; RegisterCameraBackend adds
-// or replaces one (a test double, a new backend).
+// libcamera, replay) are always registered; RegisterCameraBackend adds or
+// replaces one (sim://, which lives in sim/ and is registered by the
+// program; a test double; a new backend). Backend authors derive from
+// ReportingCameraSource (camera_backend.h).
 struct CameraBackend {
   std::string scheme;
   // Opens the camera; throws InputError naming the URI ("...: no camera found").

@@ -1,23 +1,37 @@
-// sim://?camera=K[&width=W&height=H&performer=average&triangles=20000&fps=25
-//        &frames=N&cameras=8&seed=1&bayer=0&rate=fps|fast]
-// Camera K of a live simulated studio (sim/studio.h). Every sim:// camera
+// sim:// (scanimate/sim/sim_camera.h): camera K of a live simulated studio
+// (sim/studio.h). Every sim:// camera
 // whose query is the same apart from `camera` shares one StudioSimulation:
 // a frame set is rendered once, all views at a time, and each camera takes
 // its own view from a small cache of recent frame sets.
+#include "scanimate/sim/sim_camera.h"
+
+#include <algorithm>
+#include <cmath>
 #include <map>
 #include <mutex>
 #include <thread>
 
 #include <opencv2/imgproc.hpp>
 
-#include "backends.h"
+#include "scanimate/acquisition/camera.h"
+#include "scanimate/acquisition/camera_backend.h"
 #include "scanimate/core/error.h"
 #include "scanimate/sim/motion.h"
 #include "scanimate/sim/people.h"
 #include "scanimate/sim/studio.h"
 
-namespace scanimate::acquisition::internal {
+namespace scanimate::sim {
 namespace {
+
+using acquisition::CameraFrame;
+using acquisition::CameraSettings;
+using acquisition::CameraSource;
+using acquisition::CameraState;
+using acquisition::CameraUri;
+using acquisition::FpsMeter;
+using acquisition::GrabResult;
+using acquisition::SettingsResult;
+using acquisition::TriggerMode;
 
 using Clock = std::chrono::steady_clock;
 
@@ -28,7 +42,7 @@ const char* const kKeys[] = {"camera", "width",   "height", "performer", "triang
 class SharedStudio {
  public:
   SharedStudio(const CameraUri& uri) {
-    sim::SimulationOptions options;
+    SimulationOptions options;
     options.rig.width = uri.GetInt("width", 320);
     options.rig.height = uri.GetInt("height", 240);
     options.rig.fps = uri.GetDouble("fps", 25.0);
@@ -39,23 +53,32 @@ class SharedStudio {
     options.write_template = false;
     std::string why;
     if (!options.IsValid(&why)) throw InputError(uri.text + ": " + why);
-    sim::PersonOptions person;
+    PersonOptions person;
     try {
-      person.preset = sim::ParsePersonPreset(uri.Get("performer", "average"));
+      person.preset = ParsePersonPreset(uri.Get("performer", "average"));
     } catch (const InputError& error) {
       throw InputError(uri.text + ": performer: " + error.what());
     }
     person.target_triangles = uri.GetInt("triangles", 20000);
     if (!person.IsValid(&why)) throw InputError(uri.text + ": " + why);
-    sim::Person performer = sim::GeneratePerson(person);
-    sim::WalkOptions walk;
+    Person performer = GeneratePerson(person);
+    WalkOptions walk;
     walk.fps = options.rig.fps;
     walk.shape = performer.shape;
     if (options.num_frames > 0)
       walk.duration_s = std::max(1.0, options.num_frames / walk.fps + 1.0);
-    const sim::MotionClip motion = sim::GenerateWalk(walk);
+    MotionClip motion;
     try {
-      simulation_ = std::make_unique<sim::StudioSimulation>(std::move(performer), motion, options);
+      motion = GenerateWalk(walk);
+    } catch (const InputError& error) {
+      throw InputError(uri.text + ": " + error.what());
+    } catch (const std::invalid_argument& error) {
+      throw InputError(uri.text + ": " + error.what());
+    }
+    try {
+      simulation_ = std::make_unique<StudioSimulation>(std::move(performer), motion, options);
+    } catch (const InputError& error) {  // about the options, not OpenGL: keep its message
+      throw InputError(uri.text + ": " + error.what());
     } catch (const std::runtime_error& error) {
       throw InputError(
           uri.text + ": no camera found (the simulated studio needs OpenGL: " + error.what() + ")");
@@ -77,11 +100,11 @@ class SharedStudio {
 
   // Camera `camera`'s frame of rig frame `frame`, rendering the frame set
   // when it is not cached.
-  sim::SimulatedCameraFrame Frame(std::int64_t frame, int camera) {
+  SimulatedCameraFrame Frame(std::int64_t frame, int camera) {
     std::lock_guard lock(mutex_);
     auto found = cache_.find(frame);
     if (found == cache_.end()) {
-      sim::SimulatedFrameSet set;
+      SimulatedFrameSet set;
       simulation_->RenderFrameSet(frame, &set);
       ++renders_;
       found = cache_.emplace(frame, std::move(set)).first;
@@ -96,9 +119,9 @@ class SharedStudio {
   }
 
  private:
-  std::unique_ptr<sim::StudioSimulation> simulation_;
+  std::unique_ptr<StudioSimulation> simulation_;
   mutable std::mutex mutex_;
-  std::map<std::int64_t, sim::SimulatedFrameSet> cache_;
+  std::map<std::int64_t, SimulatedFrameSet> cache_;
   std::int64_t renders_ = 0;
   bool started_ = false;
   Clock::time_point start_;
@@ -119,7 +142,7 @@ std::shared_ptr<SharedStudio> FindStudio(const CameraUri& uri) {
   return studio;
 }
 
-class SimCamera final : public ReportingCameraSource {
+class SimCamera final : public acquisition::ReportingCameraSource {
  public:
   SimCamera(const CameraUri& uri, int camera_index) : uri_(uri), index_(camera_index) {
     for (const auto& [key, value] : uri.query) {
@@ -167,7 +190,7 @@ class SimCamera final : public ReportingCameraSource {
     }
     if (settings.trigger == TriggerMode::kHardware)
       result.Refuse("the simulated rig runs free only");
-    applied_ = settings;
+    applied_ = settings;  // under mutex_, held above
     applied_.exposure_us.reset();
     applied_.gain_db.reset();
     applied_.frame_rate = studio_->fps();
@@ -175,11 +198,6 @@ class SimCamera final : public ReportingCameraSource {
     applied_.height = info.height;
     applied_.pixel_format = std::string(PixelFormatName(info.pixel_format));
     return result;
-  }
-
-  CameraSettings applied() const override {
-    std::lock_guard lock(mutex_);
-    return applied_;
   }
 
   void Start() override {
@@ -192,34 +210,39 @@ class SimCamera final : public ReportingCameraSource {
     state_ = CameraState::kStopped;
   }
 
-  bool Grab(CameraFrame* frame, std::chrono::milliseconds timeout) override {
-    if (state() != CameraState::kStreaming) return false;
+  GrabResult Grab(CameraFrame* frame, std::chrono::milliseconds timeout) override {
+    if (state() != CameraState::kStreaming) return GrabResult::kEnded;
     const auto deadline = Clock::now() + timeout;
     while (true) {
       if (studio_->num_frames() > 0 && next_ >= studio_->num_frames()) {
-        std::lock_guard lock(mutex_);
-        state_ = CameraState::kStopped;
-        return false;
+        SetState(CameraState::kStopped);
+        return GrabResult::kEnded;
       }
       if (!fast_) {
         const auto due = start_ + std::chrono::duration_cast<Clock::duration>(
                                       std::chrono::duration<double>(next_ / studio_->fps()));
         if (due > deadline) {
           std::this_thread::sleep_until(deadline);
-          return false;
+          return GrabResult::kTimeout;
         }
         std::this_thread::sleep_until(due);
       }
-      sim::SimulatedCameraFrame simulated = studio_->Frame(next_, camera_);
+      SimulatedCameraFrame simulated;
+      try {
+        simulated = studio_->Frame(next_, camera_);
+      } catch (const std::exception& error) {  // the renderer failed: this camera stops
+        ReportFailure(uri_.text + ": frame " + std::to_string(next_) + ": " + error.what());
+        return GrabResult::kLost;
+      }
       ++next_;
       std::lock_guard lock(mutex_);
       if (!simulated.fate.delivered || simulated.image.empty()) {
         ++statistics_.dropped;  // the fault model dropped it
-        if (Clock::now() >= deadline) return false;
+        if (Clock::now() >= deadline) return GrabResult::kTimeout;
         continue;
       }
       PixelFormat format = studio_->pixel_format();
-      cv::Mat image = simulated.image;
+      cv::Mat image = simulated.image.clone();  // the caller's own: the cache keeps its copy
       if (format == PixelFormat::kBayerBggr8 && settings_.debayer) {
         cv::cvtColor(simulated.image, image, cv::COLOR_BayerRG2BGR);
         format = PixelFormat::kBgr8;
@@ -230,8 +253,8 @@ class SimCamera final : public ReportingCameraSource {
       frame->camera = index_;
       frame->stamp = simulated.fate.stamp;  // the fault model's simulated clocks
       frame->format = format;
-      frame->image = image;
-      return true;
+      frame->image = std::move(image);
+      return GrabResult::kFrame;
     }
   }
 
@@ -245,13 +268,17 @@ class SimCamera final : public ReportingCameraSource {
   std::int64_t next_ = 0;
   FpsMeter fps_;
   CameraSettings settings_;
-  CameraSettings applied_;
 };
 
 }  // namespace
 
-std::unique_ptr<CameraSource> OpenSimCamera(const CameraUri& uri, int camera_index) {
-  return std::make_unique<SimCamera>(uri, camera_index);
+void RegisterSimCameraBackend() {
+  acquisition::RegisterCameraBackend(
+      {"sim",
+       [](const CameraUri& uri, int camera_index) -> std::unique_ptr<CameraSource> {
+         return std::make_unique<SimCamera>(uri, camera_index);
+       },
+       nullptr});
 }
 
-}  // namespace scanimate::acquisition::internal
+}  // namespace scanimate::sim
