@@ -324,6 +324,14 @@ class AravisCamera final : public HardwareCameraSource {
       g_clear_object(&stream_);
       return false;
     }
+    if (ARV_IS_GV_STREAM(stream_)) {
+      // Room for a few whole frames: a camera sends each frame as one burst,
+      // and the default socket buffer (about 200 KB) overflows at one 512x512
+      // frame as soon as the receiving thread is late (a loaded host).
+      g_object_set(stream_, "socket-buffer", ARV_GV_STREAM_SOCKET_BUFFER_FIXED,
+                   "socket-buffer-size", static_cast<gint>(std::min<guint>(4 * payload, 64 << 20)),
+                   nullptr);
+    }
     for (int i = 0; i < settings().num_buffers; ++i) {
       arv_stream_push_buffer(stream_, arv_buffer_new(payload, nullptr));
     }

@@ -16,6 +16,7 @@
 #include <gtest/gtest.h>
 
 #include "scanimate/acquisition/camera.h"
+#include "scanimate/core/error.h"
 #include "testing/fake_gv_camera.h"
 
 namespace scanimate::acquisition {
@@ -43,7 +44,7 @@ std::string DiscoverUriContaining(const std::string& serial, std::chrono::second
 bool GrabWithin(CameraSource& camera, CameraFrame* frame, std::chrono::seconds limit) {
   const auto deadline = Clock::now() + limit;
   while (Clock::now() < deadline) {
-    if (camera.Grab(frame, 250ms)) return true;
+    if (camera.Grab(frame, 250ms) == GrabResult::kFrame) return true;
   }
   return false;
 }
@@ -138,7 +139,7 @@ TEST(AravisFakeGvCameraTest, DiscoverStreamExposeLoseAndRecover) {
   const CameraStatistics lost = camera->statistics();
   EXPECT_GE(lost.losses, 1);
   EXPECT_THAT(lost.last_error, ::testing::HasSubstr(uri));
-  EXPECT_FALSE(camera->Grab(&frame, 300ms));  // still gone
+  EXPECT_EQ(camera->Grab(&frame, 300ms), GrabResult::kLost);  // still gone
 
   // Back: frames flow again, with indices that keep increasing.
   fake.Start();
@@ -156,6 +157,139 @@ TEST(AravisFakeGvCameraTest, DiscoverStreamExposeLoseAndRecover) {
   EXPECT_EQ(camera->statistics().reconnects, 1);
   camera->Stop();
   EXPECT_EQ(camera->state(), CameraState::kStopped);
+}
+
+// Opens `uri` as soon as the fake camera answers (it takes a moment).
+std::unique_ptr<CameraSource> OpenWithin(const std::string& uri, std::chrono::seconds limit) {
+  const auto deadline = Clock::now() + limit;
+  while (true) {
+    try {
+      return OpenCamera(uri, 0);
+    } catch (const InputError&) {
+      if (Clock::now() > deadline) throw;
+    }
+    std::this_thread::sleep_for(200ms);
+  }
+}
+
+// How many frames came within `limit`. At 20 fps a working stream gives
+// 20 frames in about a second; a stream sent where nobody listens gives
+// none (or one, by luck, in 15 s), so `limit` can be generous.
+int FramesWithin(CameraSource& camera, int wanted, std::chrono::seconds limit) {
+  const auto deadline = Clock::now() + limit;
+  CameraFrame frame;
+  int got = 0;
+  while (got < wanted && Clock::now() < deadline) {
+    if (camera.Grab(&frame, 250ms) == GrabResult::kFrame) ++got;
+  }
+  return got;
+}
+
+// Streams `uri` at 20 fps and expects 20 frames within 15 s, and its
+// destination to contain `destination`.
+void ExpectStreamsTo(const std::string& uri, const std::string& destination) {
+  SCOPED_TRACE(uri);
+  const auto camera = OpenWithin(uri, 10s);
+  CameraSettings settings;
+  settings.frame_rate = 20;
+  settings.loss_timeout_s = 5;  // so a slow start is not a loss
+  EXPECT_NE(camera->Configure(settings).status, SettingsResult::Status::kInvalid);
+  camera->Start();
+  EXPECT_EQ(FramesWithin(*camera, 20, 15s), 20)
+      << camera->statistics().last_error << " (streaming to "
+      << camera->statistics().stream_destination << ")";
+  EXPECT_THAT(camera->statistics().stream_destination, ::testing::HasSubstr(destination));
+  // Every fake camera sits on this host, so its stream comes over loopback,
+  // which a packet socket on a NIC would never see.
+  EXPECT_THAT(camera->statistics().stream_destination, ::testing::EndsWith("(socket)"));
+  EXPECT_EQ(camera->statistics().losses, 0) << camera->statistics().last_error;
+  camera->Stop();
+}
+
+// Opened by its id with no discovery before (as the acquire daemon does):
+// the stream goes to loopback, where the camera is, not to the address of
+// whichever interface Aravis heard it answer on.
+TEST(AravisFakeGvCameraTest, OpensWithoutDiscoveryAndStreamsToLoopback) {
+  const std::string program = FindFakeCamera();
+  if (program.empty()) GTEST_SKIP() << "arv-fake-gv-camera-0.8 is not installed (aravis-tools)";
+  const std::string serial = "SCL" + std::to_string(getpid() % 100000);
+  FakeGvCamera fake(program, serial);
+  fake.Start();
+  std::this_thread::sleep_for(300ms);
+  if (!fake.Running()) {
+    GTEST_SKIP() << "the fake camera exited at once (GVCP port 3956 on 127.0.0.1 in use?)";
+  }
+  ExpectStreamsTo("aravis://Aravis-Fake-" + serial, "lo 127.0.0.1:");
+  ExpectStreamsTo("aravis://127.0.0.1?interface=lo", "lo 127.0.0.1:");
+}
+
+// A second network interface with an address of its own, made for the test
+// and removed after it: a dummy one, or an ifb or an empty bridge where the
+// kernel has no dummy module (needs CAP_NET_ADMIN). No traffic leaves the
+// host: packets between two of its own addresses go over loopback.
+class SecondInterface {
+ public:
+  SecondInterface() {
+    const int id = getpid() % 200 + 20;
+    name_ = "scntest" + std::to_string(id);
+    address_ = "10.213." + std::to_string(id) + ".1";
+    for (const char* type : {"dummy", "ifb", "bridge"}) {
+      if (Run("ip link add " + name_ + " type " + type)) {
+        exists_ = true;
+        break;
+      }
+    }
+    made_ = exists_ && Run("ip addr add " + address_ + "/24 dev " + name_) &&
+            Run("ip link set dev " + name_ + " up");
+  }
+  ~SecondInterface() {
+    if (exists_) Run("ip link del " + name_);
+  }
+  bool made() const { return made_; }
+  const std::string& name() const { return name_; }
+  const std::string& address() const { return address_; }
+
+ private:
+  static bool Run(const std::string& command) {
+    return std::system((command + " >/dev/null 2>&1").c_str()) == 0;
+  }
+  std::string name_, address_;
+  bool exists_ = false;
+  bool made_ = false;
+};
+
+// A host with two interfaces besides loopback's: a camera streams to the
+// one it sits on, or to the one the URI names.
+TEST(AravisTwoInterfacesTest, EachCameraStreamsToTheInterfaceItSitsOn) {
+  const std::string program = FindFakeCamera();
+  if (program.empty()) GTEST_SKIP() << "arv-fake-gv-camera-0.8 is not installed (aravis-tools)";
+  const SecondInterface dummy;
+  if (!dummy.made()) {
+    GTEST_SKIP() << "cannot make a second network interface here (needs root or CAP_NET_ADMIN, "
+                    "and the dummy, ifb or bridge link type): `ip link add NAME type dummy` failed";
+  }
+  const std::string serial = "SCD" + std::to_string(getpid() % 100000);
+  {  // On the dummy interface: streams there, found by its id or its address.
+    FakeGvCamera fake(program, serial, dummy.address());
+    fake.Start();
+    std::this_thread::sleep_for(300ms);
+    ASSERT_TRUE(fake.Running()) << "the fake camera on " << dummy.address() << " exited at once";
+    ExpectStreamsTo("aravis://" + dummy.address(), dummy.name() + " " + dummy.address() + ":");
+    ExpectStreamsTo("aravis://Aravis-Fake-" + serial, dummy.name() + " " + dummy.address() + ":");
+  }
+  {  // On loopback with the dummy present: loopback, unless the URI says otherwise.
+    FakeGvCamera fake(program, serial);
+    fake.Start();
+    std::this_thread::sleep_for(300ms);
+    if (!fake.Running()) {
+      GTEST_SKIP() << "the fake camera exited at once (GVCP port 3956 on 127.0.0.1 in use?)";
+    }
+    ExpectStreamsTo("aravis://Aravis-Fake-" + serial, "lo 127.0.0.1:");
+    ExpectStreamsTo("aravis://Aravis-Fake-" + serial + "?interface=" + dummy.name(),
+                    dummy.name() + " " + dummy.address() + ":");
+    ExpectStreamsTo("aravis://Aravis-Fake-" + serial + "?stream_address=" + dummy.address(),
+                    dummy.name() + " " + dummy.address() + ":");
+  }
 }
 
 TEST(AravisFakeInterfaceTest, InProcessFakeCameraStreamsAndReportsStatistics) {

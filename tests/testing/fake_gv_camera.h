@@ -31,17 +31,17 @@ inline std::string FindFakeCamera() {
   return "";
 }
 
-// arv-fake-gv-camera-0.8 -i 127.0.0.1 -s SERIAL as a child process.
+// arv-fake-gv-camera-0.8 -i ADDRESS -s SERIAL as a child process.
 class FakeGvCamera {
  public:
-  FakeGvCamera(std::string program, std::string serial)
-      : program_(std::move(program)), serial_(std::move(serial)) {}
+  FakeGvCamera(std::string program, std::string serial, std::string address = "127.0.0.1")
+      : program_(std::move(program)), serial_(std::move(serial)), address_(std::move(address)) {}
   ~FakeGvCamera() { Kill(); }
 
   void Start() {
     pid_ = fork();
     if (pid_ == 0) {
-      execl(program_.c_str(), program_.c_str(), "-i", "127.0.0.1", "-s", serial_.c_str(),
+      execl(program_.c_str(), program_.c_str(), "-i", address_.c_str(), "-s", serial_.c_str(),
             static_cast<char*>(nullptr));
       _exit(127);
     }
@@ -65,6 +65,7 @@ class FakeGvCamera {
  private:
   std::string program_;
   std::string serial_;
+  std::string address_;
   pid_t pid_ = -1;
 };
 
