@@ -326,13 +326,20 @@ TEST(AcquireDaemonTest, ReportsALostGigECameraAndRecoversWhenItReturns) {
   auto camera_state = [](const nlohmann::json& status) {
     return status["cameras"][0]["state"].get<std::string>();
   };
+  // At 20 fps a working stream publishes 30 frames in a few seconds; one
+  // sent to an interface nobody listens on gets none (or one, by luck, in
+  // 15 s), so the generous bound still tells them apart.
   const nlohmann::json streaming =
-      WaitForStatus(context, control_port, std::chrono::seconds(20), [&](const auto& s) {
+      WaitForStatus(context, control_port, std::chrono::seconds(30), [&](const auto& s) {
         return camera_state(s) == "streaming" &&
-               s["cameras"][0]["published"].template get<int>() > 3;
+               s["cameras"][0]["published"].template get<int>() >= 30;
       });
   ASSERT_FALSE(streaming.is_null()) << "the daemon did not answer";
   ASSERT_EQ(camera_state(streaming), "streaming") << streaming.dump();
+  ASSERT_GE(streaming["cameras"][0]["published"].get<int>(), 30) << streaming.dump();
+  EXPECT_THAT(streaming["cameras"][0]["stream_destination"].get<std::string>(),
+              testing::StartsWith("lo 127.0.0.1:"))
+      << streaming.dump();
 
   camera.Kill();
   const nlohmann::json lost =
@@ -344,11 +351,12 @@ TEST(AcquireDaemonTest, ReportsALostGigECameraAndRecoversWhenItReturns) {
 
   camera.Start();
   const nlohmann::json back =
-      WaitForStatus(context, control_port, std::chrono::seconds(30), [&](const auto& s) {
+      WaitForStatus(context, control_port, std::chrono::seconds(45), [&](const auto& s) {
         return camera_state(s) == "streaming" &&
-               s["cameras"][0]["published"].template get<int>() > published_before + 3;
+               s["cameras"][0]["published"].template get<int>() >= published_before + 30;
       });
   EXPECT_EQ(camera_state(back), "streaming") << back.dump();
+  EXPECT_GE(back["cameras"][0]["published"].get<int>(), published_before + 30) << back.dump();
   EXPECT_GE(back["cameras"][0]["reconnects"].get<int>(), 1) << back.dump();
 
   kill(daemon, SIGTERM);
