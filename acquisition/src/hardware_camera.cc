@@ -1,4 +1,5 @@
 #include <cmath>
+#include <exception>
 #include <sstream>
 #include <thread>
 
@@ -76,7 +77,14 @@ GrabResult HardwareCameraSource::Grab(CameraFrame* frame, std::chrono::milliseco
       Lose(why);
       continue;
     }
-    switch (WaitForFrame(std::min(deadline, Clock::now() + kWaitSlice), frame, &why)) {
+    Wait got = Wait::kNothing;
+    try {
+      got = WaitForFrame(std::min(deadline, Clock::now() + kWaitSlice), frame, &why);
+    } catch (const std::exception& error) {  // a malformed buffer (OpenCV): the camera's fault
+      got = Wait::kLost;
+      why = std::string("cannot read a frame: ") + error.what();
+    }
+    switch (got) {
       case Wait::kFrame:
         return GrabResult::kFrame;
       case Wait::kLost:
