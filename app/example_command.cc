@@ -34,11 +34,11 @@ void WriteExample(const ExampleOptions& o) {
   const auto chain = sim::MakeChainTemplate(o.segments, segment_length, 0.05, 6, 12);
   const Mesh target =
       sim::MakeTubeWithTriangles(0.08, 1.15 * segment_length * o.segments, o.target_triangles);
-  const auto correspondences = NearestTriangleCorrespondences(
+  const auto correspondences = retarget::NearestTriangleCorrespondences(
       chain.mesh, target, sim::ChainMarkerTriangles(chain, o.markers_per_segment));
   WriteMesh(o.output_folder / "template_reference.obj", chain.mesh, MeshFormat::kObj);
   WriteMesh(o.output_folder / "target.ply", target, MeshFormat::kPlyBinary);
-  WriteCorrespondences(o.output_folder / "correspondences.json", correspondences);
+  retarget::WriteCorrespondences(o.output_folder / "correspondences.json", correspondences);
   Pc2Writer poses(o.output_folder / "template_poses.pc2", static_cast<int>(chain.mesh.V.rows()), 0,
                   1);
   for (const auto& pose : sim::GenerateChainMotion(o.segments, o.frames, 25.0, 0.6, o.seed))

@@ -28,7 +28,7 @@
 #include "scanimate/sim/markers.h"
 #include "scanimate/sim/shapes.h"
 
-namespace scanimate {
+namespace scanimate::retarget {
 namespace {
 
 using Clock = std::chrono::steady_clock;
@@ -388,7 +388,7 @@ int Main(int argc, char** argv) {
 }
 
 }  // namespace
-}  // namespace scanimate
+}  // namespace scanimate::retarget
 
 int main(int argc, char** argv) {
   try {

@@ -14,7 +14,7 @@
 
 #include "scanimate/core/error.h"
 
-namespace scanimate::internal {
+namespace scanimate::retarget::internal {
 
 namespace {
 
@@ -37,6 +37,11 @@ struct CholmodFactor::State {
   cholmod_dense* x = nullptr;
   cholmod_dense* y = nullptr;
   cholmod_dense* e = nullptr;
+  // The same for one column at a time (SolveEachColumn), kept apart so that
+  // the wide set-up solves do not resize them.
+  cholmod_dense* x1 = nullptr;
+  cholmod_dense* y1 = nullptr;
+  cholmod_dense* e1 = nullptr;
   int n = 0;
 
   State() { cholmod_start(&common); }
@@ -44,6 +49,9 @@ struct CholmodFactor::State {
     cholmod_free_dense(&x, &common);
     cholmod_free_dense(&y, &common);
     cholmod_free_dense(&e, &common);
+    cholmod_free_dense(&x1, &common);
+    cholmod_free_dense(&y1, &common);
+    cholmod_free_dense(&e1, &common);
     cholmod_free_factor(&factor, &common);
     cholmod_finish(&common);
   }
@@ -138,6 +146,24 @@ void CholmodFactor::Solve(const double* B, int num_columns, double* X) {
   cholmod_solve2(CHOLMOD_A, state_->factor, &b, nullptr, &state_->x, nullptr, &state_->y,
                  &state_->e, &c);
   std::memcpy(X, state_->x->x, sizeof(double) * n * num_columns);
+}
+
+void CholmodFactor::SolveEachColumn(const double* B, int num_columns, double* X) {
+  cholmod_common& c = state_->common;
+  const int n = state_->n;
+  for (int column = 0; column < num_columns; ++column) {
+    cholmod_dense b{};
+    b.nrow = n;
+    b.ncol = 1;
+    b.nzmax = n;
+    b.d = n;
+    b.x = const_cast<double*>(B + static_cast<size_t>(n) * column);
+    b.xtype = CHOLMOD_REAL;
+    b.dtype = CHOLMOD_DOUBLE;
+    cholmod_solve2(CHOLMOD_A, state_->factor, &b, nullptr, &state_->x1, nullptr, &state_->y1,
+                   &state_->e1, &c);
+    std::memcpy(X + static_cast<size_t>(n) * column, state_->x1->x, sizeof(double) * n);
+  }
 }
 
 std::unique_ptr<FloatSupernodalFactor> CholmodFactor::ToFloat(int num_threads) const {
@@ -385,4 +411,4 @@ void FloatSupernodalFactor::Solve3(const double* B, double* X) {
   }
 }
 
-}  // namespace scanimate::internal
+}  // namespace scanimate::retarget::internal

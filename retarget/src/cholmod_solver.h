@@ -10,7 +10,7 @@
 
 #include "scanimate/retarget/retargeter.h"
 
-namespace scanimate::internal {
+namespace scanimate::retarget::internal {
 
 class FloatSupernodalFactor;
 
@@ -39,8 +39,15 @@ class CholmodFactor {
   CholmodFactor& operator=(const CholmodFactor&) = delete;
 
   int size() const;
-  // B and X: n by num_columns, column-major. Reuses its workspace between calls.
+  // B and X: n by num_columns, column-major. Reuses its workspace between
+  // calls, but BLAS may allocate inside (set-up only).
   void Solve(const double* B, int num_columns, double* X);
+  // The same, one column at a time: CHOLMOD then calls only the BLAS-2
+  // kernels (dtrsv, dgemv), which take their buffers from the stack or
+  // OpenBLAS's own pool. The BLAS-3 path does not: OpenBLAS's small-matrix
+  // dgemm for SkylakeX/Cooperlake (chosen at run time by CPU) mallocs on every
+  // call. This is the per-frame solve, allocation-free on every CPU kernel.
+  void SolveEachColumn(const double* B, int num_columns, double* X);
 
   const std::string& ordering_name() const { return ordering_name_; }
   double factor_nonzeros() const { return factor_nonzeros_; }
@@ -108,4 +115,4 @@ class FloatSupernodalFactor {
   std::vector<std::vector<float>> scratch_;  // per thread, max_rows by 3
 };
 
-}  // namespace scanimate::internal
+}  // namespace scanimate::retarget::internal

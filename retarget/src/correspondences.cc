@@ -11,7 +11,7 @@
 #include "scanimate/core/error.h"
 #include "scanimate/core/mesh_check.h"
 
-namespace scanimate {
+namespace scanimate::retarget {
 namespace {
 
 constexpr int kFormatVersion = 1;
@@ -241,4 +241,4 @@ Correspondences NearestTriangleCorrespondences(const Mesh& template_reference, c
                           &target_labels);
 }
 
-}  // namespace scanimate
+}  // namespace scanimate::retarget

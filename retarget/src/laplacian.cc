@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-namespace scanimate::internal {
+namespace scanimate::retarget::internal {
 namespace {
 
 // Edge k of a triangle is the edge opposite corner k.
@@ -93,4 +93,4 @@ Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> CornerDifferentials(
   return d;
 }
 
-}  // namespace scanimate::internal
+}  // namespace scanimate::retarget::internal

@@ -12,7 +12,7 @@
 
 #include "scanimate/core/mesh.h"
 
-namespace scanimate::internal {
+namespace scanimate::retarget::internal {
 
 // Per triangle, the three cotangent half-weights of its edges: weight[k] is
 // cot(angle at corner k) / 2, belonging to the edge opposite corner k.
@@ -34,4 +34,4 @@ Eigen::SparseMatrix<double> AssembleLaplacian(const Mesh& mesh, const CotangentW
 Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> CornerDifferentials(
     const Mesh& mesh, const CotangentWeights& weights);
 
-}  // namespace scanimate::internal
+}  // namespace scanimate::retarget::internal

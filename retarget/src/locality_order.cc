@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <numeric>
 
-namespace scanimate::internal {
+namespace scanimate::retarget::internal {
 
 LocalityOrder OrderForLocality(const Mesh& mesh) {
   const int n = static_cast<int>(mesh.V.rows());
@@ -74,4 +74,4 @@ LocalityOrder OrderForLocality(const Mesh& mesh) {
   return order;
 }
 
-}  // namespace scanimate::internal
+}  // namespace scanimate::retarget::internal

@@ -7,7 +7,7 @@
 
 #include "scanimate/core/mesh.h"
 
-namespace scanimate::internal {
+namespace scanimate::retarget::internal {
 
 struct LocalityOrder {
   Mesh mesh;                        // renumbered
@@ -19,4 +19,4 @@ struct LocalityOrder {
 // unreferenced ones last; triangles sorted by their smallest new vertex index.
 LocalityOrder OrderForLocality(const Mesh& mesh);
 
-}  // namespace scanimate::internal
+}  // namespace scanimate::retarget::internal

@@ -14,7 +14,7 @@
 #include "scanimate/core/progress.h"
 #include "scanimate/retarget/correspondences.h"
 
-namespace scanimate {
+namespace scanimate::retarget {
 namespace fs = std::filesystem;
 
 namespace {
@@ -202,4 +202,4 @@ OfflineRetargetResult RunOfflineRetarget(const OfflineRetargetJob& job) {
   return result;
 }
 
-}  // namespace scanimate
+}  // namespace scanimate::retarget

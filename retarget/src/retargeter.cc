@@ -18,7 +18,7 @@
 #include "scanimate/core/error.h"
 #include "scanimate/core/mesh_check.h"
 
-namespace scanimate {
+namespace scanimate::retarget {
 namespace {
 
 using Clock = std::chrono::steady_clock;
@@ -116,6 +116,7 @@ struct Retargeter::Impl {
   std::vector<std::vector<int>> component_vertices;
   std::vector<Eigen::Vector3d> component_rest_anchor;
   std::vector<int> unreferenced_vertices;
+  std::vector<char> referenced;  // per vertex: used by a triangle
 
   // Harmonic fields: constrained vertices (of marked target triangles) take
   // the average of their markers' quaternions; the free ones solve
@@ -160,6 +161,14 @@ struct Retargeter::Impl {
   std::vector<Eigen::Vector3d> component_displacement;
 
   void Build(const Mesh& target, const Mesh& template_reference, const Correspondences& c);
+  Mesh ValidateAndRenumber(const Mesh& target, const Mesh& template_reference,
+                           const Correspondences& c);
+  Eigen::SparseMatrix<double> PrecomputeLaplacian(const Mesh& target);
+  void PrecomputeHarmonic(const Mesh& target, const Eigen::SparseMatrix<double>& L);
+  Eigen::SparseMatrix<double> PrecomputePoisson(const Mesh& target,
+                                                const Eigen::SparseMatrix<double>& L);
+  void AllocateFrameBuffers(const Mesh& target);
+  void PrecomputeFast(const Eigen::SparseMatrix<double>& poisson_full);
   void MarkerRotations(const Vertices& posed);
   void HarmonicFieldDirect();
   void HarmonicFieldFast();
@@ -171,8 +180,29 @@ struct Retargeter::Impl {
               Vertices* caller_out);
 };
 
+// The precomputation, in the order of section 4: the inputs checked and
+// renumbered, the Laplacian, the harmonic system, the Poisson system, then
+// the per-frame buffers and (fast method) the basis and float factor.
 void Retargeter::Impl::Build(const Mesh& original_target, const Mesh& template_reference,
                              const Correspondences& original_correspondences) {
+  const Mesh target =
+      ValidateAndRenumber(original_target, template_reference, original_correspondences);
+  const Eigen::SparseMatrix<double> L = PrecomputeLaplacian(target);
+  const auto factor_start = Clock::now();
+  PrecomputeHarmonic(target, L);
+  const Eigen::SparseMatrix<double> poisson_full = PrecomputePoisson(target, L);
+  summary.factor_seconds = Seconds(factor_start);
+  AllocateFrameBuffers(target);
+  if (options.method == RetargetMethod::kFast) PrecomputeFast(poisson_full);
+}
+
+// Validates the correspondences against the meshes (in the caller's
+// numbering, so messages name the caller's triangles), renumbers the target
+// for memory locality, and sets up markers and components. Returns the
+// renumbered target.
+Mesh Retargeter::Impl::ValidateAndRenumber(const Mesh& original_target,
+                                           const Mesh& template_reference,
+                                           const Correspondences& original_correspondences) {
   ValidateCorrespondences(original_correspondences, template_reference, original_target,
                           original_correspondences.source.empty()
                               ? "correspondences"
@@ -181,13 +211,13 @@ void Retargeter::Impl::Build(const Mesh& original_target, const Mesh& template_r
   // renumbering with better memory locality, mapped back in Output().
   summary.warnings = CheckMesh(original_target).Summary();
   internal::LocalityOrder locality = internal::OrderForLocality(original_target);
-  const Mesh& target = locality.mesh;
   vertex_source = std::move(locality.vertex_source);
   Correspondences correspondences = original_correspondences;
   for (auto& pair : correspondences.pairs)
     pair.target_triangle = locality.triangle_index[pair.target_triangle];
 
   num_threads = options.num_threads > 0 ? options.num_threads : omp_get_num_procs();
+  const Mesh& target = locality.mesh;
   target_rest = target.V;
   target_triangles = target.F;
   template_triangles = template_reference.F;
@@ -201,7 +231,7 @@ void Retargeter::Impl::Build(const Mesh& original_target, const Mesh& template_r
   summary.markers = num_markers;
 
   const MeshReport report = CheckMesh(target);
-  std::vector<char> referenced(n, 0);
+  referenced.assign(n, 0);
   for (int t = 0; t < num_triangles; ++t)
     for (int k = 0; k < 3; ++k) referenced[target.F(t, k)] = 1;
 
@@ -244,10 +274,16 @@ void Retargeter::Impl::Build(const Mesh& original_target, const Mesh& template_r
   summary.body_scale = options.body_scale > 0
                            ? options.body_scale
                            : target_diagonal / BoundingBoxDiagonal(template_reference.V);
+  return std::move(locality.mesh);
+}
 
-  // Laplacian and the fragmented mesh's differential coordinates.
+// The cotangent Laplacian of the target (returned) and the fragmented mesh's
+// differential coordinates per corner.
+Eigen::SparseMatrix<double> Retargeter::Impl::PrecomputeLaplacian(const Mesh& target) {
+  const int n = static_cast<int>(target.V.rows());
+  const int num_triangles = static_cast<int>(target.F.rows());
   const auto weights = internal::MollifiedCotangentWeights(target);
-  const Eigen::SparseMatrix<double> L = internal::AssembleLaplacian(target, weights);
+  Eigen::SparseMatrix<double> L = internal::AssembleLaplacian(target, weights);
   const RowMajorX3 differentials_by_corner = internal::CornerDifferentials(target, weights);
   corner_offsets.assign(n + 1, 0);
   for (int t = 0; t < num_triangles; ++t)
@@ -265,8 +301,15 @@ void Retargeter::Impl::Build(const Mesh& original_target, const Mesh& template_r
       }
     }
   }
+  return L;
+}
 
-  // Harmonic system.
+// Harmonic fields: the constrained vertices (of marked triangles), the free
+// ones, their coupling L_fc and the factor of L_ff.
+void Retargeter::Impl::PrecomputeHarmonic(const Mesh& target,
+                                          const Eigen::SparseMatrix<double>& L) {
+  const int n = static_cast<int>(target.V.rows());
+  const int num_markers = static_cast<int>(marker_target.size());
   std::vector<int> constrained_index(n, -1);
   for (int m = 0; m < num_markers; ++m) {
     for (int k = 0; k < 3; ++k) {
@@ -291,14 +334,19 @@ void Retargeter::Impl::Build(const Mesh& original_target, const Mesh& template_r
   const int num_constrained = static_cast<int>(constrained_vertices.size());
   harmonic_coupling = Submatrix(L, harmonic_index, num_free, constrained_index, num_constrained);
 
-  const auto factor_start = Clock::now();
   if (num_free > 0) {
     harmonic_factor = std::make_unique<internal::CholmodFactor>(
         Submatrix(L, harmonic_index, num_free, harmonic_index, num_free), options.ordering,
         "harmonic system of the target");
   }
+}
 
-  // Poisson system: pin the first vertex of each component's first marker.
+// Poisson reconstruction: one pinned vertex per component, the pinned term
+// and the factor of L_pp (returned, the fast method's residuals need it).
+Eigen::SparseMatrix<double> Retargeter::Impl::PrecomputePoisson(
+    const Mesh& target, const Eigen::SparseMatrix<double>& L) {
+  const int n = static_cast<int>(target.V.rows());
+  // Pin the first vertex of each component's first marker.
   std::vector<int> poisson_index(n, -1), pinned_index(n, -1);
   std::vector<int> pinned;
   for (int comp = 0; comp < num_components; ++comp) {
@@ -313,7 +361,7 @@ void Retargeter::Impl::Build(const Mesh& original_target, const Mesh& template_r
     }
   }
   const int num_poisson = static_cast<int>(poisson_free.size());
-  const Eigen::SparseMatrix<double> poisson_full =
+  Eigen::SparseMatrix<double> poisson_full =
       Submatrix(L, poisson_index, num_poisson, poisson_index, num_poisson);
   {
     RowMajorX3 pinned_rest(pinned.size(), 3);
@@ -329,7 +377,16 @@ void Retargeter::Impl::Build(const Mesh& original_target, const Mesh& template_r
     summary.factor_nonzeros = poisson_factor->factor_nonzeros();
     summary.orderings_tried = poisson_factor->orderings_tried();
   }
-  summary.factor_seconds = Seconds(factor_start);
+  return poisson_full;
+}
+
+void Retargeter::Impl::AllocateFrameBuffers(const Mesh& target) {
+  const int n = static_cast<int>(target.V.rows());
+  const int num_triangles = static_cast<int>(target.F.rows());
+  const int num_markers = static_cast<int>(marker_target.size());
+  const int num_free = static_cast<int>(harmonic_free.size());
+  const int num_constrained = static_cast<int>(constrained_vertices.size());
+  const int num_poisson = static_cast<int>(poisson_free.size());
 
   // Per-frame buffers.
   marker_quaternions.resize(num_markers, 4);
@@ -349,46 +406,52 @@ void Retargeter::Impl::Build(const Mesh& original_target, const Mesh& template_r
   poisson_rhs_columns.resize(num_poisson, 3);
   poisson_solution_columns.resize(num_poisson, 3);
   component_displacement.resize(num_components);
+}
 
-  if (options.method == RetargetMethod::kFast) {
-    // The basis pays off while its dense product costs less than the 4
-    // triangular solves it replaces, and fits in memory (<= 2 GiB).
-    const double basis_flops = 8.0 * n * num_markers;
-    const double solve_flops = harmonic_factor ? 16.0 * harmonic_factor->factor_nonzeros() : 0.0;
-    const double basis_bytes = 4.0 * n * num_markers;
-    use_basis = harmonic_factor && basis_flops < solve_flops && basis_bytes < 2.0 * (1 << 30);
-    const auto basis_start = Clock::now();
-    if (use_basis) {
-      // Column m: the harmonic field that is 1 on marker m's constraint
-      // weights and 0 on every other marker's.
-      Eigen::MatrixXd constraint_basis = Eigen::MatrixXd::Zero(num_constrained, num_markers);
-      for (int c = 0; c < num_constrained; ++c) {
-        for (int m : constraint_markers[c])
-          constraint_basis(c, m) += 1.0 / constraint_markers[c].size();
-      }
-      Eigen::MatrixXd rhs = -(harmonic_coupling * constraint_basis);
-      Eigen::MatrixXd solution(num_free, num_markers);
-      {
-        const internal::ScopedParallelBlas parallel_blas;  // one wide solve
-        harmonic_factor->Solve(rhs.data(), num_markers, solution.data());
-      }
-      harmonic_basis.setZero(n, num_markers);
-      for (int f = 0; f < num_free; ++f)
-        harmonic_basis.row(harmonic_free[f]) = solution.row(f).cast<float>();
-      for (int c = 0; c < num_constrained; ++c)
-        harmonic_basis.row(constrained_vertices[c]) = constraint_basis.row(c).cast<float>();
-      harmonic_factor.reset();  // not needed per frame any more
-      vertex_quaternions_float.resize(n, 4);
+// Fast method: the per-marker harmonic basis where it pays off, and the float
+// copy of the Poisson factor.
+void Retargeter::Impl::PrecomputeFast(const Eigen::SparseMatrix<double>& poisson_full) {
+  const int n = static_cast<int>(target_rest.rows());
+  const int num_markers = static_cast<int>(marker_target.size());
+  const int num_free = static_cast<int>(harmonic_free.size());
+  const int num_constrained = static_cast<int>(constrained_vertices.size());
+  // The basis pays off while its dense product costs less than the 4
+  // triangular solves it replaces, and fits in memory (<= 2 GiB).
+  const double basis_flops = 8.0 * n * num_markers;
+  const double solve_flops = harmonic_factor ? 16.0 * harmonic_factor->factor_nonzeros() : 0.0;
+  const double basis_bytes = 4.0 * n * num_markers;
+  use_basis = harmonic_factor && basis_flops < solve_flops && basis_bytes < 2.0 * (1 << 30);
+  const auto basis_start = Clock::now();
+  if (use_basis) {
+    // Column m: the harmonic field that is 1 on marker m's constraint
+    // weights and 0 on every other marker's.
+    Eigen::MatrixXd constraint_basis = Eigen::MatrixXd::Zero(num_constrained, num_markers);
+    for (int c = 0; c < num_constrained; ++c) {
+      for (int m : constraint_markers[c])
+        constraint_basis(c, m) += 1.0 / constraint_markers[c].size();
     }
-    summary.basis_seconds = Seconds(basis_start);
-    summary.harmonic_basis = use_basis;
-    if (poisson_factor) {
-      poisson_float_factor = poisson_factor->ToFloat(num_threads);
-      poisson_factor.reset();
-      poisson_matrix = poisson_full;
-      poisson_matrix.makeCompressed();
-      MeasureFloatSolveError();
+    Eigen::MatrixXd rhs = -(harmonic_coupling * constraint_basis);
+    Eigen::MatrixXd solution(num_free, num_markers);
+    {
+      const internal::ScopedParallelBlas parallel_blas;  // one wide solve
+      harmonic_factor->Solve(rhs.data(), num_markers, solution.data());
     }
+    harmonic_basis.setZero(n, num_markers);
+    for (int f = 0; f < num_free; ++f)
+      harmonic_basis.row(harmonic_free[f]) = solution.row(f).cast<float>();
+    for (int c = 0; c < num_constrained; ++c)
+      harmonic_basis.row(constrained_vertices[c]) = constraint_basis.row(c).cast<float>();
+    harmonic_factor.reset();  // not needed per frame any more
+    vertex_quaternions_float.resize(n, 4);
+  }
+  summary.basis_seconds = Seconds(basis_start);
+  summary.harmonic_basis = use_basis;
+  if (poisson_factor) {
+    poisson_float_factor = poisson_factor->ToFloat(num_threads);
+    poisson_factor.reset();
+    poisson_matrix = poisson_full;
+    poisson_matrix.makeCompressed();
+    MeasureFloatSolveError();
   }
 }
 
@@ -432,7 +495,7 @@ void Retargeter::Impl::HarmonicFieldDirect() {
   if (!harmonic_free.empty()) {
     harmonic_rhs.noalias() = harmonic_coupling * constrained_values;
     harmonic_rhs *= -1.0;
-    harmonic_factor->Solve(harmonic_rhs.data(), 4, harmonic_solution.data());
+    harmonic_factor->SolveEachColumn(harmonic_rhs.data(), 4, harmonic_solution.data());
     for (size_t f = 0; f < harmonic_free.size(); ++f)
       vertex_quaternions.row(harmonic_free[f]) = harmonic_solution.row(f);
   }
@@ -491,7 +554,7 @@ void Retargeter::Impl::PoissonDirect() {
   if (num_poisson == 0) return;
   for (int k = 0; k < num_poisson; ++k)
     poisson_rhs_columns.row(k) = differentials.row(poisson_free[k]) - pinned_term.row(k);
-  poisson_factor->Solve(poisson_rhs_columns.data(), 3, poisson_solution_columns.data());
+  poisson_factor->SolveEachColumn(poisson_rhs_columns.data(), 3, poisson_solution_columns.data());
   poisson_state = poisson_solution_columns;
 }
 
@@ -643,4 +706,4 @@ const RetargetSetupSummary& Retargeter::setup_summary() const { return impl_->su
 const RetargetOptions& Retargeter::options() const { return impl_->options; }
 const RetargetFrameTimings& Retargeter::last_frame_timings() const { return impl_->timings; }
 
-}  // namespace scanimate
+}  // namespace scanimate::retarget

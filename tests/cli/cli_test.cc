@@ -133,8 +133,9 @@ TEST_F(CliTest, PointCacheMatchesTheLibrary) {
   EXPECT_EQ(rest.F, target.F);
   // The same job through the library gives the same frames (PC2 holds floats).
   const Mesh reference = ReadMesh(Input() / "template_reference.obj");
-  Retargeter retargeter(target, reference, ReadCorrespondences(Input() / "correspondences.json"));
-  const auto poses = ReadTemplatePoses(Input() / "template_poses.pc2", reference);
+  retarget::Retargeter retargeter(target, reference,
+                                  ReadCorrespondences(Input() / "correspondences.json"));
+  const auto poses = retarget::ReadTemplatePoses(Input() / "template_poses.pc2", reference);
   const double diagonal = BoundingBoxDiagonal(target.V);
   for (size_t frame = 0; frame < poses.size(); ++frame) {
     const Vertices expected = retargeter.Deform(poses[frame]);
@@ -243,9 +244,10 @@ TEST(ScanCommand, WritesAScanAndValidCorrespondencesFromASessionTemplate) {
   const Mesh scan = ReadMesh(folder.path() / "scan" / "scan.ply");
   const Mesh reference =
       ReadMesh(folder.path() / "session" / "groundtruth" / "template_reference.obj");
-  const Correspondences c = ReadCorrespondences(folder.path() / "scan" / "correspondences.json");
+  const retarget::Correspondences c =
+      retarget::ReadCorrespondences(folder.path() / "scan" / "correspondences.json");
   EXPECT_EQ(c.pairs.size(), 6u * 16u);
-  EXPECT_NO_THROW(ValidateCorrespondences(c, reference, scan, "correspondences.json"));
+  EXPECT_NO_THROW(retarget::ValidateCorrespondences(c, reference, scan, "correspondences.json"));
   // A child is about 1.2 m tall.
   EXPECT_NEAR(scan.V.col(1).maxCoeff() - scan.V.col(1).minCoeff(), 1.2, 0.05);
 

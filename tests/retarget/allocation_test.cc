@@ -1,7 +1,16 @@
 // Deform allocates nothing per frame: malloc is interposed in this test
 // binary (glibc's __libc_malloc underneath) and counted around the calls.
+// OpenBLAS picks its kernels by CPU at load time, so the test is also run
+// again in child processes with each kernel family this CPU can execute
+// forced through OPENBLAS_CORETYPE (one allocating kernel, SkylakeX's
+// small-matrix dgemm, once failed only on AVX-512 machines).
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <atomic>
 #include <cstdlib>
+#include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -40,7 +49,7 @@ extern "C" void* aligned_alloc(size_t alignment, size_t size) {
   return __libc_memalign(alignment, size);
 }
 
-namespace scanimate {
+namespace scanimate::retarget {
 namespace {
 
 TEST(RetargeterAllocation, DeformAllocatesNothingPerFrame) {
@@ -65,5 +74,33 @@ TEST(RetargeterAllocation, DeformAllocatesNothingPerFrame) {
   }
 }
 
+// Runs this binary's per-frame test in a child with OPENBLAS_CORETYPE=core.
+int RunWithCoreType(const char* core) {
+  const pid_t child = fork();
+  if (child == 0) {
+    setenv("OPENBLAS_CORETYPE", core, 1);
+    execl("/proc/self/exe", "allocation_test",
+          "--gtest_filter=RetargeterAllocation.DeformAllocatesNothingPerFrame", nullptr);
+    _exit(127);
+  }
+  int status = 0;
+  waitpid(child, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+TEST(RetargeterAllocation, DeformAllocatesNothingWithEveryOpenBlasKernel) {
+  __builtin_cpu_init();
+  std::vector<const char*> cores = {"Prescott", "Sandybridge"};
+  if (__builtin_cpu_supports("avx2")) {
+    cores.push_back("Haswell");
+    cores.push_back("Zen");
+  }
+  if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") &&
+      __builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512vl"))
+    cores.push_back("SkylakeX");
+  for (const char* core : cores)
+    EXPECT_EQ(RunWithCoreType(core), 0) << "OPENBLAS_CORETYPE=" << core;
+}
+
 }  // namespace
-}  // namespace scanimate
+}  // namespace scanimate::retarget

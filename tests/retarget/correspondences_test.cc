@@ -10,7 +10,7 @@
 #include "scanimate/sim/shapes.h"
 #include "testing/temp_folder.h"
 
-namespace scanimate {
+namespace scanimate::retarget {
 namespace {
 
 using ::testing::AllOf;
@@ -166,4 +166,4 @@ TEST(NearestTriangleCorrespondences, LabelsKeepPairsOnTheirOwnPart) {
 }
 
 }  // namespace
-}  // namespace scanimate
+}  // namespace scanimate::retarget

@@ -15,7 +15,7 @@
 #include "scanimate/sim/markers.h"
 #include "scanimate/sim/shapes.h"
 
-namespace scanimate {
+namespace scanimate::retarget {
 namespace {
 
 using ::testing::HasSubstr;
@@ -309,4 +309,4 @@ TEST(RetargetOptions, IsValidSaysWhy) {
 }
 
 }  // namespace
-}  // namespace scanimate
+}  // namespace scanimate::retarget

@@ -444,7 +444,7 @@ TEST(TemplateBodyTest, DrivesTheRetargeterWithABentElbow) {
   const TemplateBody& body = DefaultBody();
   const Mesh reference = body.ReferenceMesh(TPose());
   const Ranges r = SegmentRanges(body);
-  Correspondences correspondences;
+  retarget::Correspondences correspondences;
   constexpr int kMarkersPerSegment = 4;
   for (int b = 0; b < kNumBones; ++b) {
     for (int k = 0; k < kMarkersPerSegment; ++k) {
@@ -453,7 +453,7 @@ TEST(TemplateBodyTest, DrivesTheRetargeterWithABentElbow) {
       correspondences.pairs.push_back({f, f, std::string(BoneName(b))});
     }
   }
-  Retargeter retargeter(reference, reference, correspondences);
+  retarget::Retargeter retargeter(reference, reference, correspondences);
   EXPECT_EQ(retargeter.setup_summary().markers, kMarkersPerSegment * kNumBones);
 
   const PoseVector pose = WithDof(TPose(), "left_elbow_flexion", std::numbers::pi / 3);

@@ -8,7 +8,7 @@
 
 #include "scanimate/core/mesh.h"
 
-namespace scanimate {
+namespace scanimate::retarget {
 
 struct CorrespondencePair {
   int template_triangle = -1;  // 0-based index into the template's F
@@ -50,4 +50,4 @@ Correspondences NearestTriangleCorrespondences(const Mesh& template_reference, c
                                                const std::vector<int>& template_labels,
                                                const std::vector<int>& target_labels);
 
-}  // namespace scanimate
+}  // namespace scanimate::retarget

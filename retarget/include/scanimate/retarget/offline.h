@@ -10,7 +10,7 @@
 #include "scanimate/core/mesh.h"
 #include "scanimate/retarget/retargeter.h"
 
-namespace scanimate {
+namespace scanimate::retarget {
 
 enum class FrameFormat { kObj, kPly, kPc2 };
 
@@ -67,4 +67,4 @@ struct OfflineRetargetResult {
 // `overwrite`, existing output files in the folder are an error.
 OfflineRetargetResult RunOfflineRetarget(const OfflineRetargetJob& job);
 
-}  // namespace scanimate
+}  // namespace scanimate::retarget

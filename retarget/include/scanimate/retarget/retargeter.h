@@ -16,7 +16,7 @@
 #include "scanimate/core/mesh.h"
 #include "scanimate/retarget/correspondences.h"
 
-namespace scanimate {
+namespace scanimate::retarget {
 
 enum class RetargetMethod {
   // The paper's direct method: per frame, a 4-right-hand-side harmonic solve
@@ -125,4 +125,4 @@ class Retargeter {
   std::unique_ptr<Impl> impl_;
 };
 
-}  // namespace scanimate
+}  // namespace scanimate::retarget
