@@ -10,6 +10,7 @@
 #include "scanimate/core/mesh_io.h"
 #include "scanimate/core/pc2.h"
 #include "scanimate/retarget/correspondences.h"
+#include "scanimate/retarget/suggest_markers.h"
 #include "scanimate/sim/markers.h"
 #include "scanimate/sim/shapes.h"
 

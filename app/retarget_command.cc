@@ -1,21 +1,41 @@
 // scanimate retarget: transfer a template motion onto a scan, offline.
-#include <map>
+#include <atomic>
+#include <cstring>
 #include <memory>
 
+#include <signal.h>
 #include <unistd.h>
 
 #include <spdlog/spdlog.h>
 
+#include "cli_checks.h"
 #include "commands.h"
 #include "scanimate/core/error.h"
+#include "scanimate/core/output_location.h"
 #include "scanimate/retarget/offline.h"
 
 namespace scanimate::app {
+namespace {
+
+// Set by SIGTERM/SIGINT: the job stops before its next frame and removes its
+// staging folder (a handler may only set a flag).
+std::atomic<bool> retarget_stop{false};
+volatile sig_atomic_t retarget_stop_signal = 0;
+
+void RequestRetargetStop(int signal_number) {
+  retarget_stop_signal = signal_number;
+  retarget_stop.store(true);
+}
+
+}  // namespace
 
 CommandRunner AddRetargetCommand(CLI::App& app) {
-  auto job = std::make_shared<OfflineRetargetJob>();
-  auto format = std::make_shared<std::string>("ply");
+  auto job = std::make_shared<retarget::OfflineRetargetJob>();
   auto quiet = std::make_shared<bool>(false);
+  using retarget::FillReducingOrdering;
+  using retarget::FrameFormat;
+  using retarget::RetargetMethod;
+  using retarget::TranslationMode;
 
   CLI::App* sub = app.add_subcommand(
       "retarget", "Transfer a template motion onto a target scan (paper section 4)");
@@ -30,45 +50,52 @@ CommandRunner AddRetargetCommand(CLI::App& app) {
                   "Marker pairs, JSON (docs/correspondences.md)")
       ->required();
   sub->add_option("--out", job->output_folder, "Output folder")->required();
-  sub->add_option("--format", *format, "Output: obj | ply (one file per frame) | pc2")
-      ->capture_default_str();
-  // Names map straight onto the option enums; CLI11 rejects any other value
-  // with a usage error naming the option and the choices.
-  const std::map<std::string, RetargetMethod> methods{{"fast", RetargetMethod::kFast},
-                                                      {"direct", RetargetMethod::kDirect}};
-  const std::map<std::string, FillReducingOrdering> orderings{
-      {"auto", FillReducingOrdering::kAuto},
-      {"amd", FillReducingOrdering::kAmd},
-      {"metis", FillReducingOrdering::kMetis}};
-  const std::map<std::string, TranslationMode> translations{
-      {"markers", TranslationMode::kMarkerCentroid}, {"none", TranslationMode::kNone}};
-  sub->add_option("--method", job->options.method,
-                  "fast, or direct (the paper's per-frame solves); default fast")
-      ->transform(CLI::CheckedTransformer(methods, CLI::ignore_case))
-      ->option_text("fast|direct");
-  sub->add_option("--ordering", job->options.ordering, "Fill-reducing ordering; default auto")
-      ->transform(CLI::CheckedTransformer(orderings, CLI::ignore_case))
-      ->option_text("auto|amd|metis");
-  sub->add_option("--translation", job->options.translation,
-                  "markers (follow the marker centroid) or none (rotations only); default "
-                  "markers")
-      ->transform(CLI::CheckedTransformer(translations, CLI::ignore_case))
-      ->option_text("markers|none");
+  AddChoice(sub, "--format", job->format,
+            {{"ply", FrameFormat::kPly}, {"obj", FrameFormat::kObj}, {"pc2", FrameFormat::kPc2}},
+            "Output: obj | ply (one file per frame) | pc2; default ply");
+  AddChoice(sub, "--method", job->options.method,
+            {{"fast", RetargetMethod::kFast}, {"direct", RetargetMethod::kDirect}},
+            "fast, or direct (the paper's per-frame solves); default fast");
+  AddChoice(sub, "--ordering", job->options.ordering,
+            {{"auto", FillReducingOrdering::kAuto},
+             {"amd", FillReducingOrdering::kAmd},
+             {"metis", FillReducingOrdering::kMetis}},
+            "Fill-reducing ordering; default auto");
+  AddChoice(sub, "--translation", job->options.translation,
+            {{"markers", TranslationMode::kMarkerCentroid}, {"none", TranslationMode::kNone}},
+            "markers (follow the marker centroid) or none (rotations only); default markers");
   sub->add_option("--body-scale", job->options.body_scale,
                   "Target/template size ratio for translation; 0 = bounding-box diagonals")
+      ->check(FiniteNumber(0, retarget::RetargetOptions::kMaxBodyScale))
       ->capture_default_str();
   sub->add_option("--threads", job->options.num_threads, "Threads; 0 = all cores")
+      ->check(BoundedCount(0, kMaxThreads))
       ->capture_default_str();
   sub->add_flag("--overwrite", job->overwrite, "Replace earlier output in the folder");
   sub->add_flag("--quiet", *quiet, "No progress output");
 
   return [=]() {
-    job->format = ParseFrameFormat(*format);
     std::string why;
     if (!job->options.IsValid(&why)) throw InputError("retarget options: " + why);
+    CheckOutputLocation(job->output_folder, "--out");
     job->show_progress = !*quiet;
 
-    const OfflineRetargetResult result = RunOfflineRetarget(*job);
+    struct sigaction action {};
+    action.sa_handler = RequestRetargetStop;
+    sigemptyset(&action.sa_mask);
+    sigaction(SIGTERM, &action, nullptr);
+    sigaction(SIGINT, &action, nullptr);
+    job->stop = &retarget_stop;
+
+    retarget::OfflineRetargetResult result;
+    try {
+      result = RunOfflineRetarget(*job);
+    } catch (const retarget::OfflineRetargetStopped& e) {
+      const int signal_number = retarget_stop_signal;
+      spdlog::error("retarget: {} ({}); {}", signal_number == SIGINT ? "interrupted" : "terminated",
+                    strsignal(signal_number), e.what());
+      return 128 + signal_number;
+    }
     const auto& setup = result.setup;
     if (!setup.warnings.empty()) spdlog::warn("target mesh: {}", setup.warnings);
     spdlog::info(

@@ -6,16 +6,22 @@
 
 #include <spdlog/spdlog.h>
 
+#include "cli_checks.h"
 #include "commands.h"
 #include "performer_options.h"
 #include "scanimate/core/error.h"
 #include "scanimate/core/mesh_io.h"
+#include "scanimate/core/output_location.h"
 #include "scanimate/core/session.h"
 #include "scanimate/retarget/correspondences.h"
+#include "scanimate/retarget/suggest_markers.h"
 #include "scanimate/tracking/template_body.h"
 
 namespace scanimate::app {
 namespace {
+
+// Far more than a segment's triangles could usefully hold apart.
+constexpr int kMaxMarkersPerSegment = 200;
 
 struct ScanCommandOptions {
   std::filesystem::path output_folder;
@@ -24,44 +30,49 @@ struct ScanCommandOptions {
   int markers_per_segment = 6;
 };
 
+// Validate first, create last: the output location, the session and its
+// ground truth are checked, and the correspondences suggested and validated,
+// before scan.ply is written.
 int RunScan(const ScanCommandOptions& o) {
-  if (o.markers_per_segment < 1 || o.markers_per_segment > 200) {
-    throw InputError("--markers-per-segment must be in 1..200");
-  }
-  // Open the template's session first: bad input fails before anything is written.
+  CheckOutputLocation(o.output_folder, "--out");
   std::optional<SessionReader> session;
-  if (!o.template_session.empty()) session.emplace(o.template_session);
+  Mesh reference;
+  std::vector<int> labels;
+  std::filesystem::path reference_file, labels_file;
+  if (!o.template_session.empty()) {
+    // The session's ground-truth template, in its performer's rest pose, with
+    // its segment labels.
+    session.emplace(o.template_session);
+    reference_file = session->GroundTruthPath("template_reference.obj");
+    labels_file = session->GroundTruthPath("template_labels.json");
+    reference = ReadMesh(reference_file);
+    labels = ReadTemplateLabels(labels_file);
+  }
   const sim::Person scan = MakePerformer(o.performer);
-  std::filesystem::create_directories(o.output_folder);
   const std::filesystem::path scan_file = o.output_folder / "scan.ply";
+  const std::filesystem::path correspondences_file = o.output_folder / "correspondences.json";
+  std::optional<retarget::Correspondences> correspondences;
+  if (session) {
+    const std::vector<int> scan_labels = sim::TriangleBones(scan);
+    // Size checked by SuggestLabelledCorrespondences before the markers are
+    // picked from the labels.
+    const std::vector<int> markers = labels.size() == static_cast<std::size_t>(reference.F.rows())
+                                         ? TemplateMarkerTriangles(labels, o.markers_per_segment)
+                                         : std::vector<int>{};
+    correspondences = retarget::SuggestLabelledCorrespondences(
+        {&reference, &labels, reference_file.string(), labels_file.string()},
+        {&scan.rest_mesh, &scan_labels, scan_file.string(), "the scan's bone labels"}, markers,
+        correspondences_file.string());
+  }
+
+  std::filesystem::create_directories(o.output_folder);
   WriteMesh(scan_file, scan.rest_mesh, MeshFormat::kPlyBinary);
   spdlog::info("scan: '{}', {:.2f} m, {} triangles, written to {}", scan.name, scan.shape.Height(),
                scan.rest_mesh.F.rows(), scan_file.string());
-  if (!session) return kExitOk;
-
-  // The session's ground-truth template, in its performer's rest pose, with
-  // its segment labels: pair marker triangles with scan triangles of the
-  // same bone.
-  const std::filesystem::path reference_file = session->GroundTruthPath("template_reference.obj");
-  const Mesh reference = ReadMesh(reference_file);
-  const std::vector<int> labels =
-      ReadTemplateLabels(session->GroundTruthPath("template_labels.json"));
-  if (labels.size() != static_cast<std::size_t>(reference.F.rows())) {
-    throw InputError(session->GroundTruthPath("template_labels.json").string() + ": " +
-                     std::to_string(labels.size()) + " labels for the " +
-                     std::to_string(reference.F.rows()) + " triangles of " +
-                     reference_file.string());
-  }
-  const std::vector<int> markers = TemplateMarkerTriangles(labels, o.markers_per_segment);
-  Correspondences correspondences = NearestTriangleCorrespondences(
-      reference, scan.rest_mesh, markers, labels, sim::TriangleBones(scan));
-  const std::filesystem::path correspondences_file = o.output_folder / "correspondences.json";
-  correspondences.source = correspondences_file.string();
-  ValidateCorrespondences(correspondences, reference, scan.rest_mesh,
-                          correspondences_file.string());
-  WriteCorrespondences(correspondences_file, correspondences);
+  if (!correspondences) return kExitOk;
+  retarget::WriteCorrespondences(correspondences_file, *correspondences);
   spdlog::info("scan: {} correspondences from the template of {} written to {}",
-               correspondences.pairs.size(), o.template_session.string(),
+               correspondences->pairs.size(), o.template_session.string(),
                correspondences_file.string());
   return kExitOk;
 }
@@ -82,6 +93,7 @@ CommandRunner AddScanCommand(CLI::App& app) {
                   "A simulated session: suggest correspondences from its template onto the scan");
   sub->add_option("--markers-per-segment", o->markers_per_segment,
                   "Marker triangles per template segment")
+      ->check(BoundedCount(1, kMaxMarkersPerSegment))
       ->capture_default_str();
   return [o]() { return RunScan(*o); };
 }

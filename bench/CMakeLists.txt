@@ -1,5 +1,5 @@
 add_executable(bench_retarget retarget_bench.cc)
-target_link_libraries(bench_retarget PRIVATE scanimate::retarget scanimate::sim scanimate::core)
+target_link_libraries(bench_retarget PRIVATE scanimate::retarget scanimate::sim scanimate::core CLI11::CLI11)
 target_compile_definitions(bench_retarget PRIVATE SCANIMATE_SHARED_DATA="${SCANIMATE_SHARED_DATA}")
 
 if(SCANIMATE_BUILD_TESTS)

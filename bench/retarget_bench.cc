@@ -3,7 +3,7 @@
 // scan resolution. Prints a table per case and, as the last line on standard
 // output, one JSON object with the figures. Never fails on time.
 //
-//   bench_retarget [--quick] [--frames N]
+//   bench_retarget [--quick] [--frames N]      (--help for the options)
 //
 // --quick: only the 20 K-triangle tube, 30 frames (the smoke test).
 #include <sys/resource.h>
@@ -19,12 +19,14 @@
 #include <string>
 #include <vector>
 
+#include <CLI/CLI.hpp>
 #include <Eigen/Core>
 
 #include "scanimate/core/error.h"
 #include "scanimate/core/mesh.h"
 #include "scanimate/retarget/correspondences.h"
 #include "scanimate/retarget/retargeter.h"
+#include "scanimate/retarget/suggest_markers.h"
 #include "scanimate/sim/markers.h"
 #include "scanimate/sim/shapes.h"
 
@@ -303,26 +305,29 @@ double PeakRssMb() {
   return static_cast<double>(usage.ru_maxrss) / 1024.0;  // Linux: kilobytes
 }
 
+// Parses the command line like the app (CLI11): 0 for --help, 2 for bad
+// arguments with CLI11's one-line reason, -1 to go on.
+int ParseArguments(int argc, char** argv, bool* quick, int* frames) {
+  CLI::App app("Retarget benchmark: the direct method against the fast one", "bench_retarget");
+  app.add_flag("--quick", *quick, "Only the 20 K-triangle tube, 30 frames (the smoke test)");
+  app.add_option("--frames", *frames, "Frames per case (default 120, or 30 with --quick)")
+      ->check(CLI::Range(3, 100000));
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "bench_retarget: %s\n", e.what());
+    return 2;
+  }
+  return -1;
+}
+
 int Main(int argc, char** argv) {
   bool quick = false;
   int frames = -1;  // -1: 120, or 30 with --quick
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    if (arg == "--quick") {
-      quick = true;
-    } else if (arg == "--frames" && i + 1 < argc) {
-      char* end = nullptr;
-      const long n = std::strtol(argv[++i], &end, 10);
-      if (end == argv[i] || *end != '\0' || n < 3 || n > 100000) {
-        std::fprintf(stderr, "bench_retarget: --frames needs an integer from 3 to 100000\n");
-        return 2;
-      }
-      frames = static_cast<int>(n);
-    } else {
-      std::fprintf(stderr, "usage: bench_retarget [--quick] [--frames N]\n");
-      return 2;
-    }
-  }
+  if (const int exit_code = ParseArguments(argc, argv, &quick, &frames); exit_code >= 0)
+    return exit_code;
 
   if (frames < 0) frames = quick ? 30 : 120;
 
@@ -390,12 +395,13 @@ int Main(int argc, char** argv) {
 }  // namespace
 }  // namespace scanimate::retarget
 
+// Exit codes as the app's: 0 done, 2 bad input, 1 unexpected failure.
 int main(int argc, char** argv) {
   try {
-    return scanimate::Main(argc, argv);
+    return scanimate::retarget::Main(argc, argv);
   } catch (const scanimate::InputError& e) {
     std::fprintf(stderr, "bench_retarget: %s\n", e.what());
-    return 1;
+    return 2;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "bench_retarget: unexpected error: %s\n", e.what());
     return 1;

@@ -1,5 +1,7 @@
 #include "scanimate/retarget/correspondences.h"
 
+#include <algorithm>
+#include <cstdint>
 #include <fstream>
 #include <limits>
 #include <map>
@@ -15,6 +17,14 @@ namespace scanimate::retarget {
 namespace {
 
 constexpr int kFormatVersion = 1;
+
+// An error lists this many problems, then says how many more there are.
+constexpr std::size_t kProblemsListed = 10;
+
+// A pair in the file takes at least ~25 bytes; names make it longer. A file
+// far larger than kMaxPairs of them is refused before it is parsed (100 MB
+// once took 18 s and 2.3 GB to reach the first error).
+constexpr std::uintmax_t kMaxFileBytes = 400ull * CorrespondencePair::kMaxPairs;
 
 int ReadIndex(const nlohmann::json& pair, const char* key, const std::string& where) {
   if (!pair.contains(key)) throw InputError(where + ": missing key \"" + key + "\"");
@@ -43,6 +53,14 @@ Correspondences ReadCorrespondences(const std::filesystem::path& path) {
   const std::string file = path.string();
   std::ifstream in(path);
   if (!in) throw InputError(file + ": cannot open correspondences file");
+  std::error_code size_error;
+  const std::uintmax_t bytes = std::filesystem::file_size(path, size_error);
+  if (!size_error && bytes > kMaxFileBytes) {
+    throw InputError(
+        file + ": " + std::to_string(bytes / (1024 * 1024)) + " MB is far more than " +
+        std::to_string(CorrespondencePair::kMaxPairs) + " marker pairs take (at most " +
+        std::to_string(kMaxFileBytes / (1024 * 1024)) + " MB): not a correspondences file?");
+  }
   nlohmann::json root;
   try {
     root = nlohmann::json::parse(in);
@@ -67,17 +85,23 @@ Correspondences ReadCorrespondences(const std::filesystem::path& path) {
   Correspondences result;
   result.source = file;
   const auto& pairs = root["pairs"];
+  if (pairs.size() > CorrespondencePair::kMaxPairs) {
+    throw InputError(file + ": " + std::to_string(pairs.size()) + " pairs, more than the " +
+                     std::to_string(CorrespondencePair::kMaxPairs) + " markers allowed");
+  }
   for (std::size_t k = 0; k < pairs.size(); ++k) {
-    const std::string where = file + ": pairs[" + std::to_string(k) + "]";
+    std::string where = file + ": pairs[" + std::to_string(k) + "]";
     const auto& entry = pairs[k];
     if (!entry.is_object()) throw InputError(where + ": must be an object");
     CorrespondencePair pair;
-    pair.template_triangle = ReadIndex(entry, "template", where);
-    pair.target_triangle = ReadIndex(entry, "target", where);
+    // The name first, so that every later message about this pair names it.
     if (entry.contains("name")) {
       if (!entry["name"].is_string()) throw InputError(where + ": \"name\" must be a string");
       pair.name = entry["name"].get<std::string>();
+      where += " (\"" + pair.name + "\")";
     }
+    pair.template_triangle = ReadIndex(entry, "template", where);
+    pair.target_triangle = ReadIndex(entry, "target", where);
     result.pairs.push_back(std::move(pair));
   }
   return result;
@@ -103,10 +127,14 @@ void WriteCorrespondences(const std::filesystem::path& path, const Correspondenc
 
 void ValidateCorrespondences(const Correspondences& c, const Mesh& template_reference,
                              const Mesh& target, const std::string& source) {
-  std::vector<std::string> problems;
   const auto num_template = template_reference.F.rows();
   const auto num_target = target.F.rows();
+  // Not the correspondences' fault: say so instead of a problem per pair.
+  if (num_target == 0) throw InputError(source + ": the target mesh has no triangles");
+  if (num_template == 0) throw InputError(source + ": the template mesh has no triangles");
+  std::vector<std::string> problems;
   if (c.pairs.empty()) problems.push_back("no pairs: at least one marker is needed");
+  int out_of_range = 0;
   std::map<int, std::size_t> template_seen, target_seen;
   for (std::size_t k = 0; k < c.pairs.size(); ++k) {
     const auto& pair = c.pairs[k];
@@ -115,6 +143,7 @@ void ValidateCorrespondences(const Correspondences& c, const Mesh& template_refe
       problems.push_back(name + ": template triangle " + std::to_string(pair.template_triangle) +
                          " out of range (template has " + std::to_string(num_template) +
                          " triangles)");
+      ++out_of_range;
     } else if (auto [it, fresh] = template_seen.emplace(pair.template_triangle, k); !fresh) {
       problems.push_back(name + ": template triangle " + std::to_string(pair.template_triangle) +
                          " already used by pair " + std::to_string(it->second));
@@ -122,6 +151,7 @@ void ValidateCorrespondences(const Correspondences& c, const Mesh& template_refe
     if (pair.target_triangle < 0 || pair.target_triangle >= num_target) {
       problems.push_back(name + ": target triangle " + std::to_string(pair.target_triangle) +
                          " out of range (target has " + std::to_string(num_target) + " triangles)");
+      ++out_of_range;
     } else if (auto [it, fresh] = target_seen.emplace(pair.target_triangle, k); !fresh) {
       problems.push_back(name + ": target triangle " + std::to_string(pair.target_triangle) +
                          " already used by pair " + std::to_string(it->second));
@@ -157,88 +187,36 @@ void ValidateCorrespondences(const Correspondences& c, const Mesh& template_refe
     component_has_triangles[comp] = 1;
     if (component_example[comp] < 0) component_example[comp] = t;
   }
+  int surface_components = 0, unmarked_components = 0;
   for (int comp = 0; comp < report.num_components; ++comp) {
+    surface_components += component_has_triangles[comp];
     if (component_has_triangles[comp] && !component_marked[comp] && c.pairs.size() > 0) {
+      ++unmarked_components;
       problems.push_back("target component " + std::to_string(comp) + " (containing triangle " +
                          std::to_string(component_example[comp]) +
                          ") has no marker: every connected component needs at least one");
     }
   }
   if (!problems.empty()) {
+    // The likely cause first when the problems are many of one kind.
+    std::string cause;
+    if (unmarked_components > static_cast<int>(kProblemsListed)) {
+      cause = "the target has " + std::to_string(surface_components) + " components, " +
+              std::to_string(unmarked_components) +
+              " without a marker: unwelded (duplicate vertices at shared corners)?";
+    } else if (out_of_range > static_cast<int>(kProblemsListed)) {
+      cause =
+          std::to_string(out_of_range) + " indices out of range: correspondences for another mesh?";
+    }
     std::ostringstream message;
     message << source << ": " << problems.size() << " problem" << (problems.size() > 1 ? "s" : "")
             << ": ";
-    for (std::size_t k = 0; k < problems.size(); ++k) message << (k ? "; " : "") << problems[k];
+    if (!cause.empty()) message << cause << "; ";
+    const std::size_t listed = std::min(problems.size(), kProblemsListed);
+    for (std::size_t k = 0; k < listed; ++k) message << (k ? "; " : "") << problems[k];
+    if (problems.size() > listed) message << "; and " << problems.size() - listed << " more";
     throw InputError(message.str());
   }
-}
-
-namespace {
-
-Correspondences NearestTriangles(const Mesh& template_reference, const Mesh& target,
-                                 const std::vector<int>& template_triangles,
-                                 const std::vector<int>* template_labels,
-                                 const std::vector<int>* target_labels) {
-  auto centroids = [](const Mesh& mesh) {
-    Eigen::MatrixX3d c(mesh.F.rows(), 3);
-    for (int t = 0; t < mesh.F.rows(); ++t) {
-      c.row(t) =
-          (mesh.V.row(mesh.F(t, 0)) + mesh.V.row(mesh.F(t, 1)) + mesh.V.row(mesh.F(t, 2))) / 3.0;
-    }
-    return c;
-  };
-  const Eigen::MatrixX3d target_centroids = centroids(target);
-  const Eigen::RowVector3d template_min = template_reference.V.colwise().minCoeff();
-  const Eigen::RowVector3d template_extent =
-      template_reference.V.colwise().maxCoeff() - template_min;
-  const Eigen::RowVector3d target_min = target.V.colwise().minCoeff();
-  const Eigen::RowVector3d target_extent = target.V.colwise().maxCoeff() - target_min;
-  Correspondences result;
-  std::vector<char> used(target.F.rows(), 0);
-  for (int t : template_triangles) {
-    const auto& F = template_reference.F;
-    const Eigen::RowVector3d c =
-        (template_reference.V.row(F(t, 0)) + template_reference.V.row(F(t, 1)) +
-         template_reference.V.row(F(t, 2))) /
-        3.0;
-    Eigen::RowVector3d mapped = target_min;
-    for (int d = 0; d < 3; ++d) {
-      const double u = template_extent[d] > 0 ? (c[d] - template_min[d]) / template_extent[d] : 0.5;
-      mapped[d] += u * target_extent[d];
-    }
-    int best = -1;
-    double best_distance = std::numeric_limits<double>::infinity();
-    for (int g = 0; g < target_centroids.rows(); ++g) {
-      if (used[g]) continue;
-      if (template_labels && (*template_labels)[t] != (*target_labels)[g]) continue;
-      const double distance = (target_centroids.row(g) - mapped).squaredNorm();
-      if (distance < best_distance) best_distance = distance, best = g;
-    }
-    if (best < 0) continue;
-    used[best] = 1;
-    result.pairs.push_back({t, best, ""});
-  }
-  return result;
-}
-
-}  // namespace
-
-Correspondences NearestTriangleCorrespondences(const Mesh& template_reference, const Mesh& target,
-                                               const std::vector<int>& template_triangles) {
-  return NearestTriangles(template_reference, target, template_triangles, nullptr, nullptr);
-}
-
-Correspondences NearestTriangleCorrespondences(const Mesh& template_reference, const Mesh& target,
-                                               const std::vector<int>& template_triangles,
-                                               const std::vector<int>& template_labels,
-                                               const std::vector<int>& target_labels) {
-  if (template_labels.size() != static_cast<std::size_t>(template_reference.F.rows()) ||
-      target_labels.size() != static_cast<std::size_t>(target.F.rows())) {
-    throw std::invalid_argument(
-        "NearestTriangleCorrespondences: one label per triangle of each mesh");
-  }
-  return NearestTriangles(template_reference, target, template_triangles, &template_labels,
-                          &target_labels);
 }
 
 }  // namespace scanimate::retarget

@@ -3,13 +3,18 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <optional>
 #include <regex>
 
+#include <signal.h>
 #include <unistd.h>
+
+#include <cerrno>
 
 #include "scanimate/core/error.h"
 #include "scanimate/core/mesh_io.h"
+#include "scanimate/core/output_location.h"
 #include "scanimate/core/pc2.h"
 #include "scanimate/core/progress.h"
 #include "scanimate/retarget/correspondences.h"
@@ -49,10 +54,31 @@ std::vector<fs::path> ExistingOutputs(const fs::path& folder) {
   return found;
 }
 
+constexpr std::string_view kStagingPrefix = ".scanimate-partial-";
+
+// Removes the staging folders of earlier runs whose process is gone (killed
+// with SIGKILL, or the machine lost power): their PID no longer exists.
+void RemoveAbandonedStaging(const fs::path& output_folder) {
+  std::error_code error;
+  if (!fs::is_directory(output_folder, error)) return;
+  for (const auto& entry : fs::directory_iterator(output_folder, error)) {
+    const std::string name = entry.path().filename().string();
+    if (name.rfind(kStagingPrefix, 0) != 0) continue;
+    const std::string digits = name.substr(kStagingPrefix.size());
+    if (digits.empty() || digits.find_first_not_of("0123456789") != std::string::npos) continue;
+    const long pid = std::strtol(digits.c_str(), nullptr, 10);
+    // Our own PID cannot be a live run (ours is not created yet): a leftover
+    // from a process that had it before.
+    const bool gone =
+        pid == ::getpid() || (::kill(static_cast<pid_t>(pid), 0) == -1 && errno == ESRCH);
+    if (gone) fs::remove_all(entry.path(), error);
+  }
+}
+
 class StagingFolder {
  public:
   explicit StagingFolder(const fs::path& output_folder)
-      : path_(output_folder / (".scanimate-partial-" + std::to_string(::getpid()))) {
+      : path_(output_folder / (std::string(kStagingPrefix) + std::to_string(::getpid()))) {
     fs::create_directories(path_);
   }
   ~StagingFolder() {
@@ -65,7 +91,29 @@ class StagingFolder {
   fs::path path_;
 };
 
+// Removes the output folder again, if this run created it and it is still
+// empty when the run fails: a failed run leaves nothing behind.
+class CreatedFolder {
+ public:
+  explicit CreatedFolder(const fs::path& path) : path_(path), created_(!fs::exists(path)) {
+    fs::create_directories(path_);
+  }
+  ~CreatedFolder() {
+    std::error_code ignored;
+    if (created_ && !kept_ && fs::is_empty(path_, ignored)) fs::remove(path_, ignored);
+  }
+  void Keep() { kept_ = true; }
+
+ private:
+  fs::path path_;
+  bool created_;
+  bool kept_ = false;
+};
+
 }  // namespace
+
+OfflineRetargetStopped::OfflineRetargetStopped()
+    : std::runtime_error("stopped before the last frame; no output written") {}
 
 FrameFormat ParseFrameFormat(const std::string& name) {
   const std::string lower = Lower(name);
@@ -130,27 +178,34 @@ OfflineRetargetResult RunOfflineRetarget(const OfflineRetargetJob& job) {
   using Clock = std::chrono::steady_clock;
   const auto start = Clock::now();
   // Everything is read and checked before anything is written.
+  CheckOutputLocation(job.output_folder, "output folder");
   const Mesh reference = ReadMesh(job.template_reference);
   const Mesh target = ReadMesh(job.target);
+  for (const auto& [mesh, file] :
+       {std::pair{&reference, &job.template_reference}, std::pair{&target, &job.target}}) {
+    if (mesh->F.rows() == 0) throw InputError(file->string() + ": no triangles");
+  }
   const Correspondences correspondences = ReadCorrespondences(job.correspondences);
   // Frames from a folder are read (and checked) one at a time as they are
   // needed: a long take need not fit in memory.
   TemplatePoseSource poses(job.template_poses, reference);
   const int num_frames = poses.size();
 
-  if (fs::exists(job.output_folder) && !fs::is_directory(job.output_folder))
-    throw InputError(job.output_folder.string() + ": output exists and is not a folder");
-  fs::create_directories(job.output_folder);
   const auto existing = ExistingOutputs(job.output_folder);
   if (!existing.empty() && !job.overwrite) {
     throw InputError(job.output_folder.string() + ": already holds output (" +
                      existing.front().filename().string() +
                      ", ...); pass --overwrite to replace it");
   }
+  auto stop_requested = [&job] { return job.stop != nullptr && job.stop->load(); };
 
   Retargeter retargeter(target, reference, correspondences, job.options);
   OfflineRetargetResult result;
   result.setup = retargeter.setup_summary();
+  if (stop_requested()) throw OfflineRetargetStopped();
+  // Validated: now create (last), clearing what killed runs left behind.
+  CreatedFolder output_folder(job.output_folder);
+  RemoveAbandonedStaging(job.output_folder);
   StagingFolder staging(job.output_folder);
   std::vector<std::string> names;
   std::optional<Pc2Writer> cache;
@@ -166,6 +221,7 @@ OfflineRetargetResult RunOfflineRetarget(const OfflineRetargetJob& job) {
   Vertices deformed;
   Mesh output{Vertices(), target.F};
   for (int frame = 0; frame < num_frames; ++frame) {
+    if (stop_requested()) throw OfflineRetargetStopped();
     const Vertices& posed = poses.Frame(frame);
     const auto frame_start = Clock::now();
     retargeter.Deform(posed, &deformed);
@@ -188,6 +244,8 @@ OfflineRetargetResult RunOfflineRetarget(const OfflineRetargetJob& job) {
   }
 
   // Every frame is complete: replace the earlier output, then move into place.
+  if (stop_requested()) throw OfflineRetargetStopped();
+  output_folder.Keep();
   for (const auto& old : existing) fs::remove(old);
   for (const auto& name : names) {
     fs::rename(staging.path() / name, job.output_folder / name);

@@ -79,9 +79,11 @@ bool RetargetOptions::IsValid(std::string* why) const {
     if (why) *why = reason;
     return false;
   };
-  if (!(body_scale >= 0) || !std::isfinite(body_scale))
-    return fail("body_scale must be 0 (automatic) or a positive number");
-  if (num_threads < 0) return fail("num_threads must be 0 (all cores) or positive");
+  if (!(body_scale >= 0) || !std::isfinite(body_scale) || body_scale > kMaxBodyScale)
+    return fail("body_scale must be 0 (automatic) or a positive number up to " +
+                std::to_string(static_cast<int>(kMaxBodyScale)));
+  if (num_threads < 0 || num_threads > kMaxThreads)
+    return fail("num_threads must be 0 (all cores) or in 1.." + std::to_string(kMaxThreads));
   if (!(fast_tolerance > 0) || !std::isfinite(fast_tolerance))
     return fail("fast_tolerance must be positive");
   if (max_refinement_steps < 0 || max_refinement_steps > 20)

@@ -1,4 +1,5 @@
 // Runs the real `scanimate` executable (and scripts/demo) as processes.
+#include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -24,6 +25,7 @@ namespace {
 namespace fs = std::filesystem;
 using ::testing::AllOf;
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 struct RunResult {
   int exit_code = -1;
@@ -91,12 +93,27 @@ TEST_F(CliTest, UsageErrorsExitWithTwo) {
   r = RunCommand(std::string(SCANIMATE_EXE) + " retarget --target x.ply");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_THAT(r.output, HasSubstr("--template-ref"));
-  r = RunCommand(Retarget(*folder_ / "unused", "--format fbx"));
-  EXPECT_EQ(r.exit_code, 2);
-  EXPECT_THAT(r.output, HasSubstr("unknown output format \"fbx\""));
-  r = RunCommand(Retarget(*folder_ / "unused", "--method fastest"));
-  EXPECT_EQ(r.exit_code, 2);
-  EXPECT_THAT(r.output, HasSubstr("--method"));
+  // Every choice, count and number is checked before any work, named, with
+  // no CLI11 internals; nothing is created.
+  const struct {
+    std::string arguments, message;
+  } bad_options[] = {
+      {"--format fbx", "'fbx' is not one of ply, obj, pc2"},
+      {"--method fastest", "'fastest' is not one of fast, direct"},
+      {"--ordering colamd", "'colamd' is not one of auto, amd, metis"},
+      {"--translation root", "'root' is not one of markers, none"},
+      {"--threads 100000", "--threads"},
+      {"--threads -1", "--threads"},
+      {"--body-scale nan", "--body-scale"},
+      {"--body-scale 1e400", "--body-scale"},
+  };
+  for (const auto& bad : bad_options) {
+    r = RunCommand(Retarget(*folder_ / "unused", bad.arguments));
+    EXPECT_EQ(r.exit_code, 2) << bad.arguments << "\n" << r.output;
+    EXPECT_THAT(r.output, HasSubstr(bad.message)) << bad.arguments;
+    EXPECT_THAT(r.output, Not(HasSubstr("Could not convert"))) << bad.arguments;
+    EXPECT_FALSE(fs::exists(*folder_ / "unused")) << bad.arguments;
+  }
   r = RunCommand(std::string(SCANIMATE_EXE) + " --help");
   EXPECT_EQ(r.exit_code, 0);
   EXPECT_THAT(r.output, HasSubstr("retarget"));
@@ -134,7 +151,7 @@ TEST_F(CliTest, PointCacheMatchesTheLibrary) {
   // The same job through the library gives the same frames (PC2 holds floats).
   const Mesh reference = ReadMesh(Input() / "template_reference.obj");
   retarget::Retargeter retargeter(target, reference,
-                                  ReadCorrespondences(Input() / "correspondences.json"));
+                                  retarget::ReadCorrespondences(Input() / "correspondences.json"));
   const auto poses = retarget::ReadTemplatePoses(Input() / "template_poses.pc2", reference);
   const double diagonal = BoundingBoxDiagonal(target.V);
   for (size_t frame = 0; frame < poses.size(); ++frame) {
@@ -189,6 +206,140 @@ TEST_F(CliTest, BadInputNamesTheFileAndWritesNothing) {
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_THAT(r.output, HasSubstr("missing.json"));
   EXPECT_EQ(CountEntries(out), 0u);
+}
+
+TEST_F(CliTest, AnUnusableOutputLocationIsBadInputBeforeAnyWork) {
+  const std::string long_part(300, 'x');
+  const std::string long_path = (*folder_ / std::string(4100, 'y')).string();
+  for (const std::string& out :
+       {std::string(""), std::string("/proc/x"), long_path, (*folder_ / long_part).string()}) {
+    const RunResult r = RunCommand(Retarget(out));
+    EXPECT_EQ(r.exit_code, 2) << out.substr(0, 60) << "\n" << r.output;
+    EXPECT_THAT(r.output, HasSubstr("--out")) << out.substr(0, 60);
+    EXPECT_THAT(r.output, Not(HasSubstr("frames"))) << "refused before computing";
+  }
+}
+
+TEST_F(CliTest, AFailedRunLeavesNoOutputFolderAndAnEmptyTargetIsNamed) {
+  const fs::path out = *folder_ / "never";
+  const fs::path markers = *folder_ / "foreign_markers.json";
+  std::ofstream(markers) << R"({"version": 1, "pairs": [{"template": 0, "target": 99999999}]})";
+  RunResult r = RunCommand(Retarget(out, "", markers));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_FALSE(fs::exists(out)) << "validate first, create last";
+
+  const fs::path empty = *folder_ / "empty.ply";
+  std::ofstream(empty) << "ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\n"
+                          "property float y\nproperty float z\nelement face 0\n"
+                          "property list uchar int vertex_indices\nend_header\n";
+  r = RunCommand(Retarget(out, "", Input() / "correspondences.json", empty));
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("empty.ply: no triangles"));
+  EXPECT_LT(r.output.size(), 400u);
+  EXPECT_FALSE(fs::exists(out));
+}
+
+// Signals to a real `scanimate retarget` while it writes frames: TERM and INT
+// stop it with a message and leave no staging folder; after a KILL (which no
+// process can handle) the next run into the folder removes the leftover.
+class RetargetSignalTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    input_ = new fs::path(fs::temp_directory_path() /
+                          ("scanimate_signal_" + std::to_string(::getpid())));
+    // Enough frames that the run is still writing them when the signal comes.
+    const RunResult example =
+        RunCommand(std::string(SCANIMATE_EXE) + " example --out " + Quote(*input_) +
+                   " --frames 1000 --target-triangles 10000");
+    ASSERT_EQ(example.exit_code, 0) << example.output;
+    // A short take with the same template, for a run that must finish.
+    const RunResult small = RunCommand(std::string(SCANIMATE_EXE) + " example --out " +
+                                       Quote(*input_ / "small") + " --frames 3");
+    ASSERT_EQ(small.exit_code, 0) << small.output;
+  }
+  static void TearDownTestSuite() {
+    fs::remove_all(*input_);
+    delete input_;
+  }
+  // Starts the retarget (exec'd by the shell, so the PID is scanimate's) and
+  // waits, bounded, until its staging folder exists.
+  pid_t StartAndWaitForStaging(const fs::path& out, const fs::path& log) {
+    const std::string command =
+        "exec " + std::string(SCANIMATE_EXE) + " retarget --quiet --template-ref " +
+        Quote(*input_ / "template_reference.obj") + " --template-poses " +
+        Quote(*input_ / "template_poses.pc2") + " --target " + Quote(*input_ / "target.ply") +
+        " --correspondences " + Quote(*input_ / "correspondences.json") + " --out " + Quote(out) +
+        " --format pc2 > " + Quote(log) + " 2>&1";
+    const pid_t child = fork();
+    if (child == 0) {
+      execl("/bin/sh", "sh", "-c", command.c_str(), nullptr);
+      _exit(127);
+    }
+    staging_ = out / (".scanimate-partial-" + std::to_string(child));
+    for (int k = 0; k < 120000 && !fs::exists(staging_); ++k) {
+      if (waitpid(child, nullptr, WNOHANG) == child) {
+        ADD_FAILURE() << "retarget ended before its staging folder was seen";
+        return -1;
+      }
+      usleep(1000);
+    }
+    EXPECT_TRUE(fs::exists(staging_));
+    return child;
+  }
+  static int Wait(pid_t child, int* signal_number) {
+    int status = 0;
+    waitpid(child, &status, 0);
+    *signal_number = WIFSIGNALED(status) ? WTERMSIG(status) : 0;
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  }
+  static std::string Read(const fs::path& file) {
+    std::ifstream in(file);
+    return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  static fs::path* input_;
+  test_support::TempFolder folder_{"retarget_signal"};
+  fs::path staging_;
+};
+fs::path* RetargetSignalTest::input_ = nullptr;
+
+TEST_F(RetargetSignalTest, TermAndIntStopTheRunAndRemoveStaging) {
+  for (const int signal_number : {SIGTERM, SIGINT}) {
+    const fs::path out = folder_ / ("out_" + std::to_string(signal_number));
+    const fs::path log = folder_ / "log.txt";
+    const pid_t child = StartAndWaitForStaging(out, log);
+    ASSERT_GT(child, 0);
+    kill(child, signal_number);
+    int killed_by = 0;
+    const int exit_code = Wait(child, &killed_by);
+    const std::string output = Read(log);
+    EXPECT_EQ(exit_code, 128 + signal_number) << output;
+    EXPECT_EQ(killed_by, 0) << "the signal was handled";
+    EXPECT_THAT(output, HasSubstr(signal_number == SIGINT ? "interrupted" : "terminated"));
+    EXPECT_FALSE(fs::exists(staging_));
+    EXPECT_FALSE(fs::exists(out)) << "nothing written, the folder it created removed";
+  }
+}
+
+TEST_F(RetargetSignalTest, TheNextRunRemovesWhatAKilledRunLeft) {
+  const fs::path out = folder_ / "killed";
+  const pid_t child = StartAndWaitForStaging(out, folder_ / "log.txt");
+  ASSERT_GT(child, 0);
+  kill(child, SIGKILL);
+  int killed_by = 0;
+  Wait(child, &killed_by);
+  EXPECT_EQ(killed_by, SIGKILL);
+  const fs::path leftover = staging_;
+  ASSERT_TRUE(fs::exists(leftover)) << "SIGKILL cannot be handled: the staging stays";
+  // A later run (a small job into the same folder) removes it.
+  const fs::path small = *input_ / "small";
+  const RunResult r =
+      RunCommand(std::string(SCANIMATE_EXE) + " retarget --quiet --template-ref " +
+                 Quote(small / "template_reference.obj") + " --template-poses " +
+                 Quote(small / "template_poses.pc2") + " --target " + Quote(small / "target.ply") +
+                 " --correspondences " + Quote(small / "correspondences.json") + " --out " +
+                 Quote(out) + " --format pc2");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_FALSE(fs::exists(leftover));
 }
 
 // `scanimate sim` and `scanimate scan` as a user runs them.
@@ -250,6 +401,21 @@ TEST(ScanCommand, WritesAScanAndValidCorrespondencesFromASessionTemplate) {
   EXPECT_NO_THROW(retarget::ValidateCorrespondences(c, reference, scan, "correspondences.json"));
   // A child is about 1.2 m tall.
   EXPECT_NEAR(scan.V.col(1).maxCoeff() - scan.V.col(1).minCoeff(), 1.2, 0.05);
+
+  // A session without ground truth: refused before scan.ply is written.
+  fs::copy(folder.path() / "session", folder.path() / "no_truth", fs::copy_options::recursive);
+  fs::remove_all(folder.path() / "no_truth" / "groundtruth");
+  const RunResult no_truth =
+      RunCommand(std::string(SCANIMATE_EXE) + " scan --triangles 20000 --template " +
+                 Quote(folder.path() / "no_truth") + " --out " + Quote(folder.path() / "scan3"));
+  EXPECT_EQ(no_truth.exit_code, 2) << no_truth.output;
+  EXPECT_FALSE(fs::exists(folder.path() / "scan3")) << "validate first, create last";
+  const RunResult bad_count =
+      RunCommand(std::string(SCANIMATE_EXE) + " scan --markers-per-segment 100000 --out " +
+                 Quote(folder.path() / "scan4"));
+  EXPECT_EQ(bad_count.exit_code, 2);
+  EXPECT_THAT(bad_count.output, HasSubstr("--markers-per-segment"));
+  EXPECT_FALSE(fs::exists(folder.path() / "scan4"));
 
   const RunResult missing =
       RunCommand(std::string(SCANIMATE_EXE) + " scan --triangles 20000 --template " +

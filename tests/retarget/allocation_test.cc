@@ -15,6 +15,7 @@
 #include <gtest/gtest.h>
 
 #include "scanimate/retarget/retargeter.h"
+#include "scanimate/retarget/suggest_markers.h"
 #include "scanimate/sim/markers.h"
 #include "scanimate/sim/shapes.h"
 

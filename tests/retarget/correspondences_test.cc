@@ -1,4 +1,5 @@
 #include "scanimate/retarget/correspondences.h"
+#include "scanimate/retarget/suggest_markers.h"
 
 #include <filesystem>
 #include <fstream>

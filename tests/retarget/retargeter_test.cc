@@ -12,6 +12,7 @@
 #include "scanimate/core/error.h"
 #include "scanimate/core/mesh_check.h"
 #include "scanimate/core/mesh_io.h"
+#include "scanimate/retarget/suggest_markers.h"
 #include "scanimate/sim/markers.h"
 #include "scanimate/sim/shapes.h"
 

@@ -3,7 +3,9 @@
 // retarget` runs): load and validate the meshes and markers first, then
 // deform frame by frame and write the result so that nothing half-written
 // looks complete.
+#include <atomic>
 #include <filesystem>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -49,6 +51,16 @@ struct OfflineRetargetJob {
   RetargetOptions options;
   bool overwrite = false;     // replace earlier output in output_folder
   bool show_progress = true;  // progress on standard error
+  // Checked before each frame (e.g. set by a SIGTERM handler): when true the
+  // run stops, removes its staging folder and throws OfflineRetargetStopped.
+  // Not owned; may be null.
+  const std::atomic<bool>* stop = nullptr;
+};
+
+// Thrown by RunOfflineRetarget when job.stop was set.
+class OfflineRetargetStopped : public std::runtime_error {
+ public:
+  OfflineRetargetStopped();
 };
 
 struct OfflineRetargetResult {
@@ -63,8 +75,11 @@ struct OfflineRetargetResult {
 // Output: NNNNNN.obj / NNNNNN.ply per frame (six digits from 000000), or
 // animation.pc2 plus the rest mesh rest.obj. Files are written into a hidden
 // staging folder inside output_folder and moved into place only when every
-// frame is done; on failure the staging folder is removed. Without
-// `overwrite`, existing output files in the folder are an error.
+// frame is done; on failure the staging folder is removed, and so is
+// output_folder if this run created it. Staging folders of earlier runs whose
+// process is gone (SIGKILL) are removed. Nothing is created before every
+// input is read and checked. Without `overwrite`, existing output files in
+// the folder are an error.
 OfflineRetargetResult RunOfflineRetarget(const OfflineRetargetJob& job);
 
 }  // namespace scanimate::retarget

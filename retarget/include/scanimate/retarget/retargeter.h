@@ -47,13 +47,17 @@ enum class TranslationMode {
 };
 
 struct RetargetOptions {
+  static constexpr int kMaxThreads = 256;
+  static constexpr double kMaxBodyScale = 1000;
   RetargetMethod method = RetargetMethod::kFast;
   FillReducingOrdering ordering = FillReducingOrdering::kAuto;
   TranslationMode translation = TranslationMode::kMarkerCentroid;
   // Target displacement = body_scale * template displacement. 0 means
   // automatic: target bounding-box diagonal / template bounding-box diagonal.
   double body_scale = 0;
-  // Threads for the fast method's per-frame work; 0 = all cores.
+  // Threads for the fast method's per-frame work; 0 = all cores; at most
+  // kMaxThreads (a thread per core of any studio machine; far more only
+  // exhausts the process: 100000 once hung).
   int num_threads = 0;
   // Fast method: the largest vertex error the single-precision Poisson solve
   // may leave, as a fraction of the target's bounding-box diagonal. The float

@@ -1,0 +1,51 @@
+#pragma once
+// Suggested marker correspondences, for generated and well-aligned meshes
+// (`scanimate scan --template`, `scanimate example`, tests and benchmarks);
+// a studio marks real scans by hand or with a tool (docs/correspondences.md).
+#include <string>
+#include <vector>
+
+#include "scanimate/core/mesh.h"
+#include "scanimate/retarget/correspondences.h"
+
+namespace scanimate::retarget {
+
+// Suggests correspondences: each given template triangle paired with the
+// target triangle whose centroid is nearest to its own once the template's
+// bounding box is mapped onto the target's (per axis). For generated and
+// well-aligned meshes; a studio marks real scans by hand or with a tool.
+Correspondences NearestTriangleCorrespondences(const Mesh& template_reference, const Mesh& target,
+                                               const std::vector<int>& template_triangles);
+// The same, each template triangle paired only with a target triangle of the
+// same label (e.g. the bone it belongs to), so a thin limb never maps onto
+// the torso beside it. template_labels: #F of the template; target_labels:
+// #F of the target. A template triangle whose label no target triangle has
+// gets no pair.
+Correspondences NearestTriangleCorrespondences(const Mesh& template_reference, const Mesh& target,
+                                               const std::vector<int>& template_triangles,
+                                               const std::vector<int>& template_labels,
+                                               const std::vector<int>& target_labels);
+
+// What SuggestLabelledCorrespondences reads; the sources name the files in
+// messages.
+struct LabelledMesh {
+  const Mesh* mesh = nullptr;
+  const std::vector<int>* labels = nullptr;  // one per triangle of *mesh
+  std::string source;                        // e.g. "template_reference.obj"
+  std::string labels_source;                 // e.g. "template_labels.json"
+};
+
+// The suggestion `scanimate scan --template` writes: each of
+// template_triangles (the caller's marker candidates, e.g.
+// tracking::TemplateMarkerTriangles) paired with the nearest target triangle
+// of the same label, each pair named "label L" after its label, and the
+// result checked by ValidateCorrespondences. Throws InputError naming the
+// labels file when a label count differs from its mesh's triangles or a
+// marker triangle is out of range, and ValidateCorrespondences' error when
+// the pairs do not cover the target (`output` names the file in messages).
+Correspondences SuggestLabelledCorrespondences(const LabelledMesh& template_reference,
+                                               const LabelledMesh& target,
+                                               const std::vector<int>& template_triangles,
+                                               const std::string& output);
+
+}  // namespace scanimate::retarget
