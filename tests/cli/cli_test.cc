@@ -253,8 +253,9 @@ class RetargetSignalTest : public ::testing::Test {
                    " --frames 1000 --target-triangles 10000");
     ASSERT_EQ(example.exit_code, 0) << example.output;
     // A short take with the same template, for a run that must finish.
-    const RunResult small = RunCommand(std::string(SCANIMATE_EXE) + " example --out " +
-                                       Quote(*input_ / "small") + " --frames 3");
+    const RunResult small =
+        RunCommand(std::string(SCANIMATE_EXE) + " example --out " + Quote(*input_ / "small") +
+                   " --frames 3 --target-triangles 2000");
     ASSERT_EQ(small.exit_code, 0) << small.output;
   }
   static void TearDownTestSuite() {

@@ -119,6 +119,19 @@ TEST_F(CorrespondencesReadTest, MoreThanTheMarkerBoundIsRefused) {
                     HasSubstr("markers allowed")));
 }
 
+TEST_F(CorrespondencesReadTest, AFileFarTooLargeIsRefusedBeforeItIsParsed) {
+  const auto path = folder_.path() / "huge.json";
+  std::ofstream(path) << "{";
+  std::filesystem::resize_file(path, 100ull << 20);  // 100 MB, sparse: no time to write
+  try {
+    ReadCorrespondences(path);
+    ADD_FAILURE() << "a 100 MB file was parsed";
+  } catch (const InputError& e) {
+    EXPECT_THAT(std::string(e.what()), AllOf(HasSubstr("huge.json"), HasSubstr("100 MB"),
+                                             HasSubstr("not a correspondences file?")));
+  }
+}
+
 TEST(RetargetOptionsBounds, CountsAndScalesAreBounded) {
   RetargetOptions options;
   std::string why;
