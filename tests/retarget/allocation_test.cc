@@ -90,9 +90,13 @@ int RunWithCoreType(const char* core) {
 }
 
 TEST(RetargeterAllocation, DeformAllocatesNothingWithEveryOpenBlasKernel) {
+#if defined(__x86_64__)
+  // Only kernel families whose instructions this CPU has (a forced kernel
+  // the CPU lacks would die of SIGILL).
   __builtin_cpu_init();
-  std::vector<const char*> cores = {"Prescott", "Sandybridge"};
-  if (__builtin_cpu_supports("avx2")) {
+  std::vector<const char*> cores = {"Prescott"};
+  if (__builtin_cpu_supports("avx")) cores.push_back("Sandybridge");
+  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) {
     cores.push_back("Haswell");
     cores.push_back("Zen");
   }
@@ -101,6 +105,9 @@ TEST(RetargeterAllocation, DeformAllocatesNothingWithEveryOpenBlasKernel) {
     cores.push_back("SkylakeX");
   for (const char* core : cores)
     EXPECT_EQ(RunWithCoreType(core), 0) << "OPENBLAS_CORETYPE=" << core;
+#else
+  GTEST_SKIP() << "OpenBLAS kernel families are listed for x86-64 only";
+#endif
 }
 
 }  // namespace
