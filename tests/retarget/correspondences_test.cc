@@ -1,4 +1,5 @@
 #include "scanimate/retarget/correspondences.h"
+#include "scanimate/retarget/suggest_markers.h"
 
 #include <filesystem>
 #include <fstream>
@@ -10,7 +11,7 @@
 #include "scanimate/sim/shapes.h"
 #include "testing/temp_folder.h"
 
-namespace scanimate {
+namespace scanimate::retarget {
 namespace {
 
 using ::testing::AllOf;
@@ -166,4 +167,4 @@ TEST(NearestTriangleCorrespondences, LabelsKeepPairsOnTheirOwnPart) {
 }
 
 }  // namespace
-}  // namespace scanimate
+}  // namespace scanimate::retarget

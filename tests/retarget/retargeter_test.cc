@@ -12,10 +12,11 @@
 #include "scanimate/core/error.h"
 #include "scanimate/core/mesh_check.h"
 #include "scanimate/core/mesh_io.h"
+#include "scanimate/retarget/suggest_markers.h"
 #include "scanimate/sim/markers.h"
 #include "scanimate/sim/shapes.h"
 
-namespace scanimate {
+namespace scanimate::retarget {
 namespace {
 
 using ::testing::HasSubstr;
@@ -309,4 +310,4 @@ TEST(RetargetOptions, IsValidSaysWhy) {
 }
 
 }  // namespace
-}  // namespace scanimate
+}  // namespace scanimate::retarget
