@@ -12,7 +12,7 @@ add_custom_target(wire_schema DEPENDS ${SCANIMATE_WIRE_GENERATED_DIR}/messages_g
 
 scanimate_add_library(core
   SOURCES src/mesh.cc src/mesh_io.cc src/mesh_check.cc src/pc2.cc src/progress.cc src/file_util.cc src/output_location.cc
-    src/session.cc src/camera.cc
+    src/session.cc src/camera.cc src/config.cc
     src/wire.cc src/mask_codec.cc src/wire_socket.cc src/secure_socket.cc
     ${SCANIMATE_WIRE_GENERATED_DIR}/messages_generated.h
   PUBLIC_DEPS Eigen3::Eigen opencv_core scanimate::zmq
