@@ -39,6 +39,8 @@ if(SCANIMATE_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+# Units, their user and default configs (install rules; checked by ctest).
+add_subdirectory(systemd)
 if(SCANIMATE_BUILD_BENCH)
   add_subdirectory(bench)
 endif()

@@ -5,3 +5,6 @@ add_executable(scanimate main.cc cli_checks.cc retarget_command.cc example_comma
   performer_options.cc acquire_command.cc record_command.cc)
 target_link_libraries(scanimate PRIVATE scanimate::retarget scanimate::sim scanimate::tracking
   scanimate::acquisition scanimate::core CLI11::CLI11 spdlog::spdlog PkgConfig::SYSTEMD)
+
+include(GNUInstallDirs)
+install(TARGETS scanimate RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -8,8 +8,10 @@
 
 #include <spdlog/spdlog.h>
 
+#include "cli_checks.h"
 #include "commands.h"
 #include "scanimate/acquisition/recorder.h"
+#include "scanimate/core/output_location.h"
 
 namespace scanimate::app {
 namespace {
@@ -24,6 +26,8 @@ struct RecordCommandOptions {
 };
 
 int RunRecord(const RecordCommandOptions& o) {
+  // Validate first, create last: the output location before any camera opens.
+  CheckOutputLocation(o.record.output_folder, "--out");
   const acquisition::AcquireConfig config = acquisition::ReadAcquireConfig(o.config);
   struct sigaction action {};
   action.sa_handler = RequestRecordStop;
@@ -40,6 +44,7 @@ int RunRecord(const RecordCommandOptions& o) {
   spdlog::info("record: {} frames, {:.1f} MB in {:.1f} s ({:.1f} MB/s written); session in {}",
                summary.frames, summary.bytes / 1e6, summary.seconds, summary.mb_per_s(),
                o.record.output_folder.string());
+  for (const std::string& error : summary.camera_errors) spdlog::warn("record: {}", error);
   return kExitOk;
 }
 
@@ -52,9 +57,11 @@ CommandRunner AddRecordCommand(CLI::App& app) {
   sub->add_option("--config", o->config, "acquire.yaml (the cameras and their plates)")->required();
   sub->add_option("--out", o->record.output_folder, "Session folder to create")->required();
   sub->add_option("--frames", o->record.frames, "Frames per camera (0: until stopped)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(BoundedCount(0, 100'000'000));
   sub->add_option("--duration", o->record.duration_s, "Seconds (0: until stopped)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(FiniteNumber(0, 366.0 * 24 * 3600));
   sub->add_option("--calibration", o->record.calibration,
                   "calibration.yaml to store with the session");
   sub->add_flag("!--no-masks", o->record.write_masks, "Do not extract and store silhouettes");

@@ -16,6 +16,6 @@ scanimate_add_library(core
     src/wire.cc src/mask_codec.cc src/wire_socket.cc src/secure_socket.cc
     ${SCANIMATE_WIRE_GENERATED_DIR}/messages_generated.h
   PUBLIC_DEPS Eigen3::Eigen opencv_core scanimate::zmq
-  PRIVATE_DEPS tinyobjloader::tinyobjloader opencv_imgcodecs opencv_imgproc yaml-cpp
+  PRIVATE_DEPS tinyobjloader::tinyobjloader opencv_imgcodecs opencv_imgproc yaml-cpp spdlog::spdlog
     flatbuffers::flatbuffers)
 target_include_directories(core PRIVATE ${SCANIMATE_WIRE_GENERATED_DIR})

@@ -1,18 +1,20 @@
 #include "scanimate/acquisition/acquire.h"
 
-#include <yaml-cpp/yaml.h>
-
+#include <charconv>
 #include <chrono>
 #include <condition_variable>
+#include <cstring>
 #include <deque>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <optional>
 #include <set>
 #include <thread>
 #include <zmq.hpp>
 
+#include "scanimate/core/config.h"
 #include "scanimate/core/error.h"
 #include "scanimate/core/wire_socket.h"
 
@@ -24,209 +26,185 @@ using Clock = std::chrono::steady_clock;
 
 // ------------------------------------------------------------ config ------
 
-class ConfigReader {
- public:
-  explicit ConfigReader(fs::path file) : file_(std::move(file)) {}
-
-  [[noreturn]] void Fail(const YAML::Node& node, const std::string& key,
-                         const std::string& what) const {
-    std::string where = file_.string();
-    if (node.IsDefined() && node.Mark().line >= 0)
-      where += ":" + std::to_string(node.Mark().line + 1);
-    throw InputError(where + ": " + key + ": " + what);
+// A value from a fixed list of names.
+template <typename Enum>
+Enum ParseChoice(const ConfigNode& node, const std::vector<std::pair<std::string, Enum>>& choices) {
+  const std::string text = node.AsString();
+  std::string names;
+  for (const auto& [name, value] : choices) {
+    if (name == text) return value;
+    names += (names.empty() ? "" : ", ") + name;
   }
-
-  // Every key of `map` must be one of `known`: a typo is an error, not a default.
-  void CheckKeys(const YAML::Node& map, const std::string& prefix,
-                 const std::set<std::string>& known) const {
-    if (!map.IsMap()) Fail(map, prefix.empty() ? "(top level)" : prefix, "expected a map of keys");
-    for (const auto& entry : map) {
-      const std::string key = entry.first.as<std::string>();
-      if (!known.count(key)) {
-        std::string list;
-        for (const std::string& k : known) {
-          if (!list.empty()) list += ", ";
-          list += k;
-        }
-        Fail(entry.first, prefix + key, "unknown key (expected one of: " + list + ")");
-      }
-    }
-  }
-
-  template <typename T>
-  T Get(const YAML::Node& map, const std::string& key, const std::string& prefix,
-        const T& fallback) const {
-    const YAML::Node node = map[key];
-    if (!node) return fallback;
-    try {
-      return node.as<T>();
-    } catch (const YAML::Exception&) {
-      Fail(node, prefix + key, "has a value of the wrong type");
-    }
-  }
-
-  template <typename T>
-  T Required(const YAML::Node& map, const std::string& key, const std::string& prefix) const {
-    if (!map[key]) Fail(map, prefix + key, "missing");
-    return Get<T>(map, key, prefix, T{});
-  }
-
-  // Paths are relative to the config file's folder.
-  fs::path Path(const YAML::Node& map, const std::string& key, const std::string& prefix) const {
-    const std::string text = Get<std::string>(map, key, prefix, "");
-    if (text.empty()) return {};
-    const fs::path path(text);
-    return path.is_absolute() ? path : file_.parent_path() / path;
-  }
-
-  const fs::path& file() const { return file_; }
-
- private:
-  fs::path file_;
-};
-
-TriggerMode ParseTrigger(const ConfigReader& reader, const YAML::Node& node,
-                         const std::string& key) {
-  const std::string text = node.as<std::string>();
-  for (TriggerMode mode : {TriggerMode::kFreeRun, TriggerMode::kHardware, TriggerMode::kSoftware}) {
-    if (TriggerModeName(mode) == text) return mode;
-  }
-  reader.Fail(node, key, "'" + text + "' is not free_run, hardware or software");
+  node.Fail("'" + text + "' is not one of " + names);
 }
 
-AcquireCameraConfig ReadCamera(const ConfigReader& reader, const YAML::Node& node, int index) {
-  const std::string prefix = "cameras[" + std::to_string(index) + "].";
-  reader.CheckKeys(
-      node, prefix,
-      {"name", "uri", "rig_index", "background", "exposure_us", "gain_db", "frame_rate", "width",
-       "height", "pixel_format", "trigger", "trigger_line", "ptp", "debayer", "packet_resend"});
+bool IsIpv4(std::string_view host) {
+  int parts = 0;
+  while (true) {
+    std::size_t digits = 0;
+    int value = 0;
+    while (digits < host.size() && host[digits] >= '0' && host[digits] <= '9' && digits < 4)
+      value = value * 10 + (host[digits++] - '0');
+    if (digits == 0 || digits > 3 || value > 255) return false;
+    ++parts;
+    host.remove_prefix(digits);
+    if (host.empty()) return parts == 4;
+    if (host.front() != '.') return false;
+    host.remove_prefix(1);
+  }
+}
+
+// A bind endpoint as ZeroMQ takes it, checked here because ZeroMQ itself
+// takes port 99999 modulo 65536, port 0 or -1 as "any", and a host name as a
+// network interface ("No such device"). Accepts tcp://IP:PORT (IP: IPv4,
+// [IPv6] or *; PORT 1..65535 or * for a system-chosen one), ipc://PATH and
+// inproc://NAME.
+std::string ReadEndpoint(const ConfigNode& root, const std::string& key,
+                         const std::string& fallback) {
+  const std::string endpoint = root.String(key, fallback);
+  const ConfigNode node = root[key];
+  auto fail = [&](const std::string& what) {
+    if (node.defined()) node.Fail(what);
+    throw InputError(root.file().string() + ": " + key + ": " + what);
+  };
+  for (const char* scheme : {"ipc://", "inproc://"}) {
+    if (endpoint.starts_with(scheme)) {
+      if (endpoint.size() == std::strlen(scheme)) fail("'" + endpoint + "' names no address");
+      return endpoint;
+    }
+  }
+  constexpr std::string_view kTcp = "tcp://";
+  if (!endpoint.starts_with(kTcp)) {
+    fail("'" + endpoint +
+         "' is not an endpoint (expected tcp://IP:PORT, ipc://PATH or inproc://NAME)");
+  }
+  const std::string_view address = std::string_view(endpoint).substr(kTcp.size());
+  const std::size_t colon = address.rfind(':');
+  const std::string_view host =
+      colon == std::string_view::npos ? address : address.substr(0, colon);
+  if (host.empty()) fail("'" + endpoint + "' names no host (tcp://IP:PORT)");
+  const bool ipv6 = host.size() > 2 && host.front() == '[' && host.back() == ']';
+  if (host != "*" && !ipv6 && !IsIpv4(host)) {
+    fail("'" + endpoint + "': the host '" + std::string(host) +
+         "' must be an IP address (127.0.0.1 for loopback) or * (every interface)");
+  }
+  if (colon == std::string_view::npos) fail("'" + endpoint + "' names no port (tcp://IP:PORT)");
+  const std::string_view port = address.substr(colon + 1);
+  if (port == "*") return endpoint;
+  int value = 0;
+  const auto [end, ec] = std::from_chars(port.data(), port.data() + port.size(), value);
+  if (ec != std::errc() || end != port.data() + port.size() || value < 1 || value > 65535) {
+    fail("'" + endpoint + "': the port must be in 1..65535 (or * for one the system picks), not '" +
+         std::string(port) + "'");
+  }
+  return endpoint;
+}
+
+AcquireCameraConfig ReadCamera(const ConfigNode& node, int index) {
+  node.CheckKeys({"name", "uri", "rig_index", "background", "exposure_us", "gain_db", "frame_rate",
+                  "width", "height", "pixel_format", "trigger", "trigger_line", "ptp", "debayer",
+                  "packet_resend"});
   AcquireCameraConfig camera;
-  camera.name = reader.Required<std::string>(node, "name", prefix);
-  camera.uri = reader.Required<std::string>(node, "uri", prefix);
-  camera.rig_index = reader.Get<int>(node, "rig_index", prefix, index);
-  if (camera.rig_index < 0 || camera.rig_index > 255)
-    reader.Fail(node["rig_index"], prefix + "rig_index", "must be in 0..255");
-  camera.background = reader.Path(node, "background", prefix);
+  camera.name = node.Required("name").AsString();
+  camera.uri = node.Required("uri").AsString();
+  camera.rig_index = static_cast<int>(node.Integer("rig_index", index, 0, 255));
+  camera.background = node.Path("background");
   if (camera.background.empty())
-    reader.Fail(node, prefix + "background", "missing (the empty studio plate, PNG)");
+    node.FailKey("background", "missing (the empty studio plate, PNG)");
   CameraSettings& s = camera.settings;
-  if (node["exposure_us"]) s.exposure_us = reader.Get<double>(node, "exposure_us", prefix, 0);
-  if (node["gain_db"]) s.gain_db = reader.Get<double>(node, "gain_db", prefix, 0);
-  if (node["frame_rate"]) s.frame_rate = reader.Get<double>(node, "frame_rate", prefix, 0);
-  if (node["width"]) s.width = reader.Get<int>(node, "width", prefix, 0);
-  if (node["height"]) s.height = reader.Get<int>(node, "height", prefix, 0);
-  s.pixel_format = reader.Get<std::string>(node, "pixel_format", prefix, s.pixel_format);
-  if (node["trigger"]) s.trigger = ParseTrigger(reader, node["trigger"], prefix + "trigger");
-  s.trigger_line = reader.Get<std::string>(node, "trigger_line", prefix, s.trigger_line);
-  s.ptp = reader.Get<bool>(node, "ptp", prefix, s.ptp);
-  s.debayer = reader.Get<bool>(node, "debayer", prefix, true);
-  if (!s.debayer)
-    reader.Fail(node["debayer"], prefix + "debayer",
-                "silhouettes need colour frames: must be true");
-  s.packet_resend = reader.Get<bool>(node, "packet_resend", prefix, s.packet_resend);
+  s.exposure_us = node.OptionalNumber("exposure_us", 1e-3, 1e8);
+  s.gain_db = node.OptionalNumber("gain_db", -60, 60);
+  s.frame_rate = node.OptionalNumber("frame_rate", 1e-3, 10000);
+  if (node.Has("width")) s.width = static_cast<int>(node.Integer("width", 0, 1, 16384));
+  if (node.Has("height")) s.height = static_cast<int>(node.Integer("height", 0, 1, 16384));
+  s.pixel_format = node.String("pixel_format", s.pixel_format);
+  if (node.Has("trigger")) {
+    s.trigger = ParseChoice<TriggerMode>(node["trigger"], {{"free_run", TriggerMode::kFreeRun},
+                                                           {"hardware", TriggerMode::kHardware},
+                                                           {"software", TriggerMode::kSoftware}});
+  }
+  s.trigger_line = node.String("trigger_line", s.trigger_line);
+  s.ptp = node.Bool("ptp", s.ptp);
+  s.debayer = node.Bool("debayer", true);
+  if (!s.debayer) node["debayer"].Fail("silhouettes need colour frames: must be true");
+  s.packet_resend = node.Bool("packet_resend", s.packet_resend);
   std::string why;
-  if (!s.IsValid(&why)) reader.Fail(node, prefix.substr(0, prefix.size() - 1), why);
+  if (!s.IsValid(&why)) node.Fail(why);
   return camera;
-}
-
-SilhouetteMethod ParseMethod(const ConfigReader& reader, const YAML::Node& node,
-                             const std::string& key) {
-  const std::string text = node.as<std::string>();
-  if (text == "chromaticity") return SilhouetteMethod::kChromaticity;
-  if (text == "mog2") return SilhouetteMethod::kMog2;
-  if (text == "knn") return SilhouetteMethod::kKnn;
-  reader.Fail(node, key, "'" + text + "' is not chromaticity, mog2 or knn");
 }
 
 }  // namespace
 
 AcquireConfig ReadAcquireConfig(const fs::path& file) {
-  const ConfigReader reader(file);
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(file.string());
-  } catch (const YAML::BadFile&) {
-    throw InputError(file.string() + ": missing or unreadable");
-  } catch (const YAML::Exception& e) {
-    throw InputError(file.string() + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
-  }
-  reader.CheckKeys(root, "",
-                   {"host", "publish", "control", "security", "silhouette", "preview",
-                    "watchdog_interval_s", "cameras"});
+  const ConfigNode root = LoadConfig(file);
+  root.CheckKeys({"host", "publish", "control", "security", "silhouette", "preview",
+                  "watchdog_interval_s", "cameras"});
   AcquireConfig config;
   config.source = file;
-  config.host = reader.Get<std::string>(root, "host", "", config.host);
-  config.publish = reader.Get<std::string>(root, "publish", "", config.publish);
-  config.control = reader.Get<std::string>(root, "control", "", config.control);
-  if (const YAML::Node security = root["security"]) {
-    reader.CheckKeys(security, "security.", {"mode", "secret_key", "authorised_keys"});
-    if (security["mode"]) {
-      config.security.mode = net::ParseSecurityMode(security["mode"].as<std::string>(),
-                                                    file.string() + ": security.mode");
+  config.host = root.String("host", config.host);
+  config.publish = ReadEndpoint(root, "publish", config.publish);
+  config.control = ReadEndpoint(root, "control", config.control);
+  if (config.publish == config.control) root["control"].Fail("the same endpoint as publish");
+  const ConfigNode security = root["security"];
+  if (security.defined()) {
+    security.CheckKeys({"mode", "secret_key", "authorised_keys"});
+    if (security.Has("mode")) {
+      config.security.mode =
+          ParseChoice<net::SecurityMode>(security["mode"], {{"auto", net::SecurityMode::kAuto},
+                                                            {"none", net::SecurityMode::kNone},
+                                                            {"curve", net::SecurityMode::kCurve}});
     }
-    config.security.secret_key_file = reader.Path(security, "secret_key", "security.");
-    config.security.authorised_keys_folder = reader.Path(security, "authorised_keys", "security.");
+    config.security.secret_key_file = security.Path("secret_key");
+    config.security.authorised_keys_folder = security.Path("authorised_keys");
   }
-  std::string why;
-  if (!config.security.IsValid(&why)) reader.Fail(root["security"], "security", why);
+  // Both sockets are servers: CURVE needs our key pair and the clients' keys.
+  // Named by their keys in this file (net's messages name SecurityOptions).
   for (const std::string& endpoint : {config.publish, config.control}) {
-    if (net::Resolve(endpoint, config.security.mode) == net::SecurityMode::kCurve &&
-        config.security.secret_key_file.empty()) {
-      reader.Fail(root["security"], "security.secret_key",
-                  "needed: " + endpoint +
-                      " is not loopback, so CURVE is on (set security.mode: none to opt out)");
+    if (net::Resolve(endpoint, config.security.mode) != net::SecurityMode::kCurve) continue;
+    const std::string reason =
+        config.security.mode == net::SecurityMode::kCurve
+            ? "needed for security.mode curve"
+            : "needed: " + endpoint +
+                  " is not loopback, so CURVE is on (set security.mode: none to opt out)";
+    if (config.security.secret_key_file.empty()) security.FailKey("secret_key", reason);
+    if (config.security.authorised_keys_folder.empty()) security.FailKey("authorised_keys", reason);
+  }
+  if (const ConfigNode silhouette = root["silhouette"]; silhouette.defined()) {
+    silhouette.CheckKeys({"method", "mask_encoding"});
+    if (silhouette.Has("method")) {
+      config.silhouette.method = ParseChoice<SilhouetteMethod>(
+          silhouette["method"], {{"chromaticity", SilhouetteMethod::kChromaticity},
+                                 {"mog2", SilhouetteMethod::kMog2},
+                                 {"knn", SilhouetteMethod::kKnn}});
+    }
+    if (silhouette.Has("mask_encoding")) {
+      config.mask_encoding = ParseChoice<wire::MaskEncoding>(
+          silhouette["mask_encoding"],
+          {{"rle", wire::MaskEncoding::kRle}, {"png", wire::MaskEncoding::kPng}});
     }
   }
-  if (const YAML::Node silhouette = root["silhouette"]) {
-    reader.CheckKeys(silhouette, "silhouette.", {"method", "mask_encoding"});
-    if (silhouette["method"]) {
-      config.silhouette.method = ParseMethod(reader, silhouette["method"], "silhouette.method");
-    }
-    if (const YAML::Node encoding = silhouette["mask_encoding"]) {
-      const std::string text = encoding.as<std::string>();
-      if (text == "rle") {
-        config.mask_encoding = wire::MaskEncoding::kRle;
-      } else if (text == "png") {
-        config.mask_encoding = wire::MaskEncoding::kPng;
-      } else {
-        reader.Fail(encoding, "silhouette.mask_encoding", "'" + text + "' is not rle or png");
-      }
-    }
-  }
-  if (const YAML::Node preview = root["preview"]) {
-    reader.CheckKeys(preview, "preview.", {"max_side", "quality"});
-    config.preview_max_side = reader.Get<int>(preview, "max_side", "preview.", 0);
-    config.preview_quality = reader.Get<int>(preview, "quality", "preview.", 75);
-    if (config.preview_max_side < 0 || config.preview_max_side > 4096) {
-      reader.Fail(preview["max_side"], "preview.max_side", "must be in 0..4096");
-    }
-    if (config.preview_quality < 1 || config.preview_quality > 100) {
-      reader.Fail(preview["quality"], "preview.quality", "must be in 1..100");
-    }
+  if (const ConfigNode preview = root["preview"]; preview.defined()) {
+    preview.CheckKeys({"max_side", "quality"});
+    config.preview_max_side = static_cast<int>(preview.Integer("max_side", 0, 0, 4096));
+    config.preview_quality = static_cast<int>(preview.Integer("quality", 75, 1, 100));
   }
   config.watchdog_interval_s =
-      reader.Get<double>(root, "watchdog_interval_s", "", config.watchdog_interval_s);
-  if (!(config.watchdog_interval_s > 0 && config.watchdog_interval_s < 3600)) {
-    reader.Fail(root["watchdog_interval_s"], "watchdog_interval_s", "must be in (0, 3600)");
-  }
-  const YAML::Node cameras = root["cameras"];
-  if (!cameras) reader.Fail(root, "cameras", "missing (a list of the cameras of this host)");
-  if (!cameras.IsSequence() || cameras.size() == 0)
-    reader.Fail(cameras, "cameras", "expected a non-empty list");
+      root.Number("watchdog_interval_s", config.watchdog_interval_s, 0.01, 3599);
+  const ConfigNode cameras = root["cameras"];
+  if (!cameras.defined()) root.FailKey("cameras", "missing (a list of the cameras of this host)");
+  if (!cameras.IsSequence() || cameras.size() == 0) cameras.Fail("expected a non-empty list");
   std::set<std::string> names;
   std::set<int> indices;
   for (std::size_t i = 0; i < cameras.size(); ++i) {
-    AcquireCameraConfig camera = ReadCamera(reader, cameras[i], static_cast<int>(i));
-    const std::string key = "cameras[" + std::to_string(i) + "]";
+    AcquireCameraConfig camera = ReadCamera(cameras[i], static_cast<int>(i));
     if (!names.insert(camera.name).second)
-      reader.Fail(cameras[i]["name"], key + ".name", "'" + camera.name + "' appears twice");
-    if (!indices.insert(camera.rig_index).second) {
-      reader.Fail(cameras[i], key + ".rig_index",
-                  std::to_string(camera.rig_index) + " appears twice");
-    }
+      cameras[i]["name"].Fail("'" + camera.name + "' appears twice");
+    if (!indices.insert(camera.rig_index).second)
+      cameras[i]["rig_index"].Fail(std::to_string(camera.rig_index) + " appears twice");
     config.cameras.push_back(std::move(camera));
   }
-  if (!config.silhouette.IsValid(&why)) reader.Fail(root["silhouette"], "silhouette", why);
+  std::string why;
+  if (!config.silhouette.IsValid(&why)) root["silhouette"].Fail(why);
   return config;
 }
 
@@ -239,22 +217,32 @@ struct AcquireDaemon::Impl {
     Clock::time_point grabbed;
   };
   struct Camera {
+    int index = 0;  // in the config's cameras list
     AcquireCameraConfig config;
     std::unique_ptr<CameraSource> source;
     std::unique_ptr<SilhouetteExtractor> extractor;
+    cv::Size plate_size;
+    std::optional<CameraFrame> first;  // grabbed by the start-up check
     std::thread thread;
     // Guarded by `mutex` of the Impl.
     std::int64_t published = 0;
     std::int64_t extraction_failures = 0;
+    std::int64_t grab_failures = 0;  // Grab threw (a damaged replay frame, a backend fault)
+    bool failing = false;            // the latest Grab threw; cleared by the next frame
+    std::string last_error;          // the daemon's own record of this camera's last failure
     double latency_ms = 0;
     std::deque<Clock::time_point> recent;  // publish times of the last 2 s
   };
 
+  const AcquireDaemon* self = nullptr;
   AcquireConfig config;
   zmq::context_t context{1};
   std::unique_ptr<net::CurveAuthenticator> authenticator;
   zmq::socket_t publisher{context, zmq::socket_type::pub};
-  zmq::socket_t control{context, zmq::socket_type::rep};
+  // ROUTER, not REP: a REP socket's strict request/reply turn-taking is what
+  // stalled it after garbage; a ROUTER answers each request by its envelope
+  // and simply drops what is not one.
+  zmq::socket_t control{context, zmq::socket_type::router};
   std::vector<std::unique_ptr<Camera>> cameras;
 
   mutable std::mutex mutex;
@@ -273,23 +261,57 @@ struct AcquireDaemon::Impl {
   }
 
   // One camera: grab, extract, encode, hand to the publishing thread.
+  // A camera's failure is that camera's state, never the process's: whatever
+  // its backend or the extractor throws is recorded as its last_error, and
+  // the loop goes on (after a pause, so a fault that repeats does not spin).
   void CaptureLoop(Camera& camera, const std::atomic<bool>& stop) {
     CameraFrame frame;
-    cv::Mat mask;
     std::uint64_t sequence = 0;
     while (!stop.load()) {
-      if (!camera.source->Grab(&frame, std::chrono::milliseconds(200))) continue;
+      try {
+        if (camera.first) {
+          frame = std::move(*camera.first);
+          camera.first.reset();
+        } else if (!camera.source->Grab(&frame, std::chrono::milliseconds(200))) {
+          continue;
+        }
+        {
+          std::lock_guard lock(mutex);
+          camera.failing = false;
+        }
+        ProcessFrame(camera, frame, &sequence);
+      } catch (const std::exception& e) {
+        {
+          std::lock_guard lock(mutex);
+          ++camera.grab_failures;
+          camera.failing = true;
+          camera.last_error = e.what();
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      }
+    }
+  }
+
+  void ProcessFrame(Camera& camera, CameraFrame& frame, std::uint64_t* sequence) {
+    cv::Mat mask;
+    {
       const Clock::time_point grabbed = Clock::now();
       // A monochrome camera (Mono8) is segmented as grey colour.
       if (frame.image.type() == CV_8UC1) cv::cvtColor(frame.image, frame.image, cv::COLOR_GRAY2BGR);
+      if (frame.image.size() != camera.plate_size) {
+        std::lock_guard lock(mutex);
+        ++camera.extraction_failures;
+        camera.last_error = SizeMismatch(camera, frame.image.size());
+        return;
+      }
       wire::SilhouetteMessage message;
       if (frame.image.type() != CV_8UC3 || !camera.extractor->Extract(frame.image, &mask)) {
         std::lock_guard lock(mutex);
         ++camera.extraction_failures;
-        continue;
+        return;
       }
       message.envelope.sender = config.host + "/" + camera.config.name;
-      message.envelope.sequence = sequence++;
+      message.envelope.sequence = (*sequence)++;
       message.camera = camera.config.rig_index;
       message.camera_name = camera.config.name;
       message.stamp = frame.stamp;
@@ -307,11 +329,88 @@ struct AcquireDaemon::Impl {
     }
   }
 
+  std::string SizeMismatch(const Camera& camera, cv::Size frame) const {
+    return config.source.string() + ": cameras[" + std::to_string(camera.index) +
+           "].background: " + camera.config.background.string() + " is " +
+           std::to_string(camera.plate_size.width) + "x" +
+           std::to_string(camera.plate_size.height) + ", camera " + camera.config.name +
+           " delivers " + std::to_string(frame.width) + "x" + std::to_string(frame.height);
+  }
+
+  // At start-up, every camera's first frame (when it delivers one within a
+  // few seconds) must match its plate: a wrong plate is a config error
+  // (exit 2), not something to discover frame by frame.
+  void CheckFirstFrames() {
+    for (auto& camera : cameras) {
+      const auto deadline = Clock::now() + std::chrono::seconds(5);
+      CameraFrame frame;
+      try {
+        while (Clock::now() < deadline) {
+          if (camera->source->Grab(&frame, std::chrono::milliseconds(200))) {
+            camera->first = std::move(frame);
+            break;
+          }
+        }
+      } catch (const std::exception& e) {
+        std::lock_guard lock(mutex);
+        ++camera->grab_failures;
+        camera->failing = true;
+        camera->last_error = e.what();
+      }
+      if (camera->first && camera->first->image.size() != camera->plate_size) {
+        const std::string error = SizeMismatch(*camera, camera->first->image.size());
+        for (auto& c : cameras) c->source->Stop();
+        throw InputError(error);
+      }
+    }
+  }
+
   Camera* ByRigIndex(int rig_index) {
     for (auto& camera : cameras) {
       if (camera->config.rig_index == rig_index) return camera.get();
     }
     return nullptr;
+  }
+
+  // Answers the control requests waiting now (a bounded number per turn, so
+  // publishing never waits behind a flood). A request is a REQ client's
+  // message: [identity, "", body]; the reply goes back under its envelope.
+  void AnswerControlRequests() {
+    for (int answered = 0; answered < 16; ++answered) {
+      std::vector<zmq::message_t> frames;
+      zmq::message_t part;
+      if (!control.recv(part, zmq::recv_flags::dontwait)) return;
+      frames.push_back(std::move(part));
+      while (frames.back().more()) {
+        if (!control.recv(part, zmq::recv_flags::none)) return;
+        frames.push_back(std::move(part));
+      }
+      std::size_t body = 1;  // after the identity, and the delimiter when there is one
+      while (body < frames.size() && frames[body].size() > 0) ++body;
+      if (body < frames.size()) {
+        ++body;
+      } else {
+        body = 1;  // a DEALER without the empty delimiter
+      }
+      if (body >= frames.size()) continue;  // no body: nothing to answer
+      const std::string text = frames[body].to_string();
+      std::string reply;
+      if (text == "status") {
+        reply = self->StatusJson();
+      } else {
+        std::string shown = text.substr(0, 40);
+        for (char& c : shown) {
+          if (c < 32 || c > 126) c = '?';
+        }
+        reply = nlohmann::json{{"error", "unknown request '" + shown +
+                                             (text.size() > 40 ? "...'" : "'") +
+                                             " (the request is: status)"}}
+                    .dump();
+      }
+      for (std::size_t i = 0; i < body; ++i)
+        control.send(std::move(frames[i]), zmq::send_flags::sndmore | zmq::send_flags::dontwait);
+      control.send(zmq::buffer(reply), zmq::send_flags::dontwait);
+    }
   }
 
   void Publish(Outgoing&& outgoing) {
@@ -330,6 +429,7 @@ struct AcquireDaemon::Impl {
 };
 
 AcquireDaemon::AcquireDaemon(const AcquireConfig& config) : impl_(std::make_unique<Impl>()) {
+  impl_->self = this;
   impl_->config = config;
   if (!config.security.authorised_keys_folder.empty()) {
     impl_->authenticator = std::make_unique<net::CurveAuthenticator>(
@@ -337,12 +437,15 @@ AcquireDaemon::AcquireDaemon(const AcquireConfig& config) : impl_(std::make_uniq
   }
   for (const AcquireCameraConfig& camera_config : config.cameras) {
     auto camera = std::make_unique<Impl::Camera>();
+    camera->index = static_cast<int>(impl_->cameras.size());
     camera->config = camera_config;
     const cv::Mat plate = cv::imread(camera_config.background.string(), cv::IMREAD_COLOR);
     if (plate.empty()) {
-      throw InputError(config.source.string() + ": camera " + camera_config.name + ": background " +
-                       camera_config.background.string() + " is missing or not an image");
+      throw InputError(config.source.string() + ": cameras[" + std::to_string(camera->index) +
+                       "].background: " + camera_config.background.string() +
+                       " is missing or not an image");
     }
+    camera->plate_size = plate.size();
     camera->extractor = std::make_unique<SilhouetteExtractor>(plate, config.silhouette);
     camera->source = OpenCamera(camera_config.uri, camera_config.rig_index);
     const SettingsResult result = camera->source->Configure(camera_config.settings);
@@ -355,6 +458,7 @@ AcquireDaemon::AcquireDaemon(const AcquireConfig& config) : impl_(std::make_uniq
   impl_->publisher.set(zmq::sockopt::sndhwm, 1000);
   impl_->publisher.set(zmq::sockopt::linger, 0);
   impl_->control.set(zmq::sockopt::linger, 0);
+  impl_->control.set(zmq::sockopt::router_mandatory, 0);  // a vanished client's reply is dropped
   impl_->Bind(impl_->publisher, config.publish);
   impl_->Bind(impl_->control, config.control);
 }
@@ -376,6 +480,7 @@ void AcquireDaemon::Run(const std::atomic<bool>& stop, const std::function<void(
                         const std::function<void()>& on_alive) {
   Impl& impl = *impl_;
   for (auto& camera : impl.cameras) camera->source->Start();
+  impl.CheckFirstFrames();
   for (auto& camera : impl.cameras) {
     Impl::Camera* c = camera.get();
     c->thread = std::thread([&impl, c, &stop] { impl.CaptureLoop(*c, stop); });
@@ -392,19 +497,7 @@ void AcquireDaemon::Run(const std::atomic<bool>& stop, const std::function<void(
       batch.swap(impl.queue);
     }
     for (Impl::Outgoing& outgoing : batch) impl.Publish(std::move(outgoing));
-    // Answer control requests.
-    zmq::pollitem_t items[] = {{impl.control.handle(), 0, ZMQ_POLLIN, 0}};
-    zmq::poll(items, 1, std::chrono::milliseconds(0));
-    if (items[0].revents & ZMQ_POLLIN) {
-      zmq::message_t request;
-      if (impl.control.recv(request, zmq::recv_flags::dontwait)) {
-        const std::string text = request.to_string();
-        const std::string reply =
-            text == "status" ? StatusJson()
-                             : nlohmann::json{{"error", "unknown request '" + text + "'"}}.dump();
-        impl.control.send(zmq::buffer(reply), zmq::send_flags::none);
-      }
-    }
+    impl.AnswerControlRequests();
     if (on_alive && Clock::now() - last_alive > alive_interval) {
       on_alive();
       last_alive = Clock::now();
@@ -423,8 +516,14 @@ std::vector<CameraStatus> AcquireDaemon::Status() const {
     CameraStatus s;
     s.name = camera->config.name;
     s.uri = camera->config.uri;
-    s.state = camera->source->state();
+    s.state = camera->failing ? CameraState::kDisconnected : camera->source->state();
     s.camera = camera->source->statistics();
+    s.grab_failures = camera->grab_failures;
+    // A loss the backend reports now wins over an older failure of ours.
+    const bool backend_down = camera->source->state() != CameraState::kStreaming;
+    s.last_error = camera->last_error.empty() || (backend_down && !s.camera.last_error.empty())
+                       ? s.camera.last_error
+                       : camera->last_error;
     s.published = camera->published;
     s.extraction_failures = camera->extraction_failures;
     s.fps = camera->recent.size() > 1
@@ -451,8 +550,9 @@ std::string AcquireDaemon::StatusJson() const {
                        {"reconnects", s.camera.reconnects},
                        {"published", s.published},
                        {"extraction_failures", s.extraction_failures},
+                       {"grab_failures", s.grab_failures},
                        {"latency_ms", s.latency_ms},
-                       {"last_error", s.camera.last_error}});
+                       {"last_error", s.last_error}});
   }
   return nlohmann::json{{"host", impl_->config.host}, {"cameras", cameras}}.dump();
 }

@@ -3,13 +3,16 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstring>
 #include <mutex>
 #include <opencv2/imgcodecs.hpp>
 #include <thread>
 #include <vector>
 
+#include "scanimate/core/camera.h"
 #include "scanimate/core/error.h"
 #include "scanimate/core/session.h"
 
@@ -33,7 +36,9 @@ bool RecordOptions::IsValid(std::string* why) const {
   };
   if (output_folder.empty()) return fail("record: no output folder");
   if (frames < 0) return fail("record: frames must not be negative");
-  if (duration_s < 0) return fail("record: duration must not be negative");
+  // Written as !(x >= 0) so that NaN is refused too (it once meant "forever").
+  if (!(duration_s >= 0 && std::isfinite(duration_s)))
+    return fail("record: duration must be finite and not negative");
   if (!(assumed_fps > 0 && assumed_fps <= 1000))
     return fail("record: assumed fps must be in (0, 1000]");
   return true;
@@ -68,10 +73,28 @@ RecordSummary Record(const AcquireConfig& config, const RecordOptions& options,
   std::string why;
   if (!options.IsValid(&why)) throw InputError(why);
   const std::string where = config.source.string();
+  // Validate first, create last: the inputs and the output before any camera.
   std::error_code exists_error;
-  if (!options.calibration.empty() && !fs::is_regular_file(options.calibration, exists_error)) {
-    throw InputError(options.calibration.string() +
-                     ": missing (the calibration to store with the session)");
+  if (fs::exists(options.output_folder, exists_error) &&
+      !fs::is_empty(options.output_folder, exists_error)) {
+    throw InputError(options.output_folder.string() + ": already exists and is not empty");
+  }
+  if (!options.calibration.empty()) {
+    if (!fs::is_regular_file(options.calibration, exists_error)) {
+      throw InputError(options.calibration.string() +
+                       ": missing (the calibration to store with the session)");
+    }
+    // The file stored is one every offline tool will read: check it now.
+    const Calibration calibration = ReadCalibration(options.calibration);
+    for (const AcquireCameraConfig& camera : config.cameras) {
+      const bool found =
+          std::any_of(calibration.cameras.begin(), calibration.cameras.end(),
+                      [&](const scanimate::Camera& c) { return c.name == camera.name; });
+      if (!found) {
+        throw InputError(options.calibration.string() + ": has no camera '" + camera.name +
+                         "' (recorded from " + where + ")");
+      }
+    }
   }
 
   struct Camera {
@@ -152,7 +175,7 @@ RecordSummary Record(const AcquireConfig& config, const RecordOptions& options,
 
   SessionWriter writer(options.output_folder, info);
   if (!options.calibration.empty())
-    fs::copy_file(options.calibration, options.output_folder / "calibration.yaml");
+    fs::copy_file(options.calibration, writer.folder() / "calibration.yaml");
   std::mutex writer_mutex;
   const auto start = Clock::now();
   const auto end = options.duration_s > 0
@@ -161,6 +184,21 @@ RecordSummary Record(const AcquireConfig& config, const RecordOptions& options,
                        : Clock::time_point::max();
   std::atomic<bool> failed{false};
   std::string failure;
+  std::vector<std::int64_t> grab_failures(cameras.size(), 0);
+  std::vector<std::string> last_errors(cameras.size());
+  // A camera that fails on a frame (a damaged replay frame, a backend fault)
+  // loses that frame, not the recording: counted, reported, and the camera
+  // tried again. Only the writer's failures (disk full) stop the recording.
+  auto grab = [&](int c, CameraFrame* frame) {
+    try {
+      return cameras[c].source->Grab(frame, std::chrono::milliseconds(200));
+    } catch (const std::exception& e) {
+      ++grab_failures[c];
+      last_errors[c] = e.what();
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      return false;
+    }
+  };
   auto record_camera = [&](int c) {
     Camera& camera = cameras[c];
     CameraFrame frame = camera.first;
@@ -168,7 +206,7 @@ RecordSummary Record(const AcquireConfig& config, const RecordOptions& options,
     std::int64_t written = 0;
     try {
       for (bool have = true; !stop.load() && !failed.load() && Clock::now() < end;
-           have = camera.source->Grab(&frame, std::chrono::milliseconds(200))) {
+           have = grab(c, &frame)) {
         if (!have) {
           if (camera.source->state() == CameraState::kStopped) break;  // a replay ran out
           continue;
@@ -194,8 +232,14 @@ RecordSummary Record(const AcquireConfig& config, const RecordOptions& options,
     throw InputError(options.output_folder.string() + ": recording stopped: " + failure);
   summary.seconds = std::chrono::duration<double>(Clock::now() - start).count();
   summary.bytes = writer.bytes_written();
-  for (int c = 0; c < static_cast<int>(cameras.size()); ++c)
+  for (int c = 0; c < static_cast<int>(cameras.size()); ++c) {
     summary.frames += writer.frames_written(c);
+    if (grab_failures[c] > 0) {
+      summary.camera_errors.push_back(cameras[c].config->name + ": " +
+                                      std::to_string(grab_failures[c]) +
+                                      " frame(s) failed, the last: " + last_errors[c]);
+    }
+  }
   return summary;
 }
 

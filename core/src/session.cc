@@ -12,11 +12,15 @@
 #include <cstring>
 #include <ctime>
 #include <fstream>
+#include <mutex>
 #include <opencv2/imgcodecs.hpp>
 #include <set>
 #include <sstream>
 
+#include <spdlog/spdlog.h>
+
 #include "file_util.h"
+#include "scanimate/core/config.h"
 #include "scanimate/core/error.h"
 
 namespace scanimate {
@@ -100,49 +104,37 @@ std::string ToText(const YAML::Node& node) {
   return std::string(out.c_str()) + "\n";
 }
 
-template <typename T>
-T Required(const YAML::Node& root, const char* key, const fs::path& file) {
-  const YAML::Node node = root[key];
-  if (!node) Fail(file, std::string("missing key '") + key + "'");
-  try {
-    return node.as<T>();
-  } catch (const YAML::Exception&) {
-    Fail(file, "line " + std::to_string(node.Mark().line + 1) + ": key '" + key +
-                   "' has a value of the wrong type");
-  }
-}
-
-SessionInfo ParseSessionYaml(const fs::path& file) {
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(file.string());
-  } catch (const YAML::BadFile&) {
+// session.yaml through the config reader: a mistake names the file, the
+// value's line and the key. `finished` is false for a session whose writer
+// never called Finish.
+SessionInfo ParseSessionYaml(const fs::path& file, bool* finished) {
+  std::error_code ec;
+  if (!fs::is_regular_file(file, ec))
     Fail(file, "missing or unreadable (is this a session folder?)");
-  } catch (const YAML::Exception& e) {
-    Fail(file, "line " + std::to_string(e.mark.line + 1) + ": " + e.msg);
-  }
+  const ConfigNode root = LoadConfig(file);
   if (!root.IsMap()) Fail(file, "not a session description (expected a YAML map)");
-  if (Required<std::string>(root, "format", file) != "scanimate-session") {
-    Fail(file, "key 'format' is not 'scanimate-session'");
-  }
+  if (root.Required("format").AsString() != "scanimate-session")
+    root["format"].Fail("is not 'scanimate-session'");
   SessionInfo info;
-  info.format_version = Required<int>(root, "format_version", file);
+  info.format_version = static_cast<int>(root.Required("format_version").AsInteger(0, 1 << 30));
   if (info.format_version != kSessionFormatVersion) {
-    Fail(file, "format_version " + std::to_string(info.format_version) +
-                   " is not supported (this build reads " + std::to_string(kSessionFormatVersion) +
-                   ")");
+    root["format_version"].Fail(std::to_string(info.format_version) +
+                                " is not supported (this build reads " +
+                                std::to_string(kSessionFormatVersion) + ")");
   }
-  info.rig = Required<std::string>(root, "rig", file);
-  info.fps = Required<double>(root, "fps", file);
-  info.width = Required<int>(root, "width", file);
-  info.height = Required<int>(root, "height", file);
-  info.pixel_format = ParsePixelFormat(Required<std::string>(root, "pixel_format", file),
-                                       file.string() + ": key 'pixel_format'");
-  info.start_time_utc = Required<std::string>(root, "start_time_utc", file);
-  info.synthetic = Required<bool>(root, "synthetic", file);
-  info.has_masks = Required<bool>(root, "has_masks", file);
-  info.cameras = Required<std::vector<std::string>>(root, "cameras", file);
-  if (root["notes"]) info.notes = Required<std::map<std::string, std::string>>(root, "notes", file);
+  info.rig = root.Required("rig").AsString();
+  info.fps = root.Required("fps").AsNumber(1e-3, 1000);
+  info.width = static_cast<int>(root.Required("width").AsInteger(1, 16384));
+  info.height = static_cast<int>(root.Required("height").AsInteger(1, 16384));
+  const ConfigNode format = root.Required("pixel_format");
+  info.pixel_format = ParsePixelFormat(
+      format.AsString(), file.string() + ":" + std::to_string(format.line()) + ": pixel_format");
+  info.start_time_utc = root.Required("start_time_utc").AsString();
+  info.synthetic = root.Required("synthetic").AsBool();
+  info.has_masks = root.Required("has_masks").AsBool();
+  info.cameras = root.Required("cameras").AsStrings();
+  if (root.Has("notes")) info.notes = root["notes"].AsStringMap();
+  *finished = root.Bool("finished", false);
   std::string why;
   if (!info.IsValid(&why)) Fail(file, why);
   return info;
@@ -464,6 +456,22 @@ void SessionWriter::Finish() {
 
 // ---------------------------------------------------------------- reader --
 
+namespace {
+
+// Every opener of a session (replay://, scan, the offline tools) shows its
+// warnings: logged here once per process each (eight replay cameras open
+// one session eight times).
+void LogWarnings(const std::vector<std::string>& warnings) {
+  static std::mutex mutex;
+  static std::set<std::string> logged;
+  std::lock_guard lock(mutex);
+  for (const std::string& warning : warnings) {
+    if (logged.insert(warning).second) spdlog::warn("{}", warning);
+  }
+}
+
+}  // namespace
+
 struct SessionReader::Impl {
   fs::path folder;
   SessionInfo info;
@@ -489,9 +497,9 @@ SessionReader::SessionReader(const fs::path& folder) : impl_(std::make_unique<Im
   std::error_code ec;
   if (!fs::is_directory(folder, ec)) Fail(folder, "is not a session folder (no such directory)");
   const fs::path session_file = folder / kSessionFile;
-  impl_->info = ParseSessionYaml(session_file);
-  const YAML::Node root = YAML::LoadFile(session_file.string());
-  if (!root["finished"] || !root["finished"].as<bool>(false)) {
+  bool finished = false;
+  impl_->info = ParseSessionYaml(session_file, &finished);
+  if (!finished) {
     impl_->warnings.push_back(session_file.string() +
                               ": the session was not finished (interrupted recording?)");
   }
@@ -501,6 +509,7 @@ SessionReader::SessionReader(const fs::path& folder) : impl_(std::make_unique<Im
       Fail(camera_folder, "missing camera folder (listed in session.yaml)");
     impl_->frames.push_back(ReadTimestamps(camera_folder / kTimestampsFile, &impl_->warnings));
   }
+  LogWarnings(impl_->warnings);
 }
 
 SessionReader::~SessionReader() = default;

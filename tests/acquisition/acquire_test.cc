@@ -3,7 +3,10 @@
 // replayed from files.
 #include "scanimate/acquisition/acquire.h"
 
+#include <fcntl.h>
+#include <netinet/in.h>
 #include <signal.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -11,9 +14,11 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <cstdio>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <random>
 #include <thread>
 #include <zmq.hpp>
 
@@ -119,6 +124,44 @@ pid_t Spawn(const std::vector<std::string>& arguments) {
   return pid;
 }
 
+// Spawn with stdout and stderr into `log`.
+pid_t SpawnLogged(const std::vector<std::string>& arguments, const fs::path& log) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    dup2(fd, 1);
+    dup2(fd, 2);
+    std::vector<char*> argv;
+    for (const std::string& argument : arguments)
+      argv.push_back(const_cast<char*>(argument.c_str()));
+    argv.push_back(nullptr);
+    execv(argv[0], argv.data());
+    _exit(127);
+  }
+  return pid;
+}
+
+std::string ReadText(const fs::path& file) {
+  std::ifstream in(file);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+// A copy of the simulated session that tests may damage.
+fs::path CopyOfSession(const fs::path& folder) {
+  const fs::path copy = folder / "session";
+  fs::copy(SimulatedSession(), copy, fs::copy_options::recursive);
+  return copy;
+}
+
+// The frame file of the k-th listed frame of `camera`.
+fs::path FrameFile(const fs::path& session, int camera, std::size_t k) {
+  const SessionReader reader(session);
+  char name[32];
+  std::snprintf(name, sizeof name, "%06lld.png",
+                static_cast<long long>(reader.frames(camera)[k].frame_index));
+  return session / reader.info().cameras[camera] / "frames" / name;
+}
+
 // Waits (bounded) for a child to exit; returns its exit code, or -1.
 int WaitFor(pid_t pid, std::chrono::seconds limit) {
   const auto deadline = Clock::now() + limit;
@@ -155,12 +198,40 @@ TEST(AcquireConfigTest, ReadsAConfigAndNamesEveryBadKey) {
            {"cameras:\n  - name: cam0\n    background: p.png\n", "cameras[0].uri: missing"},
            {camera + "  - name: cam0\n    uri: sim://?camera=1\n    background: p.png\n",
             "cameras[1].name: 'cam0' appears twice"},
-           {camera + "    trigger: sometimes\n", "cameras[0].trigger: 'sometimes' is not free_run"},
+           {camera + "    trigger: sometimes\n",
+            "cameras[0].trigger: 'sometimes' is not one of free_run, hardware, software"},
            {camera + "    exposure: 10\n", "cameras[0].exposure: unknown key"},
            {"publish: tcp://10.0.0.5:5550\n" + camera, "security.secret_key: needed"},
            {"silhouette:\n  method: magic\n" + camera, "silhouette.method: 'magic'"},
            {"preview:\n  quality: 101\n" + camera, "preview.quality: must be in 1..100"},
            {"cameras: [\n", "bad.yaml:"},
+           // Endpoints: ZeroMQ would bind 99999 as 34463, -1 as 65535, 0 as any.
+           {"publish: tcp://127.0.0.1:99999\n" + camera,
+            "bad.yaml:1: publish: 'tcp://127.0.0.1:99999': the port must be in 1..65535"},
+           {"publish: tcp://127.0.0.1:-1\n" + camera, "publish: 'tcp://127.0.0.1:-1': the port"},
+           {"control: tcp://127.0.0.1:0\n" + camera, "control: 'tcp://127.0.0.1:0': the port"},
+           {"publish: tcp://127.0.0.1\n" + camera, "publish: 'tcp://127.0.0.1' names no port"},
+           {"publish: tcp://:5550\n" + camera, "names no host"},
+           {"publish: garbage\n" + camera, "publish: 'garbage' is not an endpoint"},
+           {"control: tcp://localhost:5551\n" + camera,
+            "control: 'tcp://localhost:5551': the host 'localhost' must be an IP address"},
+           {"publish: tcp://127.0.0.1:5000\ncontrol: tcp://127.0.0.1:5000\n" + camera,
+            "bad.yaml:2: control: the same endpoint as publish"},
+           // CURVE keys are named by this file's keys.
+           {"security:\n  mode: curve\n" + camera,
+            "security.secret_key: needed for security.mode curve"},
+           {"publish: tcp://10.0.0.5:5550\nsecurity:\n  secret_key: k.key_secret\n" + camera,
+            "security.authorised_keys: needed: tcp://10.0.0.5:5550 is not loopback"},
+           // Numbers are finite and in range; the line is the value's own.
+           {"watchdog_interval_s: .nan\n" + camera,
+            "bad.yaml:1: watchdog_interval_s: '.nan' is not a finite number"},
+           {camera + "    frame_rate: 1e400\n",
+            "bad.yaml:5: cameras[0].frame_rate: '1e400' is out of range"},
+           {camera + "    gain_db: 99\n", "bad.yaml:5: cameras[0].gain_db: must be in [-60, 60]"},
+           {camera + "    width: 1e3\n", "cameras[0].width: '1e3' is not an integer"},
+           // What the YAML parser lets through.
+           {"host: a\nhost: b\n" + camera, "bad.yaml:2: host: appears twice in one map"},
+           {"host: \"a\n" + camera, "bad.yaml:1: host: unterminated quote"},
        }) {
     const fs::path file = WriteConfig(temp.path(), "bad.yaml", bad.text);
     EXPECT_THAT(InputErrorOf([&] { ReadAcquireConfig(file); }),
@@ -353,6 +424,116 @@ TEST(AcquireDaemonTest, ReportsALostGigECameraAndRecoversWhenItReturns) {
 
   kill(daemon, SIGTERM);
   EXPECT_EQ(WaitFor(daemon, std::chrono::seconds(15)), 0);
+}
+
+// One camera's damaged frames (a truncated PNG in cam1, a missing one in
+// cam2) are those cameras' state: the daemon keeps running, the other
+// cameras keep streaming, and the status names the damaged frame.
+TEST(AcquireDaemonTest, ADamagedFrameIsThatCamerasErrorAndTheOthersStream) {
+  TempFolder temp("acquire");
+  const fs::path session = CopyOfSession(temp.path());
+  const fs::path truncated = FrameFile(session, 1, 3), missing = FrameFile(session, 2, 4);
+  fs::resize_file(truncated, fs::file_size(truncated) / 2);
+  fs::remove(missing);
+  const int publish_port = FreePort(), control_port = FreePort();
+  std::string text = ConfigText("host-a", publish_port, control_port, 0, 3);
+  for (std::size_t at; (at = text.find(SimulatedSession().string())) != std::string::npos;)
+    text.replace(at, SimulatedSession().string().size(), session.string());
+  const fs::path config = WriteConfig(temp.path(), "a.yaml", text);
+  const pid_t daemon = Spawn({SCANIMATE_EXE, "acquire", "--config", config.string()});
+  ASSERT_GT(daemon, 0);
+  zmq::context_t context;
+  auto error_of = [](const nlohmann::json& status, int c) {
+    return status["cameras"][c]["last_error"].get<std::string>();
+  };
+  const nlohmann::json status =
+      WaitForStatus(context, control_port, std::chrono::seconds(40), [&](const auto& s) {
+        return error_of(s, 1).find(truncated.filename().string()) != std::string::npos &&
+               error_of(s, 2).find(missing.filename().string()) != std::string::npos &&
+               s["cameras"][0]["published"].template get<int>() > 30 &&
+               s["cameras"][3]["published"].template get<int>() > 30;
+      });
+  ASSERT_FALSE(status.is_null()) << "the daemon did not answer";
+  EXPECT_THAT(error_of(status, 1), AllOf(HasSubstr("cam1/frames/" + truncated.filename().string()),
+                                         HasSubstr("cannot be decoded")))
+      << status.dump();
+  EXPECT_THAT(error_of(status, 2),
+              AllOf(HasSubstr("cam2/frames/" + missing.filename().string()), HasSubstr("missing")))
+      << status.dump();
+  EXPECT_GE(status["cameras"][1]["grab_failures"].get<int>(), 1);
+  EXPECT_GT(status["cameras"][0]["published"].get<int>(), 30) << "cam0 kept streaming";
+  EXPECT_GT(status["cameras"][3]["published"].get<int>(), 30) << "cam3 kept streaming";
+  EXPECT_EQ(status["cameras"][0]["state"], "streaming");
+  EXPECT_EQ(error_of(status, 0), "");
+  kill(daemon, SIGTERM);
+  EXPECT_EQ(WaitFor(daemon, std::chrono::seconds(10)), 0)
+      << "the daemon survived and stops cleanly";
+}
+
+// A plate of another size than the camera's frames is a config error at
+// start-up (exit 2 naming the key), not an abort.
+TEST(AcquireDaemonTest, APlateOfTheWrongSizeIsRefusedAtStartUp) {
+  TempFolder temp("acquire");
+  const fs::path plate = temp.path() / "small.png";
+  cv::imwrite(plate.string(), cv::Mat(100, 120, CV_8UC3, cv::Scalar::all(128)));
+  std::string text = ConfigText("host-a", FreePort(), FreePort(), 0, 1);
+  const std::string cam1_plate = (SimulatedSession() / "background" / "cam1.png").string();
+  text.replace(text.find(cam1_plate), cam1_plate.size(), plate.string());
+  const fs::path config = WriteConfig(temp.path(), "a.yaml", text);
+  const fs::path log = temp.path() / "log.txt";
+  const pid_t daemon = SpawnLogged({SCANIMATE_EXE, "acquire", "--config", config.string()}, log);
+  ASSERT_GT(daemon, 0);
+  EXPECT_EQ(WaitFor(daemon, std::chrono::seconds(30)), 2);
+  EXPECT_THAT(ReadText(log), AllOf(HasSubstr("a.yaml: cameras[1].background: " + plate.string() +
+                                             " is 120x100, camera cam1 delivers 320x240")));
+}
+
+// Garbage on the control port (HTTP text, random bytes) does not stall it:
+// the next status request is answered at once (well within the bound here,
+// where a REP socket took about 4 s).
+TEST(AcquireDaemonTest, TheControlSocketAnswersAtOnceAfterGarbage) {
+  TempFolder temp("acquire");
+  const int control_port = FreePort();
+  const fs::path config =
+      WriteConfig(temp.path(), "a.yaml", ConfigText("host-a", FreePort(), control_port, 0, 0));
+  const pid_t daemon = Spawn({SCANIMATE_EXE, "acquire", "--config", config.string()});
+  ASSERT_GT(daemon, 0);
+  zmq::context_t context;
+  ASSERT_FALSE(WaitForStatus(context, control_port, std::chrono::seconds(30), [](const auto& s) {
+                 return !s.is_null();
+               }).is_null());
+  std::mt19937 random(15);
+  std::string noise(100 * 1024, '\0');
+  for (char& c : noise) c = static_cast<char>(random());
+  std::vector<int> garbage;
+  for (const std::string& bytes :
+       {std::string("GET /status HTTP/1.1\r\nHost: capture\r\n\r\n"), noise}) {
+    const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in address{};
+    address.sin_family = AF_INET;
+    address.sin_port = htons(static_cast<std::uint16_t>(control_port));
+    address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    ASSERT_EQ(::connect(fd, reinterpret_cast<sockaddr*>(&address), sizeof address), 0);
+    (void)!::send(fd, bytes.data(), bytes.size(), MSG_NOSIGNAL);
+    garbage.push_back(fd);  // left open while the next request is asked
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  zmq::socket_t control(context, zmq::socket_type::req);
+  control.set(zmq::sockopt::rcvtimeo, 2000);
+  control.set(zmq::sockopt::linger, 0);
+  control.connect("tcp://127.0.0.1:" + std::to_string(control_port));
+  control.send(zmq::str_buffer("status"), zmq::send_flags::none);
+  zmq::message_t reply;
+  ASSERT_TRUE(control.recv(reply)) << "no answer within 2 s after garbage";
+  EXPECT_EQ(nlohmann::json::parse(reply.to_string())["host"], "host-a");
+  // An unknown request is answered, briefly, not echoed whole.
+  control.send(zmq::buffer(std::string(5000, 'x')), zmq::send_flags::none);
+  ASSERT_TRUE(control.recv(reply));
+  EXPECT_THAT(reply.to_string(), HasSubstr("unknown request 'xxxx"));
+  EXPECT_LT(reply.size(), 200u);
+  for (int fd : garbage) ::close(fd);
+  kill(daemon, SIGTERM);
+  EXPECT_EQ(WaitFor(daemon, std::chrono::seconds(10)), 0);
 }
 
 // The recorder killed with SIGKILL leaves every completed frame readable.

@@ -6,10 +6,15 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
+#include <sstream>
 #include <thread>
+
+#include <spdlog/sinks/ostream_sink.h>
+#include <spdlog/spdlog.h>
 
 #include "scanimate/core/error.h"
 #include "testing/input_error.h"
@@ -126,6 +131,26 @@ TEST(SessionTest, UnfinishedSessionAndPartialLastLineAreReadWithWarnings) {
   EXPECT_EQ(reader.frames(0).size(), 5u);
 }
 
+// The warnings reach the user: whoever opens the session (replay://, scan,
+// the offline tools) logs them, once per process.
+TEST(SessionTest, WarningsAreLoggedWhenASessionIsOpened) {
+  TempFolder temp("session");
+  const fs::path folder = temp.path() / "session";
+  WriteSmallSession(folder, /*finish=*/false);
+  std::ofstream(folder / "cam1" / "timestamps.csv", std::ios::app) << "5,1";
+  std::ostringstream log;
+  const auto previous = spdlog::default_logger();
+  spdlog::set_default_logger(std::make_shared<spdlog::logger>(
+      "test", std::make_shared<spdlog::sinks::ostream_sink_mt>(log)));
+  { const SessionReader reader(folder); }
+  { const SessionReader again(folder); }
+  spdlog::set_default_logger(previous);
+  const std::string text = log.str();
+  EXPECT_THAT(text, HasSubstr("session.yaml: the session was not finished"));
+  EXPECT_THAT(text, HasSubstr("cam1/timestamps.csv:6: partial last line ignored"));
+  EXPECT_EQ(text.find("not finished"), text.rfind("not finished")) << "logged once: " << text;
+}
+
 TEST(SessionTest, CorruptSessionsNameTheFile) {
   TempFolder temp("session");
   const fs::path folder = temp.path() / "session";
@@ -168,9 +193,29 @@ TEST(SessionTest, CorruptSessionsNameTheFile) {
   }
   std::ofstream(yaml, std::ios::trunc) << without_fps;
   EXPECT_THAT(InputErrorOf([&] { SessionReader reader(folder); }),
-              AllOf(HasSubstr("session.yaml"), HasSubstr("missing key 'fps'")));
+              AllOf(HasSubstr("session.yaml:1: fps: missing")));
   std::ofstream(yaml, std::ios::trunc) << "format: scanimate-session\nformat_version: [1\n";
-  EXPECT_THAT(InputErrorOf([&] { SessionReader reader(folder); }), HasSubstr("session.yaml: line"));
+  EXPECT_THAT(InputErrorOf([&] { SessionReader reader(folder); }), HasSubstr("session.yaml:3: "));
+  // The config reader's classes: a repeated key, a value on its own line,
+  // a number beyond a double, an unterminated quote.
+  for (const auto& [replace, message] : std::vector<std::pair<std::string, std::string>>{
+           {"fps: 25\nfps: 30", "session.yaml:2: fps: appears twice in one map (first on line 1)"},
+           {"fps: 1e400", "fps: '1e400' is out of range"},
+           {"fps: .nan", "fps: '.nan' is not a finite number"},
+           {"rig: \"studio", "rig: unterminated quote"},
+       }) {
+    std::ofstream(yaml, std::ios::trunc) << replace << "\n" << without_fps;
+    EXPECT_THAT(InputErrorOf([&] { SessionReader reader(folder); }), HasSubstr(message)) << replace;
+  }
+  std::ofstream(yaml, std::ios::trunc) << without_fps << "fps: fast\n";
+  const std::string wrong_type = InputErrorOf([&] { SessionReader reader(folder); });
+  EXPECT_THAT(wrong_type, HasSubstr("fps: 'fast' is not a number"));
+  // The line is the value's own: the last line of the file.
+  EXPECT_THAT(
+      wrong_type,
+      HasSubstr("session.yaml:" +
+                std::to_string(std::count(without_fps.begin(), without_fps.end(), '\n') + 1) +
+                ": fps"));
   fs::remove(yaml);
   EXPECT_THAT(InputErrorOf([&] { SessionReader reader(folder); }),
               HasSubstr("session.yaml: missing"));

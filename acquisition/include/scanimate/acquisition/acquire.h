@@ -55,6 +55,10 @@ struct CameraStatus {
   CameraStatistics camera;     // from the backend: frames, drops, reconnects
   std::int64_t published = 0;  // silhouettes sent
   std::int64_t extraction_failures = 0;
+  std::int64_t grab_failures = 0;  // frames the backend failed on (e.g. a damaged replay frame)
+  // The most recent failure: the daemon's (a frame Grab threw on, a frame
+  // of the wrong size) or the backend's (a loss); "" if none.
+  std::string last_error;
   double fps = 0;         // silhouettes per second, recent
   double latency_ms = 0;  // host time from frame arrival to publishing, recent
 };

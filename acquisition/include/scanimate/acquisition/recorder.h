@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "scanimate/acquisition/acquire.h"
 
@@ -38,11 +39,16 @@ struct RecordSummary {
   double seconds = 0;
   double mb_per_s() const { return seconds > 0 ? bytes / 1e6 / seconds : 0; }
   DiskCheck disk;
+  // One line per camera that failed on frames it then lost ("cam1: 2
+  // frame(s) failed, the last: ..."); the recording went on without them.
+  std::vector<std::string> camera_errors;
 };
 
-// Records until `stop`, `frames` or `duration_s`. Throws InputError when a
-// camera cannot be opened, frames differ in size, or the disk is too slow
-// (the message gives both figures).
+// Records until `stop`, `frames` or `duration_s`. Throws InputError, before
+// anything is created, when the output folder is not empty, the calibration
+// does not read (core/camera.h ReadCalibration) or lacks a camera, a camera
+// cannot be opened, frames differ in size, or the disk is too slow (the
+// message gives both figures).
 RecordSummary Record(const AcquireConfig& config, const RecordOptions& options,
                      const std::atomic<bool>& stop);
 
