@@ -21,7 +21,7 @@ install(CODE "
     message(STATUS \"Kept: \${config}\")
   else()
     file(INSTALL \"${CMAKE_CURRENT_SOURCE_DIR}/etc/scanimate/acquire.yaml\"
-         DESTINATION \"\$ENV{DESTDIR}${SCANIMATE_CONFIG_DIR}\")
+         DESTINATION \"${SCANIMATE_CONFIG_DIR}\")
   endif()")
 
 if(SCANIMATE_BUILD_TESTS)
