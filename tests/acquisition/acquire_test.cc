@@ -23,6 +23,7 @@
 #include <zmq.hpp>
 
 #include "scanimate/acquisition/recorder.h"
+#include "scanimate/core/camera.h"
 #include "scanimate/core/error.h"
 #include "scanimate/core/session.h"
 #include "scanimate/core/wire_socket.h"
@@ -614,6 +615,111 @@ TEST(RecorderTest, RecordsFramesAndRefusesADiskThatCannotKeepUp) {
   }
   EXPECT_THAT(error, AllOf(HasSubstr("MB/s"), HasSubstr("refusing to record")));
   EXPECT_FALSE(fs::exists(options.output_folder / "session.yaml"));
+}
+
+// Validate first, create last: every bad input of `record` is refused
+// (exit 2, one line naming it) before a camera opens or a folder appears.
+TEST(RecorderTest, RefusesBadInputsBeforeCreatingAnything) {
+  TempFolder temp("record");
+  const fs::path config =
+      WriteConfig(temp.path(), "a.yaml", ConfigText("host-a", FreePort(), FreePort(), 0, 1));
+  // A calibration of the two cameras, then three broken ones.
+  Calibration calibration;
+  for (const char* name : {"cam0", "cam1"}) {
+    scanimate::Camera camera;
+    camera.name = name;
+    camera.intrinsics.width = 320;
+    camera.intrinsics.height = 240;
+    camera.intrinsics.fx = camera.intrinsics.fy = 300;
+    camera.intrinsics.cx = 159.5;
+    camera.intrinsics.cy = 119.5;
+    calibration.cameras.push_back(camera);
+  }
+  const fs::path good = temp.path() / "calibration.yaml";
+  WriteCalibration(good, calibration);
+  const std::string text = ReadText(good);
+  const fs::path truncated = temp.path() / "truncated.yaml";
+  std::ofstream(truncated) << text.substr(0, text.size() / 2);
+  std::string scaled = text;
+  // R = diag(2, 1, 1): not a rotation.
+  const std::size_t r = scaled.find("data: [ 1.", scaled.find("R: !!opencv-matrix"));
+  ASSERT_NE(r, std::string::npos) << text;
+  scaled.replace(r, 10, "data: [ 2.");
+  const fs::path not_rotation = temp.path() / "scaled.yaml";
+  std::ofstream(not_rotation) << scaled;
+  const fs::path png = temp.path() / "plate.png";
+  cv::imwrite(png.string(), cv::Mat(8, 8, CV_8UC3, cv::Scalar::all(1)));
+  calibration.cameras.pop_back();
+  const fs::path one_camera = temp.path() / "one-camera.yaml";
+  WriteCalibration(one_camera, calibration);
+
+  const fs::path out = temp.path() / "session";
+  struct Case {
+    std::vector<std::string> arguments;
+    std::string message;
+  };
+  for (const Case& bad : std::vector<Case>{
+           {{"--duration", "nan"}, "--duration"},
+           {{"--duration", "1e400"}, "--duration"},
+           {{"--frames", "-1"}, "--frames"},
+           {{"--calibration", truncated.string()}, "truncated.yaml"},
+           {{"--calibration", not_rotation.string()}, "R: not a rotation"},
+           {{"--calibration", png.string()}, "plate.png"},
+           {{"--calibration", one_camera.string()}, "one-camera.yaml: has no camera 'cam1'"},
+       }) {
+    std::vector<std::string> arguments = {SCANIMATE_EXE,    "record", "--config",
+                                          config.string(),  "--out",  out.string(),
+                                          "--no-disk-check"};
+    arguments.insert(arguments.end(), bad.arguments.begin(), bad.arguments.end());
+    const fs::path log = temp.path() / "log.txt";
+    EXPECT_EQ(WaitFor(SpawnLogged(arguments, log), std::chrono::seconds(60)), 2)
+        << bad.arguments[1] << ": " << ReadText(log);
+    EXPECT_THAT(ReadText(log), HasSubstr(bad.message)) << bad.arguments[1];
+    EXPECT_FALSE(fs::exists(out)) << bad.arguments[1] << " left " << out;
+  }
+  // An unusable --out is named before the config is even read.
+  const fs::path log = temp.path() / "log.txt";
+  EXPECT_EQ(WaitFor(SpawnLogged({SCANIMATE_EXE, "record", "--config", "/nonexistent.yaml", "--out",
+                                 "/proc/scanimate-session"},
+                                log),
+                    std::chrono::seconds(30)),
+            2);
+  EXPECT_THAT(ReadText(log), HasSubstr("--out"));
+  // The good calibration is stored with the session.
+  std::atomic<bool> stop{false};
+  RecordOptions options;
+  options.output_folder = out;
+  options.frames = 2;
+  options.check_disk = false;
+  options.calibration = good;
+  Record(ReadAcquireConfig(config), options, stop);
+  EXPECT_EQ(ReadCalibration(SessionReader(out).calibration_file()).cameras.size(), 2u);
+}
+
+// A camera that fails on frames (damaged replay frames) loses those frames,
+// not the recording: the others record on and the summary names the failure.
+TEST(RecorderTest, ADamagedFrameIsReportedAndTheRecordingGoesOn) {
+  TempFolder temp("record");
+  const fs::path session = CopyOfSession(temp.path());
+  const fs::path truncated = FrameFile(session, 1, 3);
+  fs::resize_file(truncated, fs::file_size(truncated) / 2);
+  std::string text = ConfigText("host-a", FreePort(), FreePort(), 0, 1);
+  for (std::size_t at; (at = text.find(SimulatedSession().string())) != std::string::npos;)
+    text.replace(at, SimulatedSession().string().size(), session.string());
+  const AcquireConfig config = ReadAcquireConfig(WriteConfig(temp.path(), "a.yaml", text));
+  std::atomic<bool> stop{false};
+  RecordOptions options;
+  options.output_folder = temp.path() / "recorded";
+  options.duration_s = 2;
+  options.check_disk = false;
+  const RecordSummary summary = Record(config, options, stop);
+  ASSERT_EQ(summary.camera_errors.size(), 1u);
+  EXPECT_THAT(summary.camera_errors[0],
+              AllOf(HasSubstr("cam1: "), HasSubstr("frame(s) failed"),
+                    HasSubstr("cam1/frames/" + truncated.filename().string())));
+  const SessionReader reader(options.output_folder);
+  EXPECT_GE(reader.frames(0).size(), 10u) << "cam0 recorded on";
+  EXPECT_GE(reader.frames(1).size(), 3u) << "cam1's frames before the damaged one";
 }
 
 }  // namespace
