@@ -341,22 +341,30 @@ struct AcquireDaemon::Impl {
   // few seconds) must match its plate: a wrong plate is a config error
   // (exit 2), not something to discover frame by frame.
   void CheckFirstFrames() {
+    // All cameras at once, so that a camera waiting for its trigger delays
+    // the start by 5 s, not 5 s per camera.
+    const auto deadline = Clock::now() + std::chrono::seconds(5);
+    std::vector<std::thread> waits;
     for (auto& camera : cameras) {
-      const auto deadline = Clock::now() + std::chrono::seconds(5);
-      CameraFrame frame;
-      try {
-        while (Clock::now() < deadline) {
-          if (camera->source->Grab(&frame, std::chrono::milliseconds(200))) {
-            camera->first = std::move(frame);
-            break;
+      waits.emplace_back([this, c = camera.get(), deadline] {
+        CameraFrame frame;
+        try {
+          while (Clock::now() < deadline) {
+            if (c->source->Grab(&frame, std::chrono::milliseconds(200))) {
+              c->first = std::move(frame);
+              return;
+            }
           }
+        } catch (const std::exception& e) {
+          std::lock_guard lock(mutex);
+          ++c->grab_failures;
+          c->failing = true;
+          c->last_error = e.what();
         }
-      } catch (const std::exception& e) {
-        std::lock_guard lock(mutex);
-        ++camera->grab_failures;
-        camera->failing = true;
-        camera->last_error = e.what();
-      }
+      });
+    }
+    for (std::thread& wait : waits) wait.join();
+    for (auto& camera : cameras) {
       if (camera->first && camera->first->image.size() != camera->plate_size) {
         const std::string error = SizeMismatch(*camera, camera->first->image.size());
         for (auto& c : cameras) c->source->Stop();
