@@ -227,8 +227,8 @@ struct AcquireDaemon::Impl {
     // Guarded by `mutex` of the Impl.
     std::int64_t published = 0;
     std::int64_t extraction_failures = 0;
-    std::int64_t grab_failures = 0;  // Grab threw (a damaged replay frame, a backend fault)
-    bool failing = false;            // the latest Grab threw; cleared by the next frame
+    std::int64_t grab_failures = 0;  // frames that threw (a damaged replay frame, a backend fault)
+    bool failing = false;            // the latest frame threw; cleared by the next one
     std::string last_error;          // the daemon's own record of this camera's last failure
     double latency_ms = 0;
     std::deque<Clock::time_point> recent;  // publish times of the last 2 s
@@ -239,9 +239,9 @@ struct AcquireDaemon::Impl {
   zmq::context_t context{1};
   std::unique_ptr<net::CurveAuthenticator> authenticator;
   zmq::socket_t publisher{context, zmq::socket_type::pub};
-  // ROUTER, not REP: a REP socket's strict request/reply turn-taking is what
-  // stalled it after garbage; a ROUTER answers each request by its envelope
-  // and simply drops what is not one.
+  // ROUTER, not REP: a REP socket's strict receive/send turn-taking breaks
+  // on garbage from a peer (it stalled, or failed with EFSM); a ROUTER
+  // answers each request under its own envelope and drops what is not one.
   zmq::socket_t control{context, zmq::socket_type::router};
   std::vector<std::unique_ptr<Camera>> cameras;
 
@@ -292,41 +292,40 @@ struct AcquireDaemon::Impl {
     }
   }
 
+  // Extract, encode, queue for publishing.
   void ProcessFrame(Camera& camera, CameraFrame& frame, std::uint64_t* sequence) {
     cv::Mat mask;
-    {
-      const Clock::time_point grabbed = Clock::now();
-      // A monochrome camera (Mono8) is segmented as grey colour.
-      if (frame.image.type() == CV_8UC1) cv::cvtColor(frame.image, frame.image, cv::COLOR_GRAY2BGR);
-      if (frame.image.size() != camera.plate_size) {
-        std::lock_guard lock(mutex);
-        ++camera.extraction_failures;
-        camera.last_error = SizeMismatch(camera, frame.image.size());
-        return;
-      }
-      wire::SilhouetteMessage message;
-      if (frame.image.type() != CV_8UC3 || !camera.extractor->Extract(frame.image, &mask)) {
-        std::lock_guard lock(mutex);
-        ++camera.extraction_failures;
-        return;
-      }
-      message.envelope.sender = config.host + "/" + camera.config.name;
-      message.envelope.sequence = (*sequence)++;
-      message.camera = camera.config.rig_index;
-      message.camera_name = camera.config.name;
-      message.stamp = frame.stamp;
-      message.mask = mask;
-      if (cv::mean(frame.image)[0] < 2.0) message.flags |= wire::kFlagDark;
-      if (config.preview_max_side > 0) {
-        wire::SetPreview(frame.image, config.preview_max_side, config.preview_quality, &message);
-      }
-      Outgoing outgoing{wire::EncodeSilhouette(message, config.mask_encoding),
-                        camera.config.rig_index, grabbed};
+    const Clock::time_point grabbed = Clock::now();
+    // A monochrome camera (Mono8) is segmented as grey colour.
+    if (frame.image.type() == CV_8UC1) cv::cvtColor(frame.image, frame.image, cv::COLOR_GRAY2BGR);
+    if (frame.image.size() != camera.plate_size) {
       std::lock_guard lock(mutex);
-      if (queue.size() >= kMaxQueue) queue.pop_front();
-      queue.push_back(std::move(outgoing));
-      queued.notify_one();
+      ++camera.extraction_failures;
+      camera.last_error = SizeMismatch(camera, frame.image.size());
+      return;
     }
+    wire::SilhouetteMessage message;
+    if (frame.image.type() != CV_8UC3 || !camera.extractor->Extract(frame.image, &mask)) {
+      std::lock_guard lock(mutex);
+      ++camera.extraction_failures;
+      return;
+    }
+    message.envelope.sender = config.host + "/" + camera.config.name;
+    message.envelope.sequence = (*sequence)++;
+    message.camera = camera.config.rig_index;
+    message.camera_name = camera.config.name;
+    message.stamp = frame.stamp;
+    message.mask = mask;
+    if (cv::mean(frame.image)[0] < 2.0) message.flags |= wire::kFlagDark;
+    if (config.preview_max_side > 0) {
+      wire::SetPreview(frame.image, config.preview_max_side, config.preview_quality, &message);
+    }
+    Outgoing outgoing{wire::EncodeSilhouette(message, config.mask_encoding),
+                      camera.config.rig_index, grabbed};
+    std::lock_guard lock(mutex);
+    if (queue.size() >= kMaxQueue) queue.pop_front();
+    queue.push_back(std::move(outgoing));
+    queued.notify_one();
   }
 
   std::string SizeMismatch(const Camera& camera, cv::Size frame) const {

@@ -1,7 +1,7 @@
 #pragma once
 // The acquire daemon's logic: the cameras of one capture host, a silhouette
 // per frame, published as `sil` messages (core/wire.h) on a ZeroMQ PUB
-// socket, with per-camera status on a REP control socket. `scanimate
+// socket, with per-camera status on a control socket (ROUTER, for REQ clients). `scanimate
 // acquire` is a thin main around AcquireDaemon (docs/acquire.md).
 //
 //   AcquireDaemon daemon(ReadAcquireConfig("acquire.yaml"));
@@ -33,7 +33,7 @@ struct AcquireConfig {
   std::filesystem::path source;                  // the file it was read from (for messages)
   std::string host = "capture";                  // sender name in every message
   std::string publish = "tcp://127.0.0.1:5550";  // PUB endpoint of `sil` messages (bound)
-  std::string control = "tcp://127.0.0.1:5551";  // REP endpoint answering "status" (bound)
+  std::string control = "tcp://127.0.0.1:5551";  // control endpoint answering "status" (bound)
   net::SecurityOptions security;  // CURVE (required unless both endpoints are loopback)
   SilhouetteOptions silhouette;
   wire::MaskEncoding mask_encoding = wire::kDefaultMaskEncoding;
