@@ -1,8 +1,10 @@
 #pragma once
 // The acquire daemon's logic: the cameras of one capture host, a silhouette
 // per frame, published as `sil` messages (core/wire.h) on a ZeroMQ PUB
-// socket, with per-camera status on a control socket (ROUTER, for REQ clients). `scanimate
-// acquire` is a thin main around AcquireDaemon (docs/acquire.md).
+// socket, with per-camera status on a control socket (a ROUTER answering
+// REQ clients). `scanimate acquire` is a thin main around AcquireDaemon
+// (docs/acquire.md). A camera's failure is that camera's state in the
+// status, never the daemon's end.
 //
 //   AcquireDaemon daemon(ReadAcquireConfig("acquire.yaml"));
 //   daemon.Run(stop_flag, on_ready, on_watchdog);
