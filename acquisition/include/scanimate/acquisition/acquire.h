@@ -81,6 +81,9 @@ class AcquireDaemon {
   // Streams until `stop` becomes true: every camera on its own thread,
   // publishing and control on this one. on_ready runs once everything is
   // streaming, on_alive every watchdog interval while the loop turns.
+  // First it waits (up to 5 s) for every camera's first frame and throws
+  // InputError naming `cameras[i].background` when one's size differs from
+  // its plate.
   void Run(const std::atomic<bool>& stop, const std::function<void()>& on_ready = {},
            const std::function<void()>& on_alive = {});
 
