@@ -261,9 +261,11 @@ struct AcquireDaemon::Impl {
   }
 
   // One camera: grab, extract, encode, hand to the publishing thread.
-  // A camera's failure is that camera's state, never the process's: whatever
-  // its backend or the extractor throws is recorded as its last_error, and
-  // the loop goes on (after a pause, so a fault that repeats does not spin).
+  // A camera's failure is that camera's state, never the process's. Backends
+  // report theirs as Grab's result and their statistics; whatever still
+  // throws (the extractor, a backend breaking the no-throw contract) is
+  // recorded as this camera's last_error, and the loop goes on (after a
+  // pause, so a fault that repeats does not spin).
   void CaptureLoop(Camera& camera, const std::atomic<bool>& stop) {
     CameraFrame frame;
     std::uint64_t sequence = 0;
@@ -272,8 +274,9 @@ struct AcquireDaemon::Impl {
         if (camera.first) {
           frame = std::move(*camera.first);
           camera.first.reset();
-        } else if (!camera.source->Grab(&frame, std::chrono::milliseconds(200))) {
-          continue;
+        } else if (camera.source->Grab(&frame, std::chrono::milliseconds(200)) !=
+                   GrabResult::kFrame) {
+          continue;  // a timeout, or a loss or end that the camera's state reports
         }
         {
           std::lock_guard lock(mutex);
@@ -349,10 +352,12 @@ struct AcquireDaemon::Impl {
         CameraFrame frame;
         try {
           while (Clock::now() < deadline) {
-            if (c->source->Grab(&frame, std::chrono::milliseconds(200))) {
+            const GrabResult result = c->source->Grab(&frame, std::chrono::milliseconds(200));
+            if (result == GrabResult::kFrame) {
               c->first = std::move(frame);
               return;
             }
+            if (result == GrabResult::kEnded) return;
           }
         } catch (const std::exception& e) {
           std::lock_guard lock(mutex);
@@ -559,7 +564,8 @@ std::string AcquireDaemon::StatusJson() const {
                        {"extraction_failures", s.extraction_failures},
                        {"grab_failures", s.grab_failures},
                        {"latency_ms", s.latency_ms},
-                       {"last_error", s.last_error}});
+                       {"last_error", s.last_error},
+                       {"stream_destination", s.camera.stream_destination}});
   }
   return nlohmann::json{{"host", impl_->config.host}, {"cameras", cameras}}.dump();
 }

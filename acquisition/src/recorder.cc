@@ -128,7 +128,8 @@ RecordSummary Record(const AcquireConfig& config, const RecordOptions& options,
   info.has_masks = options.write_masks;
   for (Camera& camera : cameras) {
     const auto deadline = Clock::now() + std::chrono::seconds(10);
-    while (!camera.source->Grab(&camera.first, std::chrono::milliseconds(200))) {
+    while (camera.source->Grab(&camera.first, std::chrono::milliseconds(200)) !=
+           GrabResult::kFrame) {
       if (Clock::now() > deadline || stop.load()) {
         throw InputError(where + ": camera " + camera.config->name + " (" + camera.config->uri +
                          ") delivered no frame within 10 s");
@@ -186,12 +187,14 @@ RecordSummary Record(const AcquireConfig& config, const RecordOptions& options,
   std::string failure;
   std::vector<std::int64_t> grab_failures(cameras.size(), 0);
   std::vector<std::string> last_errors(cameras.size());
-  // A camera that fails on a frame (a damaged replay frame, a backend fault)
-  // loses that frame, not the recording: counted, reported, and the camera
-  // tried again. Only the writer's failures (disk full) stop the recording.
+  // A camera's failure is that camera's, not the recording's: a backend that
+  // throws (breaking its no-throw contract) loses the frame and is tried
+  // again; one that stops (a replay at a damaged frame) ends its own part.
+  // Both are reported at the end. Only the writer's failures (disk full)
+  // stop the recording.
   auto grab = [&](int c, CameraFrame* frame) {
     try {
-      return cameras[c].source->Grab(frame, std::chrono::milliseconds(200));
+      return cameras[c].source->Grab(frame, std::chrono::milliseconds(200)) == GrabResult::kFrame;
     } catch (const std::exception& e) {
       ++grab_failures[c];
       last_errors[c] = e.what();
@@ -234,10 +237,13 @@ RecordSummary Record(const AcquireConfig& config, const RecordOptions& options,
   summary.bytes = writer.bytes_written();
   for (int c = 0; c < static_cast<int>(cameras.size()); ++c) {
     summary.frames += writer.frames_written(c);
+    const std::string backend_error = cameras[c].source->statistics().last_error;
     if (grab_failures[c] > 0) {
       summary.camera_errors.push_back(cameras[c].config->name + ": " +
                                       std::to_string(grab_failures[c]) +
                                       " frame(s) failed, the last: " + last_errors[c]);
+    } else if (!backend_error.empty()) {
+      summary.camera_errors.push_back(cameras[c].config->name + ": " + backend_error);
     }
   }
   return summary;

@@ -398,13 +398,20 @@ TEST(AcquireDaemonTest, ReportsALostGigECameraAndRecoversWhenItReturns) {
   auto camera_state = [](const nlohmann::json& status) {
     return status["cameras"][0]["state"].get<std::string>();
   };
+  // At 20 fps a working stream publishes 30 frames in a few seconds; one
+  // sent to an interface nobody listens on gets none (or one, by luck, in
+  // 15 s), so the generous bound still tells them apart.
   const nlohmann::json streaming =
-      WaitForStatus(context, control_port, std::chrono::seconds(20), [&](const auto& s) {
+      WaitForStatus(context, control_port, std::chrono::seconds(30), [&](const auto& s) {
         return camera_state(s) == "streaming" &&
-               s["cameras"][0]["published"].template get<int>() > 3;
+               s["cameras"][0]["published"].template get<int>() >= 30;
       });
   ASSERT_FALSE(streaming.is_null()) << "the daemon did not answer";
   ASSERT_EQ(camera_state(streaming), "streaming") << streaming.dump();
+  ASSERT_GE(streaming["cameras"][0]["published"].get<int>(), 30) << streaming.dump();
+  EXPECT_THAT(streaming["cameras"][0]["stream_destination"].get<std::string>(),
+              testing::StartsWith("lo 127.0.0.1:"))
+      << streaming.dump();
 
   camera.Kill();
   const nlohmann::json lost =
@@ -416,11 +423,12 @@ TEST(AcquireDaemonTest, ReportsALostGigECameraAndRecoversWhenItReturns) {
 
   camera.Start();
   const nlohmann::json back =
-      WaitForStatus(context, control_port, std::chrono::seconds(30), [&](const auto& s) {
+      WaitForStatus(context, control_port, std::chrono::seconds(45), [&](const auto& s) {
         return camera_state(s) == "streaming" &&
-               s["cameras"][0]["published"].template get<int>() > published_before + 3;
+               s["cameras"][0]["published"].template get<int>() >= published_before + 30;
       });
   EXPECT_EQ(camera_state(back), "streaming") << back.dump();
+  EXPECT_GE(back["cameras"][0]["published"].get<int>(), published_before + 30) << back.dump();
   EXPECT_GE(back["cameras"][0]["reconnects"].get<int>(), 1) << back.dump();
 
   kill(daemon, SIGTERM);
@@ -428,8 +436,9 @@ TEST(AcquireDaemonTest, ReportsALostGigECameraAndRecoversWhenItReturns) {
 }
 
 // One camera's damaged frames (a truncated PNG in cam1, a missing one in
-// cam2) are those cameras' state: the daemon keeps running, the other
-// cameras keep streaming, and the status names the damaged frame.
+// cam2) are those cameras' state: the daemon keeps running (it once
+// aborted), the other cameras keep streaming, and the status names the
+// damaged frame.
 TEST(AcquireDaemonTest, ADamagedFrameIsThatCamerasErrorAndTheOthersStream) {
   TempFolder temp("acquire");
   const fs::path session = CopyOfSession(temp.path());
@@ -461,7 +470,7 @@ TEST(AcquireDaemonTest, ADamagedFrameIsThatCamerasErrorAndTheOthersStream) {
   EXPECT_THAT(error_of(status, 2),
               AllOf(HasSubstr("cam2/frames/" + missing.filename().string()), HasSubstr("missing")))
       << status.dump();
-  EXPECT_GE(status["cameras"][1]["grab_failures"].get<int>(), 1);
+  EXPECT_EQ(status["cameras"][1]["state"], "stopped") << "a replay stops at a damaged frame";
   EXPECT_GT(status["cameras"][0]["published"].get<int>(), 30) << "cam0 kept streaming";
   EXPECT_GT(status["cameras"][3]["published"].get<int>(), 30) << "cam3 kept streaming";
   EXPECT_EQ(status["cameras"][0]["state"], "streaming");
@@ -696,8 +705,8 @@ TEST(RecorderTest, RefusesBadInputsBeforeCreatingAnything) {
   EXPECT_EQ(ReadCalibration(SessionReader(out).calibration_file()).cameras.size(), 2u);
 }
 
-// A camera that fails on frames (damaged replay frames) loses those frames,
-// not the recording: the others record on and the summary names the failure.
+// A camera that fails (a replay at a damaged frame) ends its own part, not
+// the recording: the others record on and the summary names the failure.
 TEST(RecorderTest, ADamagedFrameIsReportedAndTheRecordingGoesOn) {
   TempFolder temp("record");
   const fs::path session = CopyOfSession(temp.path());
@@ -714,9 +723,9 @@ TEST(RecorderTest, ADamagedFrameIsReportedAndTheRecordingGoesOn) {
   options.check_disk = false;
   const RecordSummary summary = Record(config, options, stop);
   ASSERT_EQ(summary.camera_errors.size(), 1u);
-  EXPECT_THAT(summary.camera_errors[0],
-              AllOf(HasSubstr("cam1: "), HasSubstr("frame(s) failed"),
-                    HasSubstr("cam1/frames/" + truncated.filename().string())));
+  EXPECT_THAT(
+      summary.camera_errors[0],
+      AllOf(HasSubstr("cam1: "), HasSubstr("cam1/frames/" + truncated.filename().string())));
   const SessionReader reader(options.output_folder);
   EXPECT_GE(reader.frames(0).size(), 10u) << "cam0 recorded on";
   EXPECT_GE(reader.frames(1).size(), 3u) << "cam1's frames before the damaged one";
