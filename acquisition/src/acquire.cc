@@ -251,6 +251,8 @@ struct AcquireDaemon::Impl {
   static constexpr std::size_t kMaxQueue = 256;  // beyond this a slow network drops oldest
 
   void Bind(zmq::socket_t& socket, const std::string& endpoint) {
+    // ZeroMQ binds IPv6 addresses ("tcp://[::1]:5550") only when told to.
+    if (endpoint.find("://[") != std::string::npos) socket.set(zmq::sockopt::ipv6, 1);
     net::ApplySecurity(socket, net::SocketRole::kServer, endpoint, config.security,
                        authenticator.get());
     try {
