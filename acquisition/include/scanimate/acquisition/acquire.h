@@ -1,8 +1,10 @@
 #pragma once
 // The acquire daemon's logic: the cameras of one capture host, a silhouette
 // per frame, published as `sil` messages (core/wire.h) on a ZeroMQ PUB
-// socket, with per-camera status on a REP control socket. `scanimate
-// acquire` is a thin main around AcquireDaemon (docs/acquire.md).
+// socket, with per-camera status on a control socket (a ROUTER answering
+// REQ clients). `scanimate acquire` is a thin main around AcquireDaemon
+// (docs/acquire.md). A camera's failure is that camera's state in the
+// status, never the daemon's end.
 //
 //   AcquireDaemon daemon(ReadAcquireConfig("acquire.yaml"));
 //   daemon.Run(stop_flag, on_ready, on_watchdog);
@@ -33,7 +35,7 @@ struct AcquireConfig {
   std::filesystem::path source;                  // the file it was read from (for messages)
   std::string host = "capture";                  // sender name in every message
   std::string publish = "tcp://127.0.0.1:5550";  // PUB endpoint of `sil` messages (bound)
-  std::string control = "tcp://127.0.0.1:5551";  // REP endpoint answering "status" (bound)
+  std::string control = "tcp://127.0.0.1:5551";  // control endpoint answering "status" (bound)
   net::SecurityOptions security;  // CURVE (required unless both endpoints are loopback)
   SilhouetteOptions silhouette;
   wire::MaskEncoding mask_encoding = wire::kDefaultMaskEncoding;
@@ -55,6 +57,10 @@ struct CameraStatus {
   CameraStatistics camera;     // from the backend: frames, drops, reconnects
   std::int64_t published = 0;  // silhouettes sent
   std::int64_t extraction_failures = 0;
+  std::int64_t grab_failures = 0;  // frames the backend failed on (e.g. a damaged replay frame)
+  // The most recent failure: the daemon's (a frame Grab threw on, a frame
+  // of the wrong size) or the backend's (a loss); "" if none.
+  std::string last_error;
   double fps = 0;         // silhouettes per second, recent
   double latency_ms = 0;  // host time from frame arrival to publishing, recent
 };
@@ -75,6 +81,9 @@ class AcquireDaemon {
   // Streams until `stop` becomes true: every camera on its own thread,
   // publishing and control on this one. on_ready runs once everything is
   // streaming, on_alive every watchdog interval while the loop turns.
+  // First it waits (up to 5 s) for every camera's first frame and throws
+  // InputError naming `cameras[i].background` when one's size differs from
+  // its plate.
   void Run(const std::atomic<bool>& stop, const std::function<void()>& on_ready = {},
            const std::function<void()>& on_alive = {});
 
