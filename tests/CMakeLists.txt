@@ -5,6 +5,7 @@ add_subdirectory(sim)
 add_subdirectory(acquisition)
 add_subdirectory(retarget)
 add_subdirectory(cli)
+add_subdirectory(hostile)
 include(fuzz/fuzzing.cmake)
 
 # Every public header compiles on its own against its library's public
