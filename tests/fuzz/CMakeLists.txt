@@ -29,9 +29,31 @@ target_link_libraries(wire_fuzz_lib PUBLIC Eigen3::Eigen opencv_core opencv_imgp
   PRIVATE flatbuffers::flatbuffers)
 target_compile_options(wire_fuzz_lib PUBLIC ${sanitizers} PRIVATE -fsanitize=fuzzer-no-link)
 
-foreach(target silhouette pose scan mask_rle)
+# The file readers (calibration.yaml, session.yaml, correspondences JSON).
+find_package(yaml-cpp REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+add_library(reader_fuzz_lib STATIC
+  ${SCANIMATE_SOURCE_DIR}/core/src/camera.cc
+  ${SCANIMATE_SOURCE_DIR}/core/src/session.cc
+  ${SCANIMATE_SOURCE_DIR}/core/src/file_util.cc
+  ${SCANIMATE_SOURCE_DIR}/core/src/mesh.cc
+  ${SCANIMATE_SOURCE_DIR}/core/src/mesh_check.cc
+  ${SCANIMATE_SOURCE_DIR}/retarget/src/correspondences.cc)
+target_include_directories(reader_fuzz_lib PUBLIC ${SCANIMATE_SOURCE_DIR}/core/include
+  ${SCANIMATE_SOURCE_DIR}/retarget/include PRIVATE ${SCANIMATE_SOURCE_DIR}/core/src)
+target_link_libraries(reader_fuzz_lib PUBLIC Eigen3::Eigen opencv_core opencv_imgcodecs
+  PRIVATE yaml-cpp nlohmann_json::nlohmann_json)
+target_compile_options(reader_fuzz_lib PUBLIC ${sanitizers} PRIVATE -fsanitize=fuzzer-no-link)
+
+set(wire_targets silhouette pose scan mask_rle)
+set(reader_targets calibration session correspondences)
+foreach(target IN LISTS wire_targets reader_targets)
   add_executable(fuzz_${target} fuzz_${target}.cc)
-  target_link_libraries(fuzz_${target} PRIVATE wire_fuzz_lib)
+  if(target IN_LIST wire_targets)
+    target_link_libraries(fuzz_${target} PRIVATE wire_fuzz_lib)
+  else()
+    target_link_libraries(fuzz_${target} PRIVATE reader_fuzz_lib)
+  endif()
   target_compile_options(fuzz_${target} PRIVATE -fsanitize=fuzzer)
   target_link_options(fuzz_${target} PRIVATE -fsanitize=fuzzer ${sanitizers})
 endforeach()

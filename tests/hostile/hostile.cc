@@ -253,7 +253,7 @@ TEST_P(HostileTest, Run) {
   }
   for (const std::string& path : Listing(places.inputs))
     EXPECT_FALSE(IsStaging(path)) << "staging left in the shared inputs: " << path;
-  if (!HasFailure()) fs::remove_all(root);
+  fs::remove_all(root);
 }
 
 }  // namespace scanimate::hostile

@@ -10,6 +10,7 @@
 // (`Retarget/HostileTest.Run/ThreadsHuge`).
 #include <filesystem>
 #include <functional>
+#include <ostream>
 #include <string>
 #include <vector>
 
@@ -62,6 +63,9 @@ void Write(const fs::path& file, const std::string& content);
 // appended), so a row changes one option of a valid command line.
 std::vector<std::string> With(std::vector<std::string> args,
                               const std::vector<std::pair<std::string, std::string>>& with);
+
+// gtest prints a row by its name.
+inline void PrintTo(const Case& c, std::ostream* out) { *out << c.name; }
 
 // A row: the rest of Case at its defaults.
 inline Case MakeCase(std::string name, std::vector<std::string> args, std::vector<File> files,

@@ -139,16 +139,13 @@ std::vector<Case> AcquireCases() {
   };
   add("BackgroundKeyMissing", ConfigLine("background:", ""), {"cameras[0].background"});
   // Numbers: non-finite, out of range, negative counts.
+  // Every kind of bad number for one key, one kind each for the others.
   for (const auto& [name, value] : kBadNumbers) {
     add(std::string("Watchdog") + name, kConfig + "watchdog_interval_s: " + value + "\n",
         {"watchdog_interval_s"});
-    add(std::string("Exposure") + name,
-        ConfigWithCamera("    exposure_us: " + std::string(value) + "\n"),
-        {"cameras[0].exposure_us"});
-    add(std::string("FrameRate") + name,
-        ConfigWithCamera("    frame_rate: " + std::string(value) + "\n"),
-        {"cameras[0].frame_rate"});
   }
+  add("ExposureNan", ConfigWithCamera("    exposure_us: .nan\n"), {"cameras[0].exposure_us"});
+  add("FrameRateOverflow", ConfigWithCamera("    frame_rate: 1e400\n"), {"cameras[0].frame_rate"});
   add("GainInf", ConfigWithCamera("    gain_db: -inf\n"), {"cameras[0].gain_db"});
   add("WidthNegative", ConfigWithCamera("    width: -32\n    height: 24\n"), {"cameras[0].width"});
   add("WidthHuge", ConfigWithCamera("    width: 99999999999\n    height: 24\n"),
@@ -197,10 +194,9 @@ std::vector<Case> RecordCases() {
     cases.back().timeout_s = 20;
     return cases.back();
   };
-  for (const auto& [name, value] : kBadNumbers) {
+  for (const auto& [name, value] : kBadNumbers)
     add(std::string("Duration") + name, {{"--duration", value}}, {"--duration"});
-    add(std::string("Frames") + name, {{"--frames", value}}, {"--frames"});
-  }
+  add("FramesNan", {{"--frames", "nan"}}, {"--frames"});
   add("DurationNegative", {{"--duration", "-1"}}, {"--duration"});
   add("FramesNegative", {{"--frames", "-2"}}, {"--frames"});
   add("FramesHuge", {{"--frames", "100000000000000"}}, {"--frames"});

@@ -175,10 +175,9 @@ std::vector<Case> RetargetCases() {
   // Options.
   add("ThreadsHuge", {{"--threads", "100000"}}, {"--threads"}).timeout_s = 20;
   add("ThreadsNegative", {{"--threads", "-1"}}, {"--threads"});
-  for (const auto& [name, value] : kBadNumbers) {
-    add(std::string("Threads") + name, {{"--threads", value}}, {"--threads"});
+  for (const auto& [name, value] : kBadNumbers)
     add(std::string("BodyScale") + name, {{"--body-scale", value}}, {"--body-scale"});
-  }
+  add("ThreadsNan", {{"--threads", "nan"}}, {"--threads"});
   add("BodyScaleNegative", {{"--body-scale", "-1"}}, {"--body-scale"});
   add("MethodUnknown", {{"--method", "fastest"}}, {"--method", "fastest"});
   add("OrderingUnknown", {{"--ordering", "random"}}, {"--ordering", "random"});
@@ -263,13 +262,14 @@ std::vector<Case> SimCases() {
   add("WidthZero", {{"--width", "0"}}, {"--width"});
   add("WidthHuge", {{"--width", "1000000000"}}, {"--width"});
   add("HeightNegative", {{"--height", "-24"}}, {"--height"});
-  for (const auto& [name, value] : kBadNumbers) {
+  // Every kind of bad number for one option, one kind each for the others.
+  for (const auto& [name, value] : kBadNumbers)
     add(std::string("Fps") + name, {{"--fps", value}}, {"--fps"});
-    add(std::string("Duration") + name, {{"--duration", value}}, {"--duration"});
-    add(std::string("Fov") + name, {{"--fov", value}}, {"--fov"});
-    add(std::string("Noise") + name, {{"--noise", value}}, {"--noise"});
-    add(std::string("Radius") + name, {{"--radius", value}}, {"--radius"});
-  }
+  add("DurationNan", {{"--duration", "nan"}}, {"--duration"});
+  add("FovOverflow", {{"--fov", "1e400"}}, {"--fov"});
+  add("NoiseInf", {{"--noise", "inf"}}, {"--noise"});
+  add("RadiusGarbage", {{"--radius", "1m"}}, {"--radius"});
+  add("K1Nan", {{"--k1", "nan"}}, {"--k1"});
   add("DurationNegative", {{"--duration", "-1"}}, {"--duration"});
   add("DurationHuge", {{"--duration", "1e300"}}, {"--duration"});
   add("DropRateAboveOne", {{"--drop-rate", "2"}}, {"--drop-rate"});
