@@ -5,11 +5,11 @@
 # report themselves skipped.
 set(SCANIMATE_FUZZ_SECONDS 20 CACHE STRING "seconds each fuzz test runs (env SCANIMATE_FUZZ_SECONDS overrides at run time)")
 find_program(SCANIMATE_CLANGXX NAMES clang++ clang++-14)
-set(fuzz_targets silhouette pose scan mask_rle)
+set(fuzz_targets silhouette pose scan mask_rle calibration session correspondences acquire_config)
 
 # The seed corpus: valid messages of every kind, from the GCC-built encoders.
 add_executable(fuzz_write_seeds fuzz/write_seeds.cc)
-target_link_libraries(fuzz_write_seeds PRIVATE scanimate::core opencv_imgproc)
+target_link_libraries(fuzz_write_seeds PRIVATE scanimate::core scanimate::retarget opencv_imgproc)
 set(fuzz_seeds ${CMAKE_CURRENT_BINARY_DIR}/fuzz-seeds)
 add_custom_command(OUTPUT ${fuzz_seeds}/stamp
   COMMAND ${CMAKE_COMMAND} -E rm -rf ${fuzz_seeds}

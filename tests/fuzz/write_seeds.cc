@@ -11,7 +11,10 @@
 #include <opencv2/imgproc.hpp>
 
 #include "fuzz_frames.h"
+#include "scanimate/core/camera.h"
+#include "scanimate/core/session.h"
 #include "scanimate/core/wire.h"
+#include "scanimate/retarget/correspondences.h"
 
 namespace scanimate::wire {
 namespace {
@@ -34,8 +37,76 @@ cv::Mat Blob(int width, int height, int k) {
   return mask;
 }
 
+Bytes FileBytes(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  return Bytes(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+// The file readers' seeds: files written by the real writers (acquire.yaml
+// has none: the documented example's keys).
+int WriteFileSeeds(const fs::path& out) {
+  const fs::path scratch = out / "scratch";
+  fs::create_directories(scratch);
+  Calibration calibration;
+  for (int k = 0; k < 2; ++k) {
+    Camera camera;
+    camera.name = "cam" + std::to_string(k);
+    camera.intrinsics = {.width = 32,
+                         .height = 24,
+                         .fx = 30,
+                         .fy = 30,
+                         .cx = 16,
+                         .cy = 12,
+                         .distortion = {0.01 * k, 0, 0, 0, 0}};
+    camera.translation_cam_from_world = Eigen::Vector3d(0, 0.5 * k, 3);
+    calibration.cameras.push_back(camera);
+  }
+  WriteCalibration(scratch / "calibration.yaml", calibration);
+  Write(out / "calibration", "two_cameras", FileBytes(scratch / "calibration.yaml"));
+
+  Correspondences correspondences;
+  correspondences.pairs = {{0, 3, "left_knee"}, {7, 1, ""}, {12, 40, "head"}};
+  WriteCorrespondences(scratch / "correspondences.json", correspondences);
+  Write(out / "correspondences", "three_pairs", FileBytes(scratch / "correspondences.json"));
+
+  // session.yaml, a NUL, cam0's timestamps.csv (fuzz_session.cc).
+  SessionInfo info;
+  info.width = 4;
+  info.height = 3;
+  info.cameras = {"cam0", "cam1"};
+  info.start_time_utc = "2026-12-12T10:00:00Z";
+  info.notes["performer"] = "average";
+  {
+    SessionWriter writer(scratch / "session", info);
+    writer.WriteFrame(0, {.frame_index = 0, .device_timestamp_ns = 5, .host_timestamp_ns = 9},
+                      cv::Mat(3, 4, CV_8UC3, cv::Scalar(1, 2, 3)));
+    writer.WriteFrame(
+        0, {.frame_index = 2, .device_timestamp_ns = 80000005, .host_timestamp_ns = 80000009},
+        cv::Mat(3, 4, CV_8UC3, cv::Scalar(1, 2, 3)));
+    writer.Finish();
+  }
+  Bytes session = FileBytes(scratch / "session/session.yaml");
+  session.push_back(0);
+  const Bytes timestamps = FileBytes(scratch / "session/cam0/timestamps.csv");
+  session.insert(session.end(), timestamps.begin(), timestamps.end());
+  Write(out / "session", "two_cameras", session);
+
+  const std::string acquire =
+      "host: capture-1\npublish: \"tcp://127.0.0.1:5550\"\ncontrol: \"tcp://127.0.0.1:5551\"\n"
+      "security:\n  mode: auto\nsilhouette:\n  method: mog2\n  mask_encoding: png\n"
+      "preview:\n  max_side: 160\n  quality: 60\nwatchdog_interval_s: 5\ncameras:\n"
+      "  - name: cam0\n    uri: \"sim://?camera=0\"\n    background: plates/cam0.png\n"
+      "    exposure_us: 8000\n    gain_db: 3.5\n    frame_rate: 25\n    width: 320\n"
+      "    height: 240\n    trigger: hardware\n    trigger_line: Line1\n    ptp: true\n"
+      "  - name: cam1\n    uri: \"replay:///sessions/a?camera=1&rate=fast\"\n"
+      "    rig_index: 4\n    background: /plates/cam1.png\n";
+  Write(out / "acquire_config", "two_cameras", Bytes(acquire.begin(), acquire.end()));
+  fs::remove_all(scratch);
+  return 5;
+}
+
 int Run(const fs::path& out) {
-  int count = 0;
+  int count = WriteFileSeeds(out);
   for (int k = 0; k < 3; ++k) {
     SilhouetteMessage sil;
     sil.envelope = {.sender = "camhost" + std::to_string(k), .sequence = std::uint64_t(k)};

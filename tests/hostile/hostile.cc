@@ -16,13 +16,8 @@
 #include <stdexcept>
 #include <thread>
 
-#include <gmock/gmock.h>
-
 namespace scanimate::hostile {
 namespace {
-
-using ::testing::HasSubstr;
-using ::testing::Not;
 
 // What no bad input may ever print: a crash, a C++ runtime message, OpenCV's
 // own warning before the real error.
@@ -225,15 +220,24 @@ TEST_P(HostileTest, Run) {
   for (const std::string& arg : args) command += " " + (arg.size() > 200 ? "<long>" : arg);
   SCOPED_TRACE(command + "\n--- output ---\n" + run.output.substr(0, 2000));
   EXPECT_FALSE(run.timed_out) << "hang: killed after " << c.timeout_s << " s";
-  EXPECT_EQ(run.signal, 0) << "crashed: signal " << run.signal << " (" << strsignal(run.signal)
-                           << ")";
+  if (!run.timed_out) {
+    EXPECT_EQ(run.signal, 0) << "crashed: signal " << run.signal << " (" << strsignal(run.signal)
+                             << ")";
+  }
   if (!run.timed_out && run.signal == 0) {
     EXPECT_EQ(run.exit_code, c.exit_code);
   }
-  for (const std::string& piece : c.message)
-    EXPECT_THAT(run.output, HasSubstr(Expand(piece, places)));
-  for (const std::string& piece : c.forbidden) EXPECT_THAT(run.output, Not(HasSubstr(piece)));
-  for (const char* piece : kNeverPrinted) EXPECT_THAT(run.output, Not(HasSubstr(piece)));
+  // (The output itself is in the trace above.)
+  const auto holds = [&](const std::string& piece) {
+    return run.output.find(piece) != std::string::npos;
+  };
+  for (const std::string& piece : c.message) {
+    EXPECT_TRUE(holds(Expand(piece, places))) << "the message lacks \"" << piece << "\"";
+  }
+  for (const std::string& piece : c.forbidden)
+    EXPECT_FALSE(holds(piece)) << "the message holds \"" << piece << "\"";
+  for (const char* piece : kNeverPrinted)
+    EXPECT_FALSE(holds(piece)) << "the output holds \"" << piece << "\"";
   if (c.exit_code != 0) {
     EXPECT_LE(run.output_bytes, kMaxErrorOutput)
         << "an error of " << run.output_bytes << " bytes: list a few, then \"and N more\"";

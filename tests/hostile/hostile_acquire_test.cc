@@ -15,16 +15,17 @@ using Options = std::vector<std::pair<std::string, std::string>>;
 const std::pair<const char*, const char*> kBadNumbers[] = {
     {"Nan", "nan"}, {"Inf", "inf"}, {"Overflow", "1e400"}, {"Garbage", "12abc"}};
 
-// A valid acquire.yaml: one small simulated camera and its plate (32x24),
-// both endpoints on loopback ports the system picks. Lines 1..7; a key
-// appended after it is on line 8.
+// A valid acquire.yaml: one camera replaying the shared 32x24 session (a
+// replay needs no renderer and records 2 frames in well under a second) and
+// its plate, both endpoints on loopback ports the system picks. Lines 1..7;
+// a key appended after it is on line 8.
 const std::string kConfig =
     "host: hostile\n"
     "publish: \"tcp://127.0.0.1:*\"\n"
     "control: \"tcp://127.0.0.1:*\"\n"
     "cameras:\n"
     "  - name: cam0\n"
-    "    uri: \"sim://?camera=0&cameras=1&width=32&height=24&triangles=20000\"\n"
+    "    uri: \"replay://{in}/session?camera=0&rate=fast\"\n"
     "    background: \"{in}/plate.png\"\n";
 
 std::string Replace(std::string text, const std::string& from, const std::string& to) {

@@ -50,7 +50,8 @@ std::vector<Case> ProgramCases() {
   cases.push_back(MakeCase("UnknownSubcommand", {"retarg"}, {}, {"retarg"}));
   cases.back().forbidden = {"A subcommand is required"};
   cases.push_back(MakeCase("UnknownOption", {"--bogus"}, {}, {"--bogus"}));
-  cases.push_back(MakeCase("UnknownSubcommandOption", {"example", "--bogus"}, {}, {"--bogus"}));
+  cases.push_back(MakeCase("UnknownSubcommandOption", {"example", "--out", "out", "--frams", "2"},
+                           {}, {"--frams"}));
   return cases;
 }
 
