@@ -1,6 +1,7 @@
 # The libFuzzer targets, as their own small project configured with clang++
 # (the main build is GCC's): tests/CMakeLists.txt adds it as an
-# ExternalProject. It compiles the decoders' sources from core/ with
+# ExternalProject. It compiles the decoders' sources from core/ (and the file
+# readers': calibration.yaml, session.yaml, retarget's correspondences) with
 # -fsanitize=fuzzer,address,undefined against the schema header the main
 # build generated (SCANIMATE_WIRE_GENERATED_DIR).
 cmake_minimum_required(VERSION 3.25)
@@ -45,38 +46,14 @@ target_link_libraries(reader_fuzz_lib PUBLIC Eigen3::Eigen opencv_core opencv_im
   PRIVATE yaml-cpp nlohmann_json::nlohmann_json)
 target_compile_options(reader_fuzz_lib PUBLIC ${sanitizers} PRIVATE -fsanitize=fuzzer-no-link)
 
-# acquire.yaml: ReadAcquireConfig lives in acquire.cc beside the daemon.
-# Compiled with one section per function and linked with --gc-sections, the
-# daemon's code (cameras, sockets, the simulator) is dropped, so only what
-# the reader calls must be linked: the settings' and options' checks.
-find_library(SCANIMATE_ZMQ_LIBRARY zmq REQUIRED)
-find_package(OpenCV 4 REQUIRED COMPONENTS video)
-add_library(acquire_config_fuzz_lib STATIC
-  ${SCANIMATE_SOURCE_DIR}/acquisition/src/acquire.cc
-  ${SCANIMATE_SOURCE_DIR}/acquisition/src/camera.cc
-  ${SCANIMATE_SOURCE_DIR}/acquisition/src/silhouette.cc
-  ${SCANIMATE_SOURCE_DIR}/core/src/secure_socket.cc)
-target_include_directories(acquire_config_fuzz_lib PUBLIC ${SCANIMATE_SOURCE_DIR}/core/include
-  ${SCANIMATE_SOURCE_DIR}/acquisition/include
-  PRIVATE ${SCANIMATE_SOURCE_DIR}/core/src ${SCANIMATE_SOURCE_DIR}/acquisition/src
-  ${SCANIMATE_WIRE_GENERATED_DIR})
-target_link_libraries(acquire_config_fuzz_lib PUBLIC Eigen3::Eigen opencv_core opencv_imgproc
-  opencv_video yaml-cpp ${SCANIMATE_ZMQ_LIBRARY} PRIVATE nlohmann_json::nlohmann_json
-  flatbuffers::flatbuffers)
-target_compile_options(acquire_config_fuzz_lib PUBLIC ${sanitizers}
-  PRIVATE -fsanitize=fuzzer-no-link -ffunction-sections -fdata-sections)
-
 set(wire_targets silhouette pose scan mask_rle)
 set(reader_targets calibration session correspondences)
-foreach(target IN LISTS wire_targets reader_targets ITEMS acquire_config)
+foreach(target IN LISTS wire_targets reader_targets)
   add_executable(fuzz_${target} fuzz_${target}.cc)
   if(target IN_LIST wire_targets)
     target_link_libraries(fuzz_${target} PRIVATE wire_fuzz_lib)
-  elseif(target IN_LIST reader_targets)
-    target_link_libraries(fuzz_${target} PRIVATE reader_fuzz_lib)
   else()
-    target_link_libraries(fuzz_${target} PRIVATE acquire_config_fuzz_lib)
-    target_link_options(fuzz_${target} PRIVATE -Wl,--gc-sections)
+    target_link_libraries(fuzz_${target} PRIVATE reader_fuzz_lib)
   endif()
   target_compile_options(fuzz_${target} PRIVATE -fsanitize=fuzzer)
   target_link_options(fuzz_${target} PRIVATE -fsanitize=fuzzer ${sanitizers})

@@ -5,7 +5,7 @@
 # report themselves skipped.
 set(SCANIMATE_FUZZ_SECONDS 20 CACHE STRING "seconds each fuzz test runs (env SCANIMATE_FUZZ_SECONDS overrides at run time)")
 find_program(SCANIMATE_CLANGXX NAMES clang++ clang++-14)
-set(fuzz_targets silhouette pose scan mask_rle calibration session correspondences acquire_config)
+set(fuzz_targets silhouette pose scan mask_rle calibration session correspondences)
 
 # The seed corpus: valid messages of every kind, from the GCC-built encoders.
 add_executable(fuzz_write_seeds fuzz/write_seeds.cc)

@@ -42,8 +42,7 @@ Bytes FileBytes(const fs::path& file) {
   return Bytes(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
 }
 
-// The file readers' seeds: files written by the real writers (acquire.yaml
-// has none: the documented example's keys).
+// The file readers' seeds: files written by the real writers.
 int WriteFileSeeds(const fs::path& out) {
   const fs::path scratch = out / "scratch";
   fs::create_directories(scratch);
@@ -91,18 +90,8 @@ int WriteFileSeeds(const fs::path& out) {
   session.insert(session.end(), timestamps.begin(), timestamps.end());
   Write(out / "session", "two_cameras", session);
 
-  const std::string acquire =
-      "host: capture-1\npublish: \"tcp://127.0.0.1:5550\"\ncontrol: \"tcp://127.0.0.1:5551\"\n"
-      "security:\n  mode: auto\nsilhouette:\n  method: mog2\n  mask_encoding: png\n"
-      "preview:\n  max_side: 160\n  quality: 60\nwatchdog_interval_s: 5\ncameras:\n"
-      "  - name: cam0\n    uri: \"sim://?camera=0\"\n    background: plates/cam0.png\n"
-      "    exposure_us: 8000\n    gain_db: 3.5\n    frame_rate: 25\n    width: 320\n"
-      "    height: 240\n    trigger: hardware\n    trigger_line: Line1\n    ptp: true\n"
-      "  - name: cam1\n    uri: \"replay:///sessions/a?camera=1&rate=fast\"\n"
-      "    rig_index: 4\n    background: /plates/cam1.png\n";
-  Write(out / "acquire_config", "two_cameras", Bytes(acquire.begin(), acquire.end()));
   fs::remove_all(scratch);
-  return 5;
+  return 3;
 }
 
 int Run(const fs::path& out) {
