@@ -47,8 +47,11 @@ struct RunResult {
 
 // Runs `scanimate args` in `work` with its output in `output_file`; kills its
 // whole process group after `timeout_s`.
+// `interrupt`, when given, is asked every poll whether to send `signal` now
+// (once).
 RunResult RunScanimate(const std::vector<std::string>& args, const fs::path& work,
-                       const fs::path& output_file, int timeout_s) {
+                       const fs::path& output_file, int timeout_s,
+                       const std::function<bool()>& interrupt = {}, int signal = 0) {
   std::vector<std::string> argv_text = {SCANIMATE_EXE};
   argv_text.insert(argv_text.end(), args.begin(), args.end());
   std::vector<char*> argv;
@@ -71,9 +74,14 @@ RunResult RunScanimate(const std::vector<std::string>& args, const fs::path& wor
   RunResult run;
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(timeout_s);
   int status = 0;
+  bool interrupted = false;
   while (true) {
     const pid_t done = waitpid(pid, &status, WNOHANG);
     if (done == pid) break;
+    if (interrupt && !interrupted && interrupt()) {
+      kill(pid, signal);
+      interrupted = true;
+    }
     if (std::chrono::steady_clock::now() > deadline) {
       run.timed_out = true;
       kill(-pid, SIGKILL);
@@ -214,17 +222,32 @@ TEST_P(HostileTest, Run) {
   for (const std::string& arg : c.args) args.push_back(Expand(arg, places));
   const std::set<std::string> before = Listing(places.work);
 
-  const RunResult run = RunScanimate(args, places.work, root / "output.txt", c.timeout_s);
+  std::function<bool()> interrupt;
+  bool interrupted = false;
+  if (c.signal != 0) {
+    interrupt = [&] {
+      std::error_code error;
+      for (auto it = fs::directory_iterator(places.work / c.signal_in, error);
+           !error && it != fs::directory_iterator(); it.increment(error)) {
+        if (it->path().filename().string().rfind(c.signal_when, 0) == 0) interrupted = true;
+      }
+      return interrupted;
+    };
+  }
+  const RunResult run =
+      RunScanimate(args, places.work, root / "output.txt", c.timeout_s, interrupt, c.signal);
 
   std::string command = "scanimate";
   for (const std::string& arg : args) command += " " + (arg.size() > 200 ? "<long>" : arg);
   SCOPED_TRACE(command + "\n--- output ---\n" + run.output.substr(0, 2000));
   EXPECT_FALSE(run.timed_out) << "hang: killed after " << c.timeout_s << " s";
-  if (!run.timed_out) {
+  if (!run.timed_out && !(c.signal != 0 && run.signal == c.signal)) {
     EXPECT_EQ(run.signal, 0) << "crashed: signal " << run.signal << " (" << strsignal(run.signal)
                              << ")";
   }
-  if (!run.timed_out && run.signal == 0) {
+  if (c.signal != 0) {
+    EXPECT_TRUE(interrupted) << "the run ended before " << c.signal_when << "* appeared";
+  } else if (!run.timed_out && run.signal == 0) {
     EXPECT_EQ(run.exit_code, c.exit_code);
   }
   // (The output itself is in the trace above.)
@@ -238,7 +261,7 @@ TEST_P(HostileTest, Run) {
     EXPECT_FALSE(holds(piece)) << "the message holds \"" << piece << "\"";
   for (const char* piece : kNeverPrinted)
     EXPECT_FALSE(holds(piece)) << "the output holds \"" << piece << "\"";
-  if (c.exit_code != 0) {
+  if (c.exit_code != 0 && c.signal == 0) {
     EXPECT_LE(run.output_bytes, kMaxErrorOutput)
         << "an error of " << run.output_bytes << " bytes: list a few, then \"and N more\"";
   }

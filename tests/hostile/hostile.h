@@ -47,6 +47,12 @@ struct Case {
   std::vector<std::string> may_create;   // paths (relative to the work folder) a success may add
   std::vector<std::string> must_vanish;  // paths the run must remove (stale staging)
   int timeout_s = 30;                    // past it the run is a hang: killed, failed
+  // An interrupted run: `signal` is sent once an entry whose name starts
+  // with `signal_when` appears in the folder `signal_in`. The run may then
+  // end by that signal or with any exit code; what it leaves is checked.
+  int signal = 0;
+  std::string signal_in;
+  std::string signal_when;
 };
 
 // The valid inputs every case damages one piece of, written once per build

@@ -212,13 +212,16 @@ std::vector<Case> RecordCases() {
       .prepare = [](const Places& p) { WritePlate(p.work / "small.png", 16, 12); };
   add("CameraFailsAtStart", {{"--config", "bad.yaml"}}, {"foo://x"},
       {{"bad.yaml", ConfigLine("uri:", "    uri: \"foo://x\"")}});
-  // A replayed session with a frame listed but missing: an error naming it.
+  // A replayed session with a frame listed but missing: an error naming it
+  // (the frames recorded before it may stay: a recorder keeps what it
+  // completed).
   add("ReplayFrameMissing", {{"--config", "replay.yaml"}}, {"000001.png"},
       {{"replay.yaml", ConfigLine("uri:", "    uri: \"replay://{case}/s?camera=0&rate=fast\"")}})
       .prepare = [](const Places& p) {
     fs::copy(p.inputs / "session", p.work / "s", fs::copy_options::recursive);
     fs::remove(p.work / "s/cam0/frames/000001.png");
   };
+  cases.back().may_create = {"sess"};
   add("ReplayFrameTruncated", {{"--config", "replay.yaml"}}, {"000001.png"},
       {{"replay.yaml", ConfigLine("uri:", "    uri: \"replay://{case}/s?camera=0&rate=fast\"")}})
       .prepare = [](const Places& p) {
@@ -227,6 +230,7 @@ std::vector<Case> RecordCases() {
     const std::string png = Text(frame);
     Write(frame, png.substr(0, png.size() / 3));
   };
+  cases.back().may_create = {"sess"};
   return cases;
 }
 

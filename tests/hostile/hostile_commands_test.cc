@@ -1,5 +1,6 @@
 // Hostile inputs of the offline commands: the program itself, retarget, scan,
 // sim and example. One table per command (hostile.h).
+#include <csignal>
 #include <cstdint>
 #include <cstring>
 
@@ -199,6 +200,24 @@ std::vector<Case> RetargetCases() {
   stale.exit_code = 0;
   stale.may_create = {"out"};
   stale.must_vanish = {"out/.scanimate-partial-99999999"};
+  // SIGTERM and SIGINT mid-run remove the staging folder. The poses repeat
+  // the example's frames, enough that the run is still going when its
+  // staging folder appears.
+  for (const auto& [name, signal] :
+       {std::pair{"SigtermRemovesStaging", SIGTERM}, std::pair{"SigintRemovesStaging", SIGINT}}) {
+    Case& c = add(name, {{"--template-poses", "long.pc2"}}, {});
+    c.prepare = [](const Places& p) {
+      const std::string two = Text(p.inputs / "example/template_poses.pc2");
+      const std::string frames = two.substr(32);
+      std::string bytes = Pc2(TemplatePoints(p), 400);
+      for (int k = 0; k < 200; ++k) bytes += frames;
+      Write(p.work / "long.pc2", bytes);
+    };
+    c.signal = signal;
+    c.signal_in = "out";
+    c.signal_when = ".scanimate-partial-";
+    c.timeout_s = 60;
+  }
   return cases;
 }
 
