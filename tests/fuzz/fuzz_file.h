@@ -9,6 +9,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <exception>
 #include <filesystem>
 #include <fstream>
@@ -19,14 +20,19 @@
 
 namespace scanimate::fuzz {
 
+// (Never destroyed, so the exit handler can still use it.)
 inline const std::filesystem::path& ScratchFolder() {
-  static const std::filesystem::path folder = [] {
-    const std::filesystem::path f =
-        std::filesystem::temp_directory_path() / ("scanimate_fuzz_" + std::to_string(::getpid()));
-    std::filesystem::create_directories(f);
+  static const std::filesystem::path* const folder = [] {
+    const auto* f = new std::filesystem::path(std::filesystem::temp_directory_path() /
+                                              ("scanimate_fuzz_" + std::to_string(::getpid())));
+    std::filesystem::create_directories(*f);
+    std::atexit([] {
+      std::error_code error;
+      std::filesystem::remove_all(ScratchFolder(), error);
+    });
     return f;
   }();
-  return folder;
+  return *folder;
 }
 
 inline void WriteFile(const std::filesystem::path& file, std::string_view bytes) {
