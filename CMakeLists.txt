@@ -28,6 +28,7 @@ include(ScanimateHelpers)
 include(ScanimateDependencies)
 
 add_subdirectory(core)
+add_subdirectory(net)
 add_subdirectory(tracking)
 add_subdirectory(sync)
 add_subdirectory(sim)

@@ -8,6 +8,6 @@ scanimate_add_library(acquisition
   SOURCES src/camera.cc src/negotiation.cc src/aravis_camera.cc src/v4l2_camera.cc
           src/libcamera_camera.cc src/replay_camera.cc src/sim_camera.cc src/silhouette.cc
           src/acquire.cc src/recorder.cc
-  PUBLIC_DEPS scanimate::core opencv_core
+  PUBLIC_DEPS scanimate::core scanimate::net opencv_core
   PRIVATE_DEPS scanimate::sim opencv_imgproc opencv_imgcodecs opencv_video PkgConfig::ARAVIS
                PkgConfig::LIBCAMERA yaml-cpp nlohmann_json::nlohmann_json)

@@ -50,7 +50,7 @@ endif()
 
 # scripts/bench protocol: mask encodings (RLE vs PNG) and silhouette messages.
 add_executable(bench_protocol protocol_bench.cc)
-target_link_libraries(bench_protocol PRIVATE scanimate::core opencv_imgproc opencv_imgcodecs)
+target_link_libraries(bench_protocol PRIVATE scanimate::net scanimate::core opencv_imgproc opencv_imgcodecs)
 if(SCANIMATE_BUILD_TESTS)
   add_test(NAME bench_protocol_quick COMMAND bench_protocol --quick)
   set_tests_properties(bench_protocol_quick PROPERTIES TIMEOUT 120

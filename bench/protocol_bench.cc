@@ -18,9 +18,9 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "scanimate/core/wire.h"
+#include "scanimate/net/wire.h"
 
-namespace scanimate::wire {
+namespace scanimate::net {
 namespace {
 
 using Clock = std::chrono::steady_clock;
@@ -170,11 +170,11 @@ int Run(int argc, char** argv) {
 }
 
 }  // namespace
-}  // namespace scanimate::wire
+}  // namespace scanimate::net
 
 int main(int argc, char** argv) {
   try {
-    return scanimate::wire::Run(argc, argv);
+    return scanimate::net::Run(argc, argv);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "bench_protocol: %s\n", e.what());
     return 1;

@@ -24,7 +24,7 @@ target_include_directories(scanimate_cholmod SYSTEM INTERFACE ${CHOLMOD_INCLUDE_
 target_link_libraries(scanimate_cholmod INTERFACE ${CHOLMOD_LIBRARY} ${SUITESPARSE_CONFIG_LIBRARY})
 add_library(scanimate::cholmod ALIAS scanimate_cholmod)
 
-# Wire protocol (core/wire.h): FlatBuffers headers plus flatc to generate the
+# Wire protocol (net/wire.h): FlatBuffers headers plus flatc to generate the
 # schema's header at build time; ZeroMQ (libzmq with CURVE through libsodium,
 # cppzmq's zmq.hpp) for sockets and their security.
 find_package(FlatBuffers CONFIG REQUIRED)

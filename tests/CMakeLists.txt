@@ -1,4 +1,5 @@
 add_subdirectory(core)
+add_subdirectory(net)
 add_subdirectory(tracking)
 add_subdirectory(sync)
 add_subdirectory(sim)
@@ -19,5 +20,5 @@ foreach(header IN LISTS public_headers)
   list(APPEND header_checks ${check_source})
 endforeach()
 add_library(public_header_check OBJECT ${header_checks})
-target_link_libraries(public_header_check PRIVATE scanimate::core scanimate::tracking scanimate::sync
+target_link_libraries(public_header_check PRIVATE scanimate::core scanimate::net scanimate::tracking scanimate::sync
   scanimate::sim scanimate::retarget scanimate::acquisition)

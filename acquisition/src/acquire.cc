@@ -14,7 +14,7 @@
 #include <zmq.hpp>
 
 #include "scanimate/core/error.h"
-#include "scanimate/core/wire_socket.h"
+#include "scanimate/net/wire_socket.h"
 
 namespace scanimate::acquisition {
 namespace fs = std::filesystem;
@@ -185,9 +185,9 @@ AcquireConfig ReadAcquireConfig(const fs::path& file) {
     if (const YAML::Node encoding = silhouette["mask_encoding"]) {
       const std::string text = encoding.as<std::string>();
       if (text == "rle") {
-        config.mask_encoding = wire::MaskEncoding::kRle;
+        config.mask_encoding = net::MaskEncoding::kRle;
       } else if (text == "png") {
-        config.mask_encoding = wire::MaskEncoding::kPng;
+        config.mask_encoding = net::MaskEncoding::kPng;
       } else {
         reader.Fail(encoding, "silhouette.mask_encoding", "'" + text + "' is not rle or png");
       }
@@ -234,7 +234,7 @@ AcquireConfig ReadAcquireConfig(const fs::path& file) {
 
 struct AcquireDaemon::Impl {
   struct Outgoing {
-    wire::WireMessage message;
+    net::WireMessage message;
     int camera;
     Clock::time_point grabbed;
   };
@@ -282,7 +282,7 @@ struct AcquireDaemon::Impl {
       const Clock::time_point grabbed = Clock::now();
       // A monochrome camera (Mono8) is segmented as grey colour.
       if (frame.image.type() == CV_8UC1) cv::cvtColor(frame.image, frame.image, cv::COLOR_GRAY2BGR);
-      wire::SilhouetteMessage message;
+      net::SilhouetteMessage message;
       if (frame.image.type() != CV_8UC3 || !camera.extractor->Extract(frame.image, &mask)) {
         std::lock_guard lock(mutex);
         ++camera.extraction_failures;
@@ -294,11 +294,11 @@ struct AcquireDaemon::Impl {
       message.camera_name = camera.config.name;
       message.stamp = frame.stamp;
       message.mask = mask;
-      if (cv::mean(frame.image)[0] < 2.0) message.flags |= wire::kFlagDark;
+      if (cv::mean(frame.image)[0] < 2.0) message.flags |= net::kFlagDark;
       if (config.preview_max_side > 0) {
-        wire::SetPreview(frame.image, config.preview_max_side, config.preview_quality, &message);
+        net::SetPreview(frame.image, config.preview_max_side, config.preview_quality, &message);
       }
-      Outgoing outgoing{wire::EncodeSilhouette(message, config.mask_encoding),
+      Outgoing outgoing{net::EncodeSilhouette(message, config.mask_encoding),
                         camera.config.rig_index, grabbed};
       std::lock_guard lock(mutex);
       if (queue.size() >= kMaxQueue) queue.pop_front();
@@ -317,7 +317,7 @@ struct AcquireDaemon::Impl {
   void Publish(Outgoing&& outgoing) {
     const int rig_index = outgoing.camera;
     const Clock::time_point grabbed = outgoing.grabbed;
-    wire::SendMessage(publisher, std::move(outgoing.message));
+    net::SendMessage(publisher, std::move(outgoing.message));
     const Clock::time_point now = Clock::now();
     std::lock_guard lock(mutex);
     Camera* camera = ByRigIndex(rig_index);

@@ -20,7 +20,7 @@
 #include "scanimate/acquisition/recorder.h"
 #include "scanimate/core/error.h"
 #include "scanimate/core/session.h"
-#include "scanimate/core/wire_socket.h"
+#include "scanimate/net/wire_socket.h"
 #include "scanimate/sim/studio.h"
 #include "scanimate/sync/frame_sets.h"
 #include "testing/fake_gv_camera.h"
@@ -190,7 +190,7 @@ TEST(AcquireDaemonTest, TwoDaemonsFeedOneSubscriberCompleteFrameSetsInOrder) {
 
   zmq::context_t context;
   zmq::socket_t subscriber(context, zmq::socket_type::sub);
-  subscriber.set(zmq::sockopt::subscribe, std::string(wire::kSilhouetteTopic));
+  subscriber.set(zmq::sockopt::subscribe, std::string(net::kSilhouetteTopic));
   subscriber.set(zmq::sockopt::rcvtimeo, 500);
   subscriber.connect("tcp://127.0.0.1:" + std::to_string(ports[0]));
   subscriber.connect("tcp://127.0.0.1:" + std::to_string(ports[2]));
@@ -209,17 +209,17 @@ TEST(AcquireDaemonTest, TwoDaemonsFeedOneSubscriberCompleteFrameSetsInOrder) {
   sync_options.deadline_periods = 50;
   FrameSetAssembler assembler(sync_options);
   std::vector<FrameSet> sets;
-  wire::DecodeStats stats;
+  net::DecodeStats stats;
   const auto deadline = Clock::now() + std::chrono::seconds(40);
   // The replayed frames carry the session's host timestamps: the stream's
   // own clock (the newest host timestamp seen) drives the deadlines.
   std::int64_t stream_now_ns = 0;
   std::int64_t first_complete = -1;
   while (Clock::now() < deadline) {
-    wire::WireMessage message;
-    if (wire::ReceiveMessage(subscriber, &message)) {
-      wire::DecodeError error;
-      const auto silhouette = wire::DecodeSilhouette(wire::View(message), &error);
+    net::WireMessage message;
+    if (net::ReceiveMessage(subscriber, &message)) {
+      net::DecodeError error;
+      const auto silhouette = net::DecodeSilhouette(net::View(message), &error);
       if (!silhouette) {
         stats.CountDropped(error);
         continue;

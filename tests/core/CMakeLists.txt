@@ -1,6 +1,2 @@
 scanimate_add_test(core_tests SOURCES mesh_io_test.cc mesh_check_test.cc output_location_test.cc pc2_test.cc session_test.cc camera_test.cc
-  wire_test.cc
   DEPS scanimate::core opencv_core opencv_calib3d opencv_imgproc)
-# CURVE on loopback sockets (tcp://127.0.0.1:*, bounded timeouts).
-scanimate_add_test(core_net_tests SOURCES secure_socket_test.cc
-  DEPS scanimate::core opencv_core opencv_imgproc LABELS net TIMEOUT 60)

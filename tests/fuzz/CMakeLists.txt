@@ -1,6 +1,6 @@
 # The libFuzzer targets, as their own small project configured with clang++
 # (the main build is GCC's): tests/CMakeLists.txt adds it as an
-# ExternalProject. It compiles the decoders' sources from core/ with
+# ExternalProject. It compiles the decoders' sources from net/ with
 # -fsanitize=fuzzer,address,undefined against the schema header the main
 # build generated (SCANIMATE_WIRE_GENERATED_DIR).
 cmake_minimum_required(VERSION 3.25)
@@ -21,9 +21,9 @@ find_package(FlatBuffers CONFIG REQUIRED)
 
 set(sanitizers -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
 add_library(wire_fuzz_lib STATIC
-  ${SCANIMATE_SOURCE_DIR}/core/src/wire.cc
-  ${SCANIMATE_SOURCE_DIR}/core/src/mask_codec.cc)
-target_include_directories(wire_fuzz_lib PUBLIC ${SCANIMATE_SOURCE_DIR}/core/include
+  ${SCANIMATE_SOURCE_DIR}/net/src/wire.cc
+  ${SCANIMATE_SOURCE_DIR}/net/src/mask_codec.cc)
+target_include_directories(wire_fuzz_lib PUBLIC ${SCANIMATE_SOURCE_DIR}/core/include ${SCANIMATE_SOURCE_DIR}/net/include
   PRIVATE ${SCANIMATE_WIRE_GENERATED_DIR})
 target_link_libraries(wire_fuzz_lib PUBLIC Eigen3::Eigen opencv_core opencv_imgproc opencv_imgcodecs
   PRIVATE flatbuffers::flatbuffers)

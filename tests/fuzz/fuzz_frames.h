@@ -10,7 +10,7 @@
 #include <span>
 #include <vector>
 
-namespace scanimate::wire::fuzz {
+namespace scanimate::net::fuzz {
 
 inline std::vector<std::span<const std::uint8_t>> SplitFrames(const std::uint8_t* data,
                                                               std::size_t size) {
@@ -41,4 +41,4 @@ inline std::vector<std::uint8_t> JoinFrames(const std::vector<std::vector<std::u
 // 512, little-endian), then the RLE bytes.
 inline constexpr int kRleSideModulus = 512;
 
-}  // namespace scanimate::wire::fuzz
+}  // namespace scanimate::net::fuzz

@@ -3,10 +3,10 @@
 #include <opencv2/core.hpp>
 
 #include "fuzz_frames.h"
-#include "scanimate/core/wire.h"
+#include "scanimate/net/wire.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  using namespace scanimate::wire;
+  using namespace scanimate::net;
   if (size < 4) return 0;
   const int width = 1 + (data[0] | (data[1] << 8)) % fuzz::kRleSideModulus;
   const int height = 1 + (data[2] | (data[3] << 8)) % fuzz::kRleSideModulus;

@@ -2,10 +2,10 @@
 #include <cmath>
 
 #include "fuzz_frames.h"
-#include "scanimate/core/wire.h"
+#include "scanimate/net/wire.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  using namespace scanimate::wire;
+  using namespace scanimate::net;
   WireView view;
   view.topic = kPoseTopic;
   view.frames = fuzz::SplitFrames(data, size);

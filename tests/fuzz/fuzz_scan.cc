@@ -1,9 +1,9 @@
 // libFuzzer target: DecodeScan on arbitrary frames (fuzz_frames.h).
 #include "fuzz_frames.h"
-#include "scanimate/core/wire.h"
+#include "scanimate/net/wire.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  using namespace scanimate::wire;
+  using namespace scanimate::net;
   WireView view;
   view.topic = kScanTopic;
   view.frames = fuzz::SplitFrames(data, size);

@@ -3,10 +3,10 @@
 #include <opencv2/core.hpp>
 
 #include "fuzz_frames.h"
-#include "scanimate/core/wire.h"
+#include "scanimate/net/wire.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  using namespace scanimate::wire;
+  using namespace scanimate::net;
   WireView view;
   view.topic = kSilhouetteTopic;
   view.frames = fuzz::SplitFrames(data, size);

@@ -9,7 +9,7 @@ set(fuzz_targets silhouette pose scan mask_rle)
 
 # The seed corpus: valid messages of every kind, from the GCC-built encoders.
 add_executable(fuzz_write_seeds fuzz/write_seeds.cc)
-target_link_libraries(fuzz_write_seeds PRIVATE scanimate::core opencv_imgproc)
+target_link_libraries(fuzz_write_seeds PRIVATE scanimate::net opencv_imgproc)
 set(fuzz_seeds ${CMAKE_CURRENT_BINARY_DIR}/fuzz-seeds)
 add_custom_command(OUTPUT ${fuzz_seeds}/stamp
   COMMAND ${CMAKE_COMMAND} -E rm -rf ${fuzz_seeds}

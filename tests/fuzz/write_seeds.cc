@@ -11,9 +11,9 @@
 #include <opencv2/imgproc.hpp>
 
 #include "fuzz_frames.h"
-#include "scanimate/core/wire.h"
+#include "scanimate/net/wire.h"
 
-namespace scanimate::wire {
+namespace scanimate::net {
 namespace {
 
 namespace fs = std::filesystem;
@@ -78,7 +78,7 @@ int Run(const fs::path& out) {
 }
 
 }  // namespace
-}  // namespace scanimate::wire
+}  // namespace scanimate::net
 
 int main(int argc, char** argv) {
   if (argc != 2) {
@@ -86,7 +86,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   try {
-    return scanimate::wire::Run(argv[1]);
+    return scanimate::net::Run(argv[1]);
   } catch (const std::exception& e) {
     std::cerr << "fuzz_write_seeds: " << e.what() << "\n";
     return 1;

@@ -16,8 +16,8 @@
 
 #include "scanimate/acquisition/camera.h"
 #include "scanimate/acquisition/silhouette.h"
-#include "scanimate/core/secure_socket.h"
-#include "scanimate/core/wire.h"
+#include "scanimate/net/secure_socket.h"
+#include "scanimate/net/wire.h"
 
 namespace scanimate::acquisition {
 
@@ -36,7 +36,7 @@ struct AcquireConfig {
   std::string control = "tcp://127.0.0.1:5551";  // REP endpoint answering "status" (bound)
   net::SecurityOptions security;  // CURVE (required unless both endpoints are loopback)
   SilhouetteOptions silhouette;
-  wire::MaskEncoding mask_encoding = wire::kDefaultMaskEncoding;
+  net::MaskEncoding mask_encoding = net::kDefaultMaskEncoding;
   int preview_max_side = 0;  // downscaled colour JPEG per message; 0: none
   int preview_quality = 75;
   double watchdog_interval_s = 5.0;  // how often the daemon says it is alive

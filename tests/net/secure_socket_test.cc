@@ -2,7 +2,7 @@
 // every receive has a bounded timeout. A "receives nothing" check runs beside
 // a subscriber with the right key that does receive, so the publisher was
 // demonstrably sending while the refused peer was connected.
-#include "scanimate/core/secure_socket.h"
+#include "scanimate/net/secure_socket.h"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -14,8 +14,8 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "scanimate/core/wire.h"
-#include "scanimate/core/wire_socket.h"
+#include "scanimate/net/wire.h"
+#include "scanimate/net/wire_socket.h"
 #include "testing/input_error.h"
 #include "testing/temp_folder.h"
 
@@ -154,27 +154,27 @@ TEST_F(CurveTest, AnEncodedSilhouetteSurvivesTheTripIdentically) {
   ApplySecurity(subscriber, SocketRole::kClient, Bound(publisher), client_options);
   subscriber.connect(Bound(publisher));
 
-  wire::SilhouetteMessage message;
+  net::SilhouetteMessage message;
   message.envelope.sender = "camhost1";
   message.camera = 2;
   message.camera_name = "cam2";
   message.stamp = {.frame_index = 77, .device_timestamp_ns = 5, .host_timestamp_ns = 6};
   message.mask = cv::Mat(240, 320, CV_8UC1, cv::Scalar(0));
   cv::ellipse(message.mask, {160, 120}, {40, 90}, 0, 0, 360, cv::Scalar(255), -1);
-  wire::SetPreview(cv::Mat(240, 320, CV_8UC3, cv::Scalar(1, 2, 3)), 160, 75, &message);
-  const wire::WireMessage encoded = wire::EncodeSilhouette(message);
+  net::SetPreview(cv::Mat(240, 320, CV_8UC3, cv::Scalar(1, 2, 3)), 160, 75, &message);
+  const net::WireMessage encoded = net::EncodeSilhouette(message);
 
-  std::optional<wire::SilhouetteMessage> decoded;
-  wire::DecodeStats stats;
+  std::optional<net::SilhouetteMessage> decoded;
+  net::DecodeStats stats;
   const auto end = Clock::now() + std::chrono::seconds(3);
   while (!decoded && Clock::now() < end) {
-    wire::WireMessage copy = encoded;
-    wire::SendMessage(publisher, std::move(copy), zmq::send_flags::dontwait);
-    wire::WireMessage received;
-    if (!wire::ReceiveMessage(subscriber, &received)) continue;
+    net::WireMessage copy = encoded;
+    net::SendMessage(publisher, std::move(copy), zmq::send_flags::dontwait);
+    net::WireMessage received;
+    if (!net::ReceiveMessage(subscriber, &received)) continue;
     EXPECT_EQ(received.frames, encoded.frames);
-    wire::DecodeError error;
-    decoded = wire::DecodeSilhouette(wire::View(received), &error);
+    net::DecodeError error;
+    decoded = net::DecodeSilhouette(net::View(received), &error);
     if (decoded) {
       stats.CountDecoded();
     } else {

@@ -1,4 +1,4 @@
-#include "scanimate/core/secure_socket.h"
+#include "scanimate/net/secure_socket.h"
 
 #include <sys/stat.h>
 

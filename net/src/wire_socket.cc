@@ -1,9 +1,9 @@
-#include "scanimate/core/wire_socket.h"
+#include "scanimate/net/wire_socket.h"
 
 #include <memory>
 #include <utility>
 
-namespace scanimate::wire {
+namespace scanimate::net {
 namespace {
 
 // Hands a frame's buffer to ZeroMQ, which frees it once sent.
@@ -44,4 +44,4 @@ bool ReceiveMessage(zmq::socket_t& socket, WireMessage* message, zmq::recv_flags
   return true;
 }
 
-}  // namespace scanimate::wire
+}  // namespace scanimate::net

@@ -1,6 +1,6 @@
 // Wire messages: FlatBuffer headers (core/schema/messages.fbs, generated into
 // the build tree as messages_generated.h) plus raw payload frames.
-#include "scanimate/core/wire.h"
+#include "scanimate/net/wire.h"
 
 #include <bit>
 #include <cmath>
@@ -14,14 +14,14 @@
 #include "messages_generated.h"
 #include "scanimate/core/error.h"
 
-namespace scanimate::wire {
+namespace scanimate::net {
 
 static_assert(std::endian::native == std::endian::little,
               "payloads are sent as little-endian float32: add byte swapping for this CPU");
 
 namespace {
 
-namespace fb = scanimate::wire::fb;
+namespace fb = scanimate::net::fb;
 
 constexpr char kIdentifier[] = "SNM1";
 constexpr std::size_t kMaxHeaderBytes = 64u << 10;
@@ -496,4 +496,4 @@ cv::Mat DecodePreview(const SilhouetteMessage& message) {
   return decoded;
 }
 
-}  // namespace scanimate::wire
+}  // namespace scanimate::net

@@ -8,9 +8,9 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "scanimate/core/error.h"
-#include "scanimate/core/wire.h"
+#include "scanimate/net/wire.h"
 
-namespace scanimate::wire {
+namespace scanimate::net {
 namespace {
 
 void CheckMask(const cv::Mat& mask) {
@@ -176,4 +176,4 @@ std::string_view ToString(MaskEncoding encoding) {
   return "unknown";
 }
 
-}  // namespace scanimate::wire
+}  // namespace scanimate::net

@@ -25,7 +25,7 @@
 
 #include "scanimate/core/session.h"
 
-namespace scanimate::wire {
+namespace scanimate::net {
 
 // Version of the header schema. A decoder rejects another major version;
 // a newer minor version only adds fields, which an older decoder ignores.
@@ -187,4 +187,4 @@ Bytes EncodeMaskPng(const cv::Mat& mask);
 bool DecodeMaskRle(ByteView data, int width, int height, cv::Mat* mask, std::string* why);
 bool DecodeMaskPng(ByteView data, int width, int height, cv::Mat* mask, std::string* why);
 
-}  // namespace scanimate::wire
+}  // namespace scanimate::net

@@ -1,4 +1,4 @@
-#include "scanimate/core/wire.h"
+#include "scanimate/net/wire.h"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -11,7 +11,7 @@
 
 #include "testing/input_error.h"
 
-namespace scanimate::wire {
+namespace scanimate::net {
 namespace {
 
 using test_support::InputErrorOf;
@@ -432,4 +432,4 @@ TEST(DecodeStats, SummarisesByReason) {
 }
 
 }  // namespace
-}  // namespace scanimate::wire
+}  // namespace scanimate::net

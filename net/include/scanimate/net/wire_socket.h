@@ -3,9 +3,9 @@
 // [topic] [header] [payload ...], payloads handed to ZeroMQ without a copy.
 #include <zmq.hpp>
 
-#include "scanimate/core/wire.h"
+#include "scanimate/net/wire.h"
 
-namespace scanimate::wire {
+namespace scanimate::net {
 
 // Sends `message` as one multipart message; its frames move into ZeroMQ
 // (zero-copy). Returns false if the socket would block (ZMQ_DONTWAIT given or
@@ -19,4 +19,4 @@ bool SendMessage(zmq::socket_t& socket, WireMessage&& message,
 bool ReceiveMessage(zmq::socket_t& socket, WireMessage* message,
                     zmq::recv_flags flags = zmq::recv_flags::none);
 
-}  // namespace scanimate::wire
+}  // namespace scanimate::net
