@@ -4,16 +4,13 @@ find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(spdlog REQUIRED)
-find_package(tinyobjloader REQUIRED)
 find_package(Ceres REQUIRED)
-find_package(GTest REQUIRED)
 # Camera model, calibration and session files (core), calibration boards (sim).
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d aruco)
 find_package(yaml-cpp REQUIRED)
 # The headless studio renderer: EGL (surfaceless Mesa platform); GL entry
 # points are loaded through eglGetProcAddress, so no libGL is linked.
 find_package(OpenGL REQUIRED COMPONENTS EGL)
-include(GoogleTest)
 
 # SuiteSparse 5.12 ships no CMake package: find CHOLMOD by hand.
 find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)

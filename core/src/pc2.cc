@@ -1,13 +1,17 @@
 #include "scanimate/core/pc2.h"
 
+#include "checked_size.h"
 #include "file_util.h"
 
 #include <unistd.h>
 
 #include <atomic>
 #include <bit>
+#include <cerrno>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <system_error>
@@ -42,6 +46,13 @@ void StoreLe(T value, char* p) {
   throw InputError(path.string() + ": " + what);
 }
 
+// A failed stream write, with the system's reason when it left one (callers
+// clear errno before writing).
+[[noreturn]] void FailWrite(const std::filesystem::path& path, const std::string& what) {
+  const int error = errno;
+  Fail(path, what + (error != 0 ? std::string(": ") + std::strerror(error) : std::string()));
+}
+
 }  // namespace
 
 PointCache ReadPc2(const std::filesystem::path& path) {
@@ -70,13 +81,21 @@ PointCache ReadPc2(const std::filesystem::path& path) {
   if (!std::isfinite(start_frame) || !std::isfinite(sample_rate)) {
     Fail(path, "non-finite start frame or sample rate in the header");
   }
-  const std::uintmax_t frame_bytes = static_cast<std::uintmax_t>(points) * 12;
-  const std::uintmax_t expected = kHeaderSize + frame_bytes * static_cast<std::uintmax_t>(samples);
-  if (size != expected) {
+  // points x samples x 12 can pass 2^64: a wrapped size must not match.
+  const std::uint64_t frame_bytes = static_cast<std::uint64_t>(points) * 12;
+  const auto data_bytes =
+      internal::CheckedMultiply(frame_bytes, static_cast<std::uint64_t>(samples));
+  const auto expected = data_bytes ? internal::CheckedAdd(*data_bytes, kHeaderSize) : std::nullopt;
+  if (!expected) {
     Fail(path, "size " + std::to_string(size) + " bytes does not match the header (" +
                    std::to_string(points) + " points x " + std::to_string(samples) +
-                   " samples need " + std::to_string(expected) + " bytes)" +
-                   (size < expected ? ": truncated" : ""));
+                   " samples need more than 2^64 bytes)");
+  }
+  if (size != *expected) {
+    Fail(path, "size " + std::to_string(size) + " bytes does not match the header (" +
+                   std::to_string(points) + " points x " + std::to_string(samples) +
+                   " samples need " + std::to_string(*expected) + " bytes)" +
+                   (size < *expected ? ": truncated" : ""));
   }
 
   PointCache cache;
@@ -124,8 +143,9 @@ Pc2Writer::Pc2Writer(const std::filesystem::path& path, int num_points, float st
   StoreLe<float>(start_frame, header + 20);
   StoreLe<float>(sample_rate, header + 24);
   StoreLe<std::int32_t>(0, header + 28);
+  errno = 0;
   out_.write(header, kHeaderSize);
-  if (!out_) Fail(path_, "write error");
+  if (!out_) FailWrite(path_, "write error");
 }
 
 Pc2Writer::~Pc2Writer() {
@@ -152,8 +172,9 @@ void Pc2Writer::Append(const Vertices& V) {
       StoreLe<float>(value, buffer.data() + 12 * p + 4 * k);
     }
   }
+  errno = 0;
   out_.write(buffer.data(), static_cast<std::streamsize>(buffer.size()));
-  if (!out_) Fail(path_, "write error in sample " + std::to_string(num_samples_));
+  if (!out_) FailWrite(path_, "write error in sample " + std::to_string(num_samples_));
   ++num_samples_;
 }
 
@@ -161,12 +182,13 @@ void Pc2Writer::Finish() {
   if (finished_) return;
   char samples[4];
   StoreLe<std::int32_t>(num_samples_, samples);
+  errno = 0;
   out_.seekp(kSamplesOffset);
   out_.write(samples, 4);
   out_.flush();
-  if (!out_) Fail(path_, "write error while finishing");
+  if (!out_) FailWrite(path_, "write error while finishing");
   out_.close();
-  if (!out_) Fail(path_, "write error while closing");
+  if (!out_) FailWrite(path_, "write error while closing");
   std::error_code ec;
   std::filesystem::rename(temporary_path_, path_, ec);
   if (ec) Fail(path_, "cannot rename the temporary file into place: " + ec.message());

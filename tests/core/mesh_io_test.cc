@@ -178,6 +178,16 @@ TEST_F(MeshIoTest, ObjRelativeIndexBeforeFirstVertexRejected) {
   EXPECT_THAT(InputErrorOf([&] { ReadObj(path); }), HasSubstr("rel.obj: line 3"));
 }
 
+// The index is reported as written (-99999 was once shown as -96126).
+TEST_F(MeshIoTest, ObjRelativeIndexOutOfRangeReportedAsWritten) {
+  const fs::path path = Write("far.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 -99999\n");
+  const std::string message = InputErrorOf([&] { ReadObj(path); });
+  EXPECT_THAT(message, HasSubstr("far.obj: line 5: face 2: vertex index -99999 out of range"));
+  const fs::path forward = Write("fwd.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 99999\n");
+  EXPECT_THAT(InputErrorOf([&] { ReadObj(forward); }),
+              HasSubstr("fwd.obj: line 4: face 1: vertex index 99999 out of range"));
+}
+
 TEST_F(MeshIoTest, ObjNonIntegerFaceIndexNamesLine) {
   const fs::path path = Write("idx.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 x\n");
   const std::string message = InputErrorOf([&] { ReadObj(path); });
@@ -190,6 +200,23 @@ TEST_F(MeshIoTest, ObjZeroIndexAndShortFaceRejected) {
   EXPECT_THAT(InputErrorOf([&] { ReadObj(zero); }), HasSubstr("zero.obj: line 4"));
   const fs::path two = Write("two.obj", "v 0 0 0\nv 1 0 0\nf 1 2\n");
   EXPECT_THAT(InputErrorOf([&] { ReadObj(two); }), HasSubstr("two.obj: line 3"));
+}
+
+// Element counts the data cannot hold end in "truncated", not in an
+// allocation sized by the header (a count near 2^31 asked for 48 GB).
+TEST_F(MeshIoTest, PlyCountsLargerThanTheDataRejected) {
+  const std::string header =
+      "ply\nformat binary_little_endian 1.0\nelement vertex 2000000000\n"
+      "property double x\nproperty double y\nproperty double z\nend_header\n";
+  std::string message = InputErrorOf([&] { ReadPly(Write("big.ply", header + "abc")); });
+  EXPECT_THAT(message, HasSubstr("big.ply: vertex 0: truncated"));
+  const std::string ascii =
+      "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 1000000\nproperty list uchar int vertex_indices\n"
+      "end_header\n0 0 0\n1 0 0\n";
+  message = InputErrorOf([&] { ReadPly(Write("faces.ply", ascii)); });
+  EXPECT_THAT(message, HasSubstr("faces.ply: line 12: unexpected end of file at face 0 (the "
+                                 "header declares 1000000)"));
 }
 
 TEST_F(MeshIoTest, MissingFileAndUnknownExtension) {

@@ -2,7 +2,12 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 #include <unistd.h>
+
+#include <cerrno>
+#include <csignal>
+#include <cstdint>
 
 #include <cstring>
 #include <filesystem>
@@ -125,6 +130,48 @@ TEST_F(Pc2Test, TruncatedAndOversizedRejected) {
   message = InputErrorOf([&] { ReadPc2(WriteBytes("header.pc2", good.substr(0, 20))); });
   EXPECT_THAT(message, HasSubstr("header.pc2"));
   EXPECT_THAT(InputErrorOf([&] { ReadPc2(dir_ / "absent.pc2"); }), HasSubstr("absent.pc2"));
+}
+
+// A header whose points x samples x 12 wraps past 2^64 to exactly the file's
+// size must not pass the size check (it used to, and ended in bad_alloc).
+TEST_F(Pc2Test, HeaderSizeThatWrapsPast64BitsRejected) {
+  std::string bytes = ReadBytes(WriteSample(dir_)).substr(0, 32) + std::string(32, '\0');
+  const std::int32_t points = 842443544, samples = 1824726041;  // 12 p s = 2^64 + 32
+  std::memcpy(bytes.data() + 16, &points, 4);
+  std::memcpy(bytes.data() + 28, &samples, 4);
+  const std::string message = InputErrorOf([&] { ReadPc2(WriteBytes("wrap.pc2", bytes)); });
+  EXPECT_THAT(message, HasSubstr("wrap.pc2"));
+  EXPECT_THAT(message,
+              HasSubstr("842443544 points x 1824726041 samples need more than 2^64 bytes"));
+}
+
+// The plain huge header names the size it needs, unwrapped.
+TEST_F(Pc2Test, HugeHeaderNamesTheSizeItNeeds) {
+  std::string bytes = ReadBytes(WriteSample(dir_)).substr(0, 32);
+  const std::int32_t points = 2000000000, samples = 700000000;  // 1.68e19 bytes: fits
+  std::memcpy(bytes.data() + 16, &points, 4);
+  std::memcpy(bytes.data() + 28, &samples, 4);
+  const std::string message = InputErrorOf([&] { ReadPc2(WriteBytes("huge.pc2", bytes)); });
+  EXPECT_THAT(message, HasSubstr("need 16800000000000000032 bytes): truncated"));
+}
+
+// A failing write says why (here the file-size limit: EFBIG).
+TEST_F(Pc2Test, WriteErrorNamesTheSystemsReason) {
+  struct rlimit old_limit;
+  ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &old_limit), 0);
+  const auto old_handler = std::signal(SIGXFSZ, SIG_IGN);
+  std::string message;
+  {
+    Pc2Writer writer(dir_ / "limited.pc2", 10000);
+    struct rlimit limit = old_limit;
+    limit.rlim_cur = 4096;
+    ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &limit), 0);
+    message = InputErrorOf([&] { writer.Append(Frame(10000, 0)); });
+    setrlimit(RLIMIT_FSIZE, &old_limit);
+  }
+  std::signal(SIGXFSZ, old_handler);
+  EXPECT_THAT(message, HasSubstr("limited.pc2: write error in sample 0: "));
+  EXPECT_THAT(message, HasSubstr(std::strerror(EFBIG)));
 }
 
 TEST_F(Pc2Test, UnfinishedWriterLeavesNoFile) {
