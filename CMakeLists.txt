@@ -18,6 +18,23 @@ option(SCANIMATE_NATIVE "Optimise for this machine's CPU (-march=native)" OFF)
 if(SCANIMATE_NATIVE)
   add_compile_options(-march=native)
 endif()
+# CI turns every warning into an error (scripts/test sets it).
+option(SCANIMATE_WERROR "Treat compiler warnings as errors" OFF)
+if(SCANIMATE_WERROR)
+  add_compile_options(-Werror)
+endif()
+# Sanitizers for the asan and tsan presets (CMakePresets.json): a value for
+# -fsanitize=, e.g. "address,undefined" or "thread". docs/testing.md says
+# which tests run under which.
+set(SCANIMATE_SANITIZE "" CACHE STRING "sanitizers (-fsanitize=...), empty for none")
+if(SCANIMATE_SANITIZE)
+  add_compile_options(-fsanitize=${SCANIMATE_SANITIZE} -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=${SCANIMATE_SANITIZE})
+  if(SCANIMATE_SANITIZE MATCHES "undefined")
+    # A report fails the test instead of scrolling past.
+    add_compile_options(-fno-sanitize-recover=undefined)
+  endif()
+endif()
 
 # Where the project's shared real data lives (beside the checkout). Tests and
 # benchmarks skip the cases that need it when it is absent.
@@ -26,6 +43,12 @@ set(SCANIMATE_SHARED_DATA "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "share
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_SOURCE_DIR}/cmake")
 include(ScanimateHelpers)
 include(ScanimateDependencies)
+if(SCANIMATE_BUILD_TESTS)
+  # Only the tests need GoogleTest.
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+  enable_testing()
+endif()
 
 add_subdirectory(core)
 add_subdirectory(net)
@@ -35,9 +58,10 @@ add_subdirectory(sim)
 add_subdirectory(acquisition)
 add_subdirectory(retarget)
 add_subdirectory(app)
+# Which library may link which: the table in docs/conventions.md.
+scanimate_check_dependencies(TABLE ${CMAKE_SOURCE_DIR}/docs/conventions.md EXECUTABLE scanimate AS app)
 
 if(SCANIMATE_BUILD_TESTS)
-  enable_testing()
   add_subdirectory(tests)
 endif()
 if(SCANIMATE_BUILD_BENCH)

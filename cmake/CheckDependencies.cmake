@@ -1,0 +1,45 @@
+# cmake -DLINKS=library_links.cmake -DTABLE=docs/conventions.md -P CheckDependencies.cmake
+# Fails (naming each edge) when a library links a project library that the
+# dependency table in TABLE does not allow, or when a library has no row.
+# The table is the Markdown table between the lines
+# "<!-- dependencies -->" and "<!-- /dependencies -->": one row per library,
+# its first cell the library, its second the libraries it may link (`zmq` is
+# ZeroMQ, allowed only where named).
+cmake_minimum_required(VERSION 3.25)
+include(${LINKS})
+file(STRINGS ${TABLE} lines)
+set(inside FALSE)
+set(rows "")
+foreach(line IN LISTS lines)
+  if(line MATCHES "<!-- dependencies -->")
+    set(inside TRUE)
+  elseif(line MATCHES "<!-- /dependencies -->")
+    set(inside FALSE)
+  elseif(inside AND line MATCHES "^\\| *`([a-z_]+)` *\\|([^|]*)\\|")
+    set(library ${CMAKE_MATCH_1})
+    string(REGEX MATCHALL "`[a-z_]+`" allowed "${CMAKE_MATCH_2}")
+    string(REPLACE "`" "" allowed "${allowed}")
+    set(allowed_${library} ${allowed})
+    list(APPEND rows ${library})
+  endif()
+endforeach()
+if(NOT rows)
+  message(FATAL_ERROR "${TABLE}: no dependency table between <!-- dependencies --> and <!-- /dependencies -->")
+endif()
+
+set(errors "")
+foreach(library IN LISTS SCANIMATE_LIBRARIES)
+  if(NOT library IN_LIST rows)
+    string(APPEND errors "  ${library}: no row in the table\n")
+    continue()
+  endif()
+  foreach(link IN LISTS links_${library})
+    if(NOT link IN_LIST allowed_${library})
+      string(APPEND errors "  ${library} -> ${link}: not allowed\n")
+    endif()
+  endforeach()
+endforeach()
+if(errors)
+  message(FATAL_ERROR "library dependencies against ${TABLE}:\n${errors}")
+endif()
+message(STATUS "library dependencies follow ${TABLE}")
