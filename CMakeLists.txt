@@ -30,6 +30,9 @@ set(SCANIMATE_SANITIZE "" CACHE STRING "sanitizers (-fsanitize=...), empty for n
 if(SCANIMATE_SANITIZE)
   add_compile_options(-fsanitize=${SCANIMATE_SANITIZE} -fno-omit-frame-pointer)
   add_link_options(-fsanitize=${SCANIMATE_SANITIZE})
+  # Instrumented code defeats GCC's flow analysis: it warns falsely about
+  # uninitialised values inside libstdc++ (std::regex, std::function).
+  add_compile_options(-Wno-maybe-uninitialized)
   if(SCANIMATE_SANITIZE MATCHES "undefined")
     # A report fails the test instead of scrolling past.
     add_compile_options(-fno-sanitize-recover=undefined)
