@@ -58,8 +58,8 @@ function(scanimate_check_dependencies)
 endfunction()
 
 # scanimate_add_test(NAME SOURCES ... DEPS ... [LABELS ...] [TIMEOUT s] [RESOURCE_LOCK name])
-# A GoogleTest executable registered with ctest as one test per case, labelled
-# LABELS and NAME. Tests sharing a RESOURCE_LOCK (a fixed port, a device) never run at once.
+# A GoogleTest executable registered with ctest as one test per case. Tests
+# sharing a RESOURCE_LOCK (a fixed port, a device) never run at once.
 function(scanimate_add_test name)
   cmake_parse_arguments(ARG "" "TIMEOUT;RESOURCE_LOCK" "SOURCES;DEPS;LABELS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
@@ -72,9 +72,9 @@ function(scanimate_add_test name)
     set(ARG_TIMEOUT 300)
   endif()
   set(properties TIMEOUT ${ARG_TIMEOUT})
-  # Each case is also labelled with its executable's name, so that a subset
-  # (the sanitizer runs in scripts/test) can be chosen by executable.
-  list(APPEND properties LABELS "${ARG_LABELS};${name}")
+  if(ARG_LABELS)
+    list(APPEND properties LABELS "${ARG_LABELS}")
+  endif()
   if(ARG_RESOURCE_LOCK)
     list(APPEND properties RESOURCE_LOCK ${ARG_RESOURCE_LOCK})
   endif()
