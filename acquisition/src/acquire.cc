@@ -16,7 +16,7 @@
 
 #include "scanimate/core/config.h"
 #include "scanimate/core/error.h"
-#include "scanimate/core/wire_socket.h"
+#include "scanimate/net/wire_socket.h"
 
 namespace scanimate::acquisition {
 namespace fs = std::filesystem;
@@ -178,9 +178,9 @@ AcquireConfig ReadAcquireConfig(const fs::path& file) {
                                  {"knn", SilhouetteMethod::kKnn}});
     }
     if (silhouette.Has("mask_encoding")) {
-      config.mask_encoding = ParseChoice<wire::MaskEncoding>(
+      config.mask_encoding = ParseChoice<net::MaskEncoding>(
           silhouette["mask_encoding"],
-          {{"rle", wire::MaskEncoding::kRle}, {"png", wire::MaskEncoding::kPng}});
+          {{"rle", net::MaskEncoding::kRle}, {"png", net::MaskEncoding::kPng}});
     }
   }
   if (const ConfigNode preview = root["preview"]; preview.defined()) {
@@ -212,7 +212,7 @@ AcquireConfig ReadAcquireConfig(const fs::path& file) {
 
 struct AcquireDaemon::Impl {
   struct Outgoing {
-    wire::WireMessage message;
+    net::WireMessage message;
     int camera;
     Clock::time_point grabbed;
   };
@@ -309,7 +309,7 @@ struct AcquireDaemon::Impl {
       camera.last_error = SizeMismatch(camera, frame.image.size());
       return;
     }
-    wire::SilhouetteMessage message;
+    net::SilhouetteMessage message;
     if (frame.image.type() != CV_8UC3 || !camera.extractor->Extract(frame.image, &mask)) {
       std::lock_guard lock(mutex);
       ++camera.extraction_failures;
@@ -321,11 +321,11 @@ struct AcquireDaemon::Impl {
     message.camera_name = camera.config.name;
     message.stamp = frame.stamp;
     message.mask = mask;
-    if (cv::mean(frame.image)[0] < 2.0) message.flags |= wire::kFlagDark;
+    if (cv::mean(frame.image)[0] < 2.0) message.flags |= net::kFlagDark;
     if (config.preview_max_side > 0) {
-      wire::SetPreview(frame.image, config.preview_max_side, config.preview_quality, &message);
+      net::SetPreview(frame.image, config.preview_max_side, config.preview_quality, &message);
     }
-    Outgoing outgoing{wire::EncodeSilhouette(message, config.mask_encoding),
+    Outgoing outgoing{net::EncodeSilhouette(message, config.mask_encoding),
                       camera.config.rig_index, grabbed};
     std::lock_guard lock(mutex);
     if (queue.size() >= kMaxQueue) queue.pop_front();
@@ -430,7 +430,7 @@ struct AcquireDaemon::Impl {
   void Publish(Outgoing&& outgoing) {
     const int rig_index = outgoing.camera;
     const Clock::time_point grabbed = outgoing.grabbed;
-    wire::SendMessage(publisher, std::move(outgoing.message));
+    net::SendMessage(publisher, std::move(outgoing.message));
     const Clock::time_point now = Clock::now();
     std::lock_guard lock(mutex);
     Camera* camera = ByRigIndex(rig_index);

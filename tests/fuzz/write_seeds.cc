@@ -13,10 +13,10 @@
 #include "fuzz_frames.h"
 #include "scanimate/core/camera.h"
 #include "scanimate/core/session.h"
-#include "scanimate/core/wire.h"
+#include "scanimate/net/wire.h"
 #include "scanimate/retarget/correspondences.h"
 
-namespace scanimate::wire {
+namespace scanimate::net {
 namespace {
 
 namespace fs = std::filesystem;
@@ -138,7 +138,7 @@ int Run(const fs::path& out) {
 }
 
 }  // namespace
-}  // namespace scanimate::wire
+}  // namespace scanimate::net
 
 int main(int argc, char** argv) {
   if (argc != 2) {
@@ -146,7 +146,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   try {
-    return scanimate::wire::Run(argv[1]);
+    return scanimate::net::Run(argv[1]);
   } catch (const std::exception& e) {
     std::cerr << "fuzz_write_seeds: " << e.what() << "\n";
     return 1;

@@ -1,6 +1,6 @@
 #pragma once
 // The acquire daemon's logic: the cameras of one capture host, a silhouette
-// per frame, published as `sil` messages (core/wire.h) on a ZeroMQ PUB
+// per frame, published as `sil` messages (net/wire.h) on a ZeroMQ PUB
 // socket, with per-camera status on a control socket (a ROUTER answering
 // REQ clients). `scanimate acquire` is a thin main around AcquireDaemon
 // (docs/acquire.md). A camera's failure is that camera's state in the
@@ -18,8 +18,8 @@
 
 #include "scanimate/acquisition/camera.h"
 #include "scanimate/acquisition/silhouette.h"
-#include "scanimate/core/secure_socket.h"
-#include "scanimate/core/wire.h"
+#include "scanimate/net/secure_socket.h"
+#include "scanimate/net/wire.h"
 
 namespace scanimate::acquisition {
 
@@ -38,7 +38,7 @@ struct AcquireConfig {
   std::string control = "tcp://127.0.0.1:5551";  // control endpoint answering "status" (bound)
   net::SecurityOptions security;  // CURVE (required unless both endpoints are loopback)
   SilhouetteOptions silhouette;
-  wire::MaskEncoding mask_encoding = wire::kDefaultMaskEncoding;
+  net::MaskEncoding mask_encoding = net::kDefaultMaskEncoding;
   int preview_max_side = 0;  // downscaled colour JPEG per message; 0: none
   int preview_quality = 75;
   double watchdog_interval_s = 5.0;  // how often the daemon says it is alive

@@ -9,7 +9,7 @@
 // a size over the limits). Decoders never throw and never crash on any bytes:
 // they return std::nullopt with a DecodeError saying why, and subscribers
 // count what they drop in a DecodeStats. No ZeroMQ type appears here, so the
-// decoders run on raw bytes (tests/fuzz); core/wire_socket.h sends and
+// decoders run on raw bytes (tests/fuzz); net/wire_socket.h sends and
 // receives these messages on sockets.
 #include <array>
 #include <cstddef>
@@ -25,7 +25,7 @@
 
 #include "scanimate/core/session.h"
 
-namespace scanimate::wire {
+namespace scanimate::net {
 
 // Version of the header schema. A decoder rejects another major version;
 // a newer minor version only adds fields, which an older decoder ignores.
@@ -187,4 +187,4 @@ Bytes EncodeMaskPng(const cv::Mat& mask);
 bool DecodeMaskRle(ByteView data, int width, int height, cv::Mat* mask, std::string* why);
 bool DecodeMaskPng(ByteView data, int width, int height, cv::Mat* mask, std::string* why);
 
-}  // namespace scanimate::wire
+}  // namespace scanimate::net
