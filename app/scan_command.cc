@@ -15,6 +15,9 @@
 #include "scanimate/tracking/template_body.h"
 
 namespace scanimate::app {
+using tracking::ReadTemplateLabels;
+using tracking::TemplateMarkerTriangles;
+
 namespace {
 
 struct ScanCommandOptions {

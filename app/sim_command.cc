@@ -16,6 +16,8 @@
 #include "scanimate/sim/studio.h"
 
 namespace scanimate::app {
+using tracking::BodyShape;
+
 namespace {
 
 struct SimCommandOptions {

@@ -7,6 +7,12 @@
 #include <random>
 
 namespace scanimate::sim::internal {
+using tracking::BodyShape;
+using tracking::Bone;
+using tracking::kNumBones;
+using tracking::PoseVector;
+using tracking::Skeleton;
+
 namespace {
 
 constexpr double kPi = std::numbers::pi;

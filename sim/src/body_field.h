@@ -46,8 +46,8 @@ class BodyField : public ImplicitField {
   // `girth_scale`: metres multiplier of the reference girths (height / 1.75);
   // `min_radius`: no part is thinner than this (keeps thin parts above the
   // grid spacing); `detail_seed` varies the surface detail.
-  BodyField(const BodyShape& shape, const PoseVector& rest_pose, const Girths& girths,
-            double girth_scale, double min_radius, std::uint32_t detail_seed);
+  BodyField(const tracking::BodyShape& shape, const tracking::PoseVector& rest_pose,
+            const Girths& girths, double girth_scale, double min_radius, std::uint32_t detail_seed);
 
   bool EvaluateBlock(const Eigen::Vector3d& centre, double radius,
                      const std::vector<Eigen::Vector3d>& points, std::vector<float>* values,
@@ -57,7 +57,7 @@ class BodyField : public ImplicitField {
   double Value(const Eigen::Vector3d& p) const;
   // Per bone: the smallest distance from p to that bone's primitives (no
   // blending, no detail); +infinity for bones without primitives.
-  std::array<double, kNumBones> BoneDistances(const Eigen::Vector3d& p) const;
+  std::array<double, tracking::kNumBones> BoneDistances(const Eigen::Vector3d& p) const;
   // Box containing the surface.
   Eigen::AlignedBox3d Bounds() const { return bounds_; }
   const std::vector<BodyPrimitive>& primitives() const { return primitives_; }

@@ -19,6 +19,15 @@
 #include "scanimate/sim/shapes.h"
 
 namespace scanimate::sim {
+using tracking::BodyShape;
+using tracking::Bone;
+using tracking::FirstDof;
+using tracking::kNumBones;
+using tracking::NumDofs;
+using tracking::PoseVector;
+using tracking::Skeleton;
+using tracking::TPose;
+
 namespace {
 
 constexpr double kDecimetresToMetres = 0.1;

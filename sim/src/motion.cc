@@ -15,6 +15,23 @@
 #include "scanimate/core/error.h"
 
 namespace scanimate::sim {
+using tracking::BodyShape;
+using tracking::Bone;
+using tracking::BoneFromName;
+using tracking::BoneName;
+using tracking::DofKind;
+using tracking::Dofs;
+using tracking::FirstDof;
+using tracking::JointName;
+using tracking::kBoneParent;
+using tracking::kNumBones;
+using tracking::kNumDofs;
+using tracking::NumDofs;
+using tracking::PoseVector;
+using tracking::RigidTransform;
+using tracking::Skeleton;
+using tracking::TPose;
+
 namespace {
 
 constexpr double kRadToDeg = 180.0 / std::numbers::pi;

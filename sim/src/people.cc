@@ -12,6 +12,15 @@
 #include "scanimate/core/error.h"
 
 namespace scanimate::sim {
+using tracking::APose;
+using tracking::BodyShape;
+using tracking::kBoneParent;
+using tracking::kNumBones;
+using tracking::PoseVector;
+using tracking::RigidTransform;
+using tracking::Skeleton;
+using tracking::TPose;
+
 namespace {
 
 using internal::Girths;

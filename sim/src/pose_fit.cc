@@ -5,6 +5,18 @@
 #include <ceres/ceres.h>
 
 namespace scanimate::sim::internal {
+using tracking::BodyShape;
+using tracking::ComputeBoneOffsets;
+using tracking::ComputeEndOffsets;
+using tracking::ComputeWorldFromBone;
+using tracking::FirstDof;
+using tracking::kNumBones;
+using tracking::kNumDofs;
+using tracking::NumDofs;
+using tracking::PoseVector;
+using tracking::RigidTransform;
+using tracking::Skeleton;
+
 namespace {
 
 struct FitCost {

@@ -12,7 +12,7 @@ namespace scanimate::sim::internal {
 
 // Points of the skeleton: bone b's joint is point b, the far end of a leaf
 // bone b (Skeleton::EndPositions) is point kNumBones + b.
-inline constexpr int kNumPoints = 2 * kNumBones;
+inline constexpr int kNumPoints = 2 * tracking::kNumBones;
 
 struct PositionTerm {
   int point;
@@ -38,33 +38,33 @@ struct AxisTerm {
 
 class PoseFitter {
  public:
-  explicit PoseFitter(const BodyShape& shape);
+  explicit PoseFitter(const tracking::BodyShape& shape);
 
   std::vector<PositionTerm> positions;
   std::vector<DirectionTerm> directions;
   std::vector<AxisTerm> axes;
   // Pull towards `prior`, per degree of freedom (0: none).
-  PoseVector prior = PoseVector::Zero();
-  PoseVector prior_weight = PoseVector::Zero();
+  tracking::PoseVector prior = tracking::PoseVector::Zero();
+  tracking::PoseVector prior_weight = tracking::PoseVector::Zero();
   // Bounds per degree of freedom (+-infinity: none).
-  PoseVector lower;
-  PoseVector upper;
+  tracking::PoseVector lower;
+  tracking::PoseVector upper;
   // Bones whose degrees of freedom stay as given.
-  std::array<bool, kNumBones> fixed{};
+  std::array<bool, tracking::kNumBones> fixed{};
 
   // Refines *pose (its start value) and returns the final cost.
-  double Fit(PoseVector* pose) const;
+  double Fit(tracking::PoseVector* pose) const;
 
-  const BoneOffsets& offsets() const { return offsets_; }
-  const BoneOffsets& end_offsets() const { return end_offsets_; }
+  const tracking::BoneOffsets& offsets() const { return offsets_; }
+  const tracking::BoneOffsets& end_offsets() const { return end_offsets_; }
 
  private:
-  BoneOffsets offsets_;
-  BoneOffsets end_offsets_;
+  tracking::BoneOffsets offsets_;
+  tracking::BoneOffsets end_offsets_;
 };
 
 // Points of a pose (kNumPoints; ends of non-leaf bones are their joints).
-std::array<Eigen::Vector3d, kNumPoints> SkeletonPoints(const Skeleton& skeleton,
-                                                       const PoseVector& pose);
+std::array<Eigen::Vector3d, kNumPoints> SkeletonPoints(const tracking::Skeleton& skeleton,
+                                                       const tracking::PoseVector& pose);
 
 }  // namespace scanimate::sim::internal

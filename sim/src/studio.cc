@@ -15,6 +15,20 @@
 #include "scanimate/tracking/template_body.h"
 
 namespace scanimate::sim {
+using tracking::BodyShape;
+using tracking::Bone;
+using tracking::DofInfo;
+using tracking::DofKind;
+using tracking::Dofs;
+using tracking::JointName;
+using tracking::kNumBones;
+using tracking::kNumDofs;
+using tracking::PoseVector;
+using tracking::SegmentGirths;
+using tracking::Skeleton;
+using tracking::TemplateBody;
+using tracking::WriteTemplateLabels;
+
 namespace fs = std::filesystem;
 namespace {
 

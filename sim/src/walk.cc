@@ -10,6 +10,15 @@
 #include "scanimate/sim/motion.h"
 
 namespace scanimate::sim {
+using tracking::BodyShape;
+using tracking::Bone;
+using tracking::DofKind;
+using tracking::Dofs;
+using tracking::kNumDofs;
+using tracking::PoseVector;
+using tracking::Skeleton;
+using tracking::TPose;
+
 namespace {
 
 constexpr double kPi = std::numbers::pi;

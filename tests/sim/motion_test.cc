@@ -19,6 +19,15 @@
 #include "testing/temp_folder.h"
 
 namespace scanimate::sim {
+using tracking::BodyShape;
+using tracking::Bone;
+using tracking::ClampToLimits;
+using tracking::JointName;
+using tracking::kNumBones;
+using tracking::PoseVector;
+using tracking::Skeleton;
+using tracking::TPose;
+
 namespace {
 
 namespace fs = std::filesystem;

@@ -19,6 +19,17 @@
 #include "testing/temp_folder.h"
 
 namespace scanimate::sim {
+using tracking::Bone;
+using tracking::BoneName;
+using tracking::Dofs;
+using tracking::FirstDof;
+using tracking::JointName;
+using tracking::kNumBones;
+using tracking::kNumDofs;
+using tracking::NumDofs;
+using tracking::PoseVector;
+using tracking::Skeleton;
+
 namespace {
 
 constexpr double kPi = std::numbers::pi;

@@ -17,6 +17,10 @@
 #include "testing/temp_folder.h"
 
 namespace scanimate::sim {
+using tracking::JointName;
+using tracking::kNumBones;
+using tracking::kNumDofs;
+
 namespace {
 
 namespace fs = std::filesystem;

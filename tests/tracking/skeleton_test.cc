@@ -7,7 +7,7 @@
 #include <random>
 #include <set>
 
-namespace scanimate {
+namespace scanimate::tracking {
 namespace {
 
 Eigen::Vector3d Joint(const Skeleton& skeleton, const PoseVector& pose, Bone bone) {
@@ -152,4 +152,4 @@ TEST(SkeletonTest, JetDerivativesMatchFiniteDifferences) {
 }
 
 }  // namespace
-}  // namespace scanimate
+}  // namespace scanimate::tracking

@@ -23,7 +23,7 @@
 #include "testing/input_error.h"
 #include "testing/temp_folder.h"
 
-namespace scanimate {
+namespace scanimate::tracking {
 namespace {
 
 using ::testing::HasSubstr;
@@ -598,4 +598,4 @@ TEST(TemplateBodyTest, MovesKeepEverything) {
 }
 
 }  // namespace
-}  // namespace scanimate
+}  // namespace scanimate::tracking

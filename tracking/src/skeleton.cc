@@ -5,7 +5,7 @@
 #include <numbers>
 #include <stdexcept>
 
-namespace scanimate {
+namespace scanimate::tracking {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
@@ -248,4 +248,4 @@ std::array<Eigen::Vector3d, kNumBones> Skeleton::EndPositions(const PoseVector& 
   return ends;
 }
 
-}  // namespace scanimate
+}  // namespace scanimate::tracking

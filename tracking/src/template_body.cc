@@ -12,7 +12,7 @@
 
 #include "scanimate/core/error.h"
 
-namespace scanimate {
+namespace scanimate::tracking {
 namespace {
 
 // One segment in its bone's frame: along `axis` from `start` to `end`
@@ -457,4 +457,4 @@ std::vector<int> TemplateMarkerTriangles(const std::vector<int>& triangle_bone, 
   return markers;
 }
 
-}  // namespace scanimate
+}  // namespace scanimate::tracking

@@ -21,8 +21,8 @@ namespace scanimate::sim {
 // A motion of the template skeleton: one pose per frame at `fps`.
 struct MotionClip {
   double fps = 25.0;
-  std::vector<PoseVector> poses;
-  BodyShape shape;  // the skeleton the poses are for
+  std::vector<tracking::PoseVector> poses;
+  tracking::BodyShape shape;  // the skeleton the poses are for
 
   int NumFrames() const { return static_cast<int>(poses.size()); }
   // Seconds from the first to the last frame: (#frames - 1) / fps.
@@ -39,12 +39,12 @@ struct BvhPoint {
 struct BvhMapping {
   // Per template bone: the BVH joint at the bone's near-end joint (the one
   // JointName(bone) names: "root", "spine", ..., "right_ankle").
-  std::array<std::string, kNumBones> bvh_joint_for_bone;
+  std::array<std::string, tracking::kNumBones> bvh_joint_for_bone;
   // For the leaf bones (head, hands, feet): the BVH point at the far end
   // (top of the head, hand tip, toe tip). Left empty for the other bones; an
   // empty entry of a leaf bone is filled by ImportBvh with the End Site below
   // the mapped joint farthest from it.
-  std::array<BvhPoint, kNumBones> bvh_end_for_bone;
+  std::array<BvhPoint, tracking::kNumBones> bvh_end_for_bone;
   // What DetectBvhMapping recognised (e.g. "names and spine chain"), or the
   // file a mapping was read from.
   std::string source;
@@ -76,7 +76,7 @@ struct BvhImportOptions {
   double performer_height_m = 1.75;
   // When set, this shape is used instead of one derived from the BVH's bone
   // lengths; the clip is scaled to its Height().
-  std::optional<BodyShape> shape;
+  std::optional<tracking::BodyShape> shape;
   // Clamp every angle to the template's joint limits (Dofs()). Without it
   // the angles are free; the hinges (elbows, knees) still bend the right way
   // because the fit matches their axes to the plane of the BVH limb.
@@ -94,7 +94,8 @@ struct BvhImportOptions {
 // floor (a flat foot), the foot keeps the BVH's ankle-to-toe distance. Lengths
 // the BVH does not define well (heel, a root below the hips) come from the
 // template's default proportions; none is below 1% of the height.
-BodyShape BvhBodyShape(const BvhMotion& motion, const BvhMapping& mapping, double height_m);
+tracking::BodyShape BvhBodyShape(const BvhMotion& motion, const BvhMapping& mapping,
+                                 double height_m);
 
 // The mapped BVH points of every frame placed in the template's world as
 // ImportBvh places them: scaled (template height / BVH standing height along
@@ -104,7 +105,7 @@ BodyShape BvhBodyShape(const BvhMotion& motion, const BvhMapping& mapping, doubl
 // about a second (capture floors are not level across the volume). Per frame: each bone's near-end
 // joint
 // ([bone]) and, for the leaf bones, their far end ([kNumBones + bone]; other entries are zero).
-using MappedFrame = std::array<Eigen::Vector3d, 2 * kNumBones>;
+using MappedFrame = std::array<Eigen::Vector3d, 2 * tracking::kNumBones>;
 std::vector<MappedFrame> MapBvhToTemplateWorld(const BvhMotion& motion, const BvhMapping& mapping,
                                                const BvhImportOptions& options = {});
 
@@ -135,7 +136,8 @@ BvhMotion TemplateMotionToBvh(const MotionClip& clip);
 // The two points of a foot's sole, world positions: heel (below the ankle,
 // heel_length back) and toe tip. `foot` is Bone::kLeftFoot or kRightFoot.
 std::array<Eigen::Vector3d, 2> FootSolePoints(
-    const Skeleton& skeleton, const std::array<RigidTransform<double>, kNumBones>& world_from_bone,
+    const tracking::Skeleton& skeleton,
+    const std::array<tracking::RigidTransform<double>, tracking::kNumBones>& world_from_bone,
     int foot);
 
 struct WalkOptions {
@@ -146,7 +148,7 @@ struct WalkOptions {
   double turn_radius_m = 0.8;  // the path is a circle this size around the origin (the
                                // default rig sees the whole body anywhere on it)
   unsigned seed = 1;           // turn direction, gait phase and small variations
-  BodyShape shape;             // the walker
+  tracking::BodyShape shape;   // the walker
 
   bool IsValid(std::string* why) const;
 };

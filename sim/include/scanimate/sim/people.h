@@ -79,10 +79,10 @@ struct SkinWeights {
 struct Person {
   // The scan in its rest pose: metres, y up, feet on the floor (min y = 0).
   Mesh rest_mesh;
-  BodyShape shape;       // the template skeleton's bone lengths for this body
-  PoseVector rest_pose;  // the pose of that skeleton the rest mesh stands in
-  SkinWeights weights;   // one row per rest_mesh vertex
-  std::string name;      // preset or recipe name
+  tracking::BodyShape shape;       // the template skeleton's bone lengths for this body
+  tracking::PoseVector rest_pose;  // the pose of that skeleton the rest mesh stands in
+  SkinWeights weights;             // one row per rest_mesh vertex
+  std::string name;                // preset or recipe name
 };
 
 // Builds one body. Deterministic for given options. Throws
@@ -99,13 +99,13 @@ Person SkinScannedBody(Mesh mesh, RestPose rest_pose, const std::string& name);
 
 // Skinning matrices world_from_bone(pose) * world_from_bone(rest_pose)^-1 of
 // the person's skeleton, one per bone.
-std::array<RigidTransform<double>, kNumBones> SkinningTransforms(const Person& person,
-                                                                 const PoseVector& pose);
+std::array<tracking::RigidTransform<double>, tracking::kNumBones> SkinningTransforms(
+    const Person& person, const tracking::PoseVector& pose);
 
 // Linear blend skinning of the rest mesh to `pose` (#V by 3, same vertex
 // order as person.rest_mesh.V). With pose == person.rest_pose the result
 // equals the rest mesh to rounding.
-Vertices PosePerson(const Person& person, const PoseVector& pose);
+Vertices PosePerson(const Person& person, const tracking::PoseVector& pose);
 
 // The bone each rest-mesh triangle follows most (the largest skin weight
 // summed over its three vertices): #F labels in the template's numbering,

@@ -48,7 +48,7 @@ struct SimulatedCameraFrame {
 
 struct SimulatedFrameSet {
   std::int64_t frame_index = 0;
-  PoseVector pose;                            // the performer's skeleton pose
+  tracking::PoseVector pose;                  // the performer's skeleton pose
   std::vector<SimulatedCameraFrame> cameras;  // one per camera of the rig
 };
 
@@ -65,11 +65,11 @@ class StudioSimulation {
   const SimulationOptions& options() const;
   const Calibration& calibration() const;
   const Person& performer() const;
-  const Skeleton& skeleton() const;  // the performer's
+  const tracking::Skeleton& skeleton() const;  // the performer's
   std::int64_t num_frames() const;
   double fps() const;
   // The performer's pose at a rig frame (clamped to the motion's end).
-  PoseVector PoseAt(std::int64_t frame) const;
+  tracking::PoseVector PoseAt(std::int64_t frame) const;
   // The session description of what this simulation writes.
   SessionInfo MakeSessionInfo() const;
   std::string RendererDescription() const;

@@ -26,7 +26,7 @@
 
 #include <Eigen/Core>
 
-namespace scanimate {
+namespace scanimate::tracking {
 
 enum class Bone : int {
   kPelvis = 0,
@@ -219,4 +219,4 @@ class Skeleton {
   BoneOffsets end_offsets_;
 };
 
-}  // namespace scanimate
+}  // namespace scanimate::tracking

@@ -39,7 +39,7 @@
 #include "scanimate/core/mesh.h"
 #include "scanimate/tracking/skeleton.h"
 
-namespace scanimate {
+namespace scanimate::tracking {
 
 // Cross-section half-widths of one segment (metres) at its near end (the
 // joint) and its far end (the next joint, or the tip); see the axes above.
@@ -265,4 +265,4 @@ std::vector<int> ReadTemplateLabels(const std::filesystem::path& path);
 // TemplateBody::triangle_bone() or ReadTemplateLabels give them.
 std::vector<int> TemplateMarkerTriangles(const std::vector<int>& triangle_bone, int per_segment);
 
-}  // namespace scanimate
+}  // namespace scanimate::tracking
