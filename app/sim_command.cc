@@ -12,7 +12,7 @@
 #include "performer_options.h"
 #include "scanimate/core/error.h"
 #include "scanimate/core/progress.h"
-#include "scanimate/sim/bvh.h"
+#include "scanimate/tracking/bvh.h"
 #include "scanimate/sim/studio.h"
 
 namespace scanimate::app {
@@ -112,7 +112,7 @@ sim::FaultOptions MakeFaults(const SimCommandOptions& o) {
   return faults;
 }
 
-sim::MotionClip MakeMotion(const SimCommandOptions& o, const BodyShape& performer_shape) {
+tracking::MotionClip MakeMotion(const SimCommandOptions& o, const BodyShape& performer_shape) {
   if (o.motion == "generated") {
     sim::WalkOptions walk;
     walk.duration_s = o.duration_s;
@@ -123,7 +123,7 @@ sim::MotionClip MakeMotion(const SimCommandOptions& o, const BodyShape& performe
     if (!walk.IsValid(&why)) throw InputError(why);
     return sim::GenerateWalk(walk);
   }
-  const sim::BvhMotion bvh = sim::ReadBvh(o.motion);
+  const tracking::BvhMotion bvh = tracking::ReadBvh(o.motion);
   const sim::BvhMapping mapping =
       o.bvh_mapping.empty() ? sim::DetectBvhMapping(bvh) : sim::ReadBvhMapping(o.bvh_mapping);
   sim::BvhImportOptions import;
@@ -173,7 +173,7 @@ int RunSim(const SimCommandOptions& o_in) {
       std::chrono::duration<double>(std::chrono::steady_clock::now() - performer_start).count();
   spdlog::info("sim: performer '{}', {:.2f} m, {} triangles ({:.1f} s)", performer.name,
                performer.shape.Height(), performer.rest_mesh.F.rows(), performer_seconds);
-  const sim::MotionClip motion = MakeMotion(o, performer.shape);
+  const tracking::MotionClip motion = MakeMotion(o, performer.shape);
   spdlog::info("sim: motion '{}', {} frames at {} fps ({:.1f} s)", o.motion, motion.NumFrames(),
                motion.fps, motion.Duration());
   o.simulation.num_frames = o.frames;

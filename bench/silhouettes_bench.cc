@@ -38,7 +38,7 @@ struct CaseResult {
   int worst_view = 0;
 };
 
-CaseResult RunCase(const sim::Person& performer, const sim::MotionClip& motion, int width,
+CaseResult RunCase(const sim::Person& performer, const tracking::MotionClip& motion, int width,
                    int height, int frames, bool bayer, const SilhouetteOptions& base,
                    const std::string& dump) {
   sim::SimulationOptions options;
@@ -203,7 +203,7 @@ int Run(int argc, char** argv) {
   const sim::Person performer = sim::GeneratePerson(person_options);
   sim::WalkOptions walk;
   walk.shape = performer.shape;
-  const sim::MotionClip motion = sim::GenerateWalk(walk);
+  const tracking::MotionClip motion = sim::GenerateWalk(walk);
   std::printf("performer: %lld triangles; method %s; %s input\n",
               static_cast<long long>(performer.rest_mesh.F.rows()),
               options.method == SilhouetteMethod::kChromaticity ? "chromaticity"

@@ -65,7 +65,7 @@ int Run(int argc, char** argv) {
   const long long triangles = performer.rest_mesh.F.rows();
   WalkOptions walk;
   walk.shape = performer.shape;
-  const MotionClip motion = GenerateWalk(walk);
+  const tracking::MotionClip motion = GenerateWalk(walk);
   std::printf("performer: %lld triangles, generated in %.2f s; walk of %d frames\n", triangles,
               person_s, motion.NumFrames());
 

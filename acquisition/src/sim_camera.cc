@@ -53,7 +53,7 @@ class SharedStudio {
     walk.shape = performer.shape;
     if (options.num_frames > 0)
       walk.duration_s = std::max(1.0, options.num_frames / walk.fps + 1.0);
-    const sim::MotionClip motion = sim::GenerateWalk(walk);
+    const tracking::MotionClip motion = sim::GenerateWalk(walk);
     try {
       simulation_ = std::make_unique<sim::StudioSimulation>(std::move(performer), motion, options);
     } catch (const std::runtime_error& error) {

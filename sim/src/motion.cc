@@ -19,6 +19,11 @@ using tracking::BodyShape;
 using tracking::Bone;
 using tracking::BoneFromName;
 using tracking::BoneName;
+using tracking::BvhJointPositions;
+using tracking::BvhMotion;
+using tracking::BvhRestPositions;
+using tracking::BvhStandingHeight;
+using tracking::BvhUpAxis;
 using tracking::DofKind;
 using tracking::Dofs;
 using tracking::FirstDof;
@@ -26,6 +31,7 @@ using tracking::JointName;
 using tracking::kBoneParent;
 using tracking::kNumBones;
 using tracking::kNumDofs;
+using tracking::MotionClip;
 using tracking::NumDofs;
 using tracking::PoseVector;
 using tracking::RigidTransform;
@@ -209,7 +215,7 @@ double Average(double a, double b) { return 0.5 * (a + b); }
 Placement ComputePlacement(const BvhMotion& motion, const BvhMapping& mapping,
                            const BvhImportOptions& options) {
   std::string why;
-  if (!options.IsValid(&why)) throw std::invalid_argument(why);
+  if (!options.IsValid(&why)) throw InputError(why);
   Placement placement;
   placement.point_index = ResolvePoints(motion, mapping);
   const auto& idx = placement.point_index;
@@ -378,10 +384,6 @@ Placement ComputePlacement(const BvhMotion& motion, const BvhMapping& mapping,
 }
 
 }  // namespace
-
-double MotionClip::Duration() const {
-  return poses.size() < 2 ? 0.0 : static_cast<double>(poses.size() - 1) / fps;
-}
 
 bool BvhImportOptions::IsValid(std::string* why) const {
   auto fail = [&](const std::string& message) {
@@ -731,64 +733,6 @@ MotionClip Resample(const MotionClip& clip, double fps) {
     out.poses.push_back((1.0 - w) * poses[i] + w * poses[j]);
   }
   return out;
-}
-
-// ---------------------------------------------------------------- export
-
-BvhMotion TemplateMotionToBvh(const MotionClip& clip) {
-  if (!(clip.fps > 0.0)) throw std::invalid_argument("TemplateMotionToBvh: fps must be > 0");
-  const Skeleton skeleton(clip.shape);
-  const auto& dofs = Dofs();
-  BvhMotion motion;
-  motion.frame_time = 1.0 / clip.fps;
-  // Per channel: the degree of freedom it shows and its sign (0: a padding
-  // channel, always zero).
-  std::vector<std::pair<int, double>> sources;
-  int channel = 0;
-  for (int bone = 0; bone < kNumBones; ++bone) {
-    BvhJoint joint;
-    joint.name = JointName(bone);
-    joint.parent = kBoneParent[bone];
-    joint.offset = skeleton.offsets()[bone];
-    joint.first_channel = channel;
-    bool used[3] = {false, false, false};
-    for (int d = FirstDof(bone); d < FirstDof(bone) + NumDofs(bone); ++d) {
-      Eigen::Index axis;
-      dofs[d].axis.cwiseAbs().maxCoeff(&axis);
-      const double sign = dofs[d].axis[axis] > 0 ? 1.0 : -1.0;
-      const int offset = dofs[d].kind == DofKind::kTranslation ? 0 : 3;
-      joint.channels.push_back(static_cast<BvhChannel>(offset + axis));
-      sources.emplace_back(d, dofs[d].kind == DofKind::kTranslation ? sign : sign * kRadToDeg);
-      if (dofs[d].kind == DofKind::kRotation) used[axis] = true;
-    }
-    for (int axis = 0; axis < 3; ++axis) {
-      if (used[axis]) continue;
-      joint.channels.push_back(static_cast<BvhChannel>(3 + axis));
-      sources.emplace_back(-1, 0.0);
-    }
-    channel += static_cast<int>(joint.channels.size());
-    if (IsLeaf(bone)) {
-      joint.has_end_site = true;
-      joint.end_offset = skeleton.end_offsets()[bone];
-    }
-    motion.joints.push_back(std::move(joint));
-  }
-  motion.frames.resize(static_cast<Eigen::Index>(clip.poses.size()), channel);
-  for (std::size_t f = 0; f < clip.poses.size(); ++f) {
-    for (int c = 0; c < channel; ++c) {
-      const auto [dof, factor] = sources[c];
-      motion.frames(static_cast<Eigen::Index>(f), c) = dof < 0 ? 0.0 : factor * clip.poses[f][dof];
-    }
-  }
-  return motion;
-}
-
-std::array<Eigen::Vector3d, 2> FootSolePoints(
-    const Skeleton& skeleton, const std::array<RigidTransform<double>, kNumBones>& world_from_bone,
-    int foot) {
-  const BodyShape& shape = skeleton.shape();
-  const Eigen::Vector3d heel(0.0, -shape.ankle_height, -shape.heel_length);
-  return {world_from_bone[foot] * heel, world_from_bone[foot] * skeleton.end_offsets()[foot]};
 }
 
 }  // namespace scanimate::sim

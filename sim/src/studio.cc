@@ -23,6 +23,7 @@ using tracking::Dofs;
 using tracking::JointName;
 using tracking::kNumBones;
 using tracking::kNumDofs;
+using tracking::MotionClip;
 using tracking::PoseVector;
 using tracking::SegmentGirths;
 using tracking::Skeleton;

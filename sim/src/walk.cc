@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "pose_fit.h"
+#include "scanimate/core/error.h"
 #include "scanimate/sim/motion.h"
 
 namespace scanimate::sim {
@@ -15,6 +16,7 @@ using tracking::Bone;
 using tracking::DofKind;
 using tracking::Dofs;
 using tracking::kNumDofs;
+using tracking::MotionClip;
 using tracking::PoseVector;
 using tracking::Skeleton;
 using tracking::TPose;
@@ -74,7 +76,7 @@ bool WalkOptions::IsValid(std::string* why) const {
 
 MotionClip GenerateWalk(const WalkOptions& options) {
   std::string why;
-  if (!options.IsValid(&why)) throw std::invalid_argument(why);
+  if (!options.IsValid(&why)) throw InputError(why);
   std::mt19937 rng(options.seed);
   auto uniform = [&rng](double lo, double hi) {
     return lo + (hi - lo) * (static_cast<double>(rng()) / 4294967296.0);

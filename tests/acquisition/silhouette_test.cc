@@ -31,8 +31,8 @@ const sim::Person& SmallPerformer() {
   return person;
 }
 
-const sim::MotionClip& Walk() {
-  static const sim::MotionClip walk = [] {
+const tracking::MotionClip& Walk() {
+  static const tracking::MotionClip walk = [] {
     sim::WalkOptions options;
     options.duration_s = 4.0;
     options.shape = SmallPerformer().shape;

@@ -1,7 +1,7 @@
 scanimate_add_test(sim_tests SOURCES shapes_test.cc faults_test.cc rig_test.cc calibration_board_test.cc
   DEPS scanimate::sim opencv_imgproc opencv_calib3d opencv_aruco)
 scanimate_add_test(people_tests SOURCES people_test.cc DEPS scanimate::sim)
-scanimate_add_test(sim_motion_tests SOURCES bvh_test.cc motion_test.cc DEPS scanimate::sim)
+scanimate_add_test(sim_motion_tests SOURCES motion_test.cc DEPS scanimate::sim)
 # Need an EGL display (Mesa's surfaceless platform); skip without one.
 scanimate_add_test(render_tests SOURCES render_test.cc
   DEPS scanimate::sim opencv_imgproc opencv_calib3d LABELS gl)

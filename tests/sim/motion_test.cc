@@ -14,19 +14,28 @@
 #include <gtest/gtest.h>
 
 #include "scanimate/core/error.h"
-#include "scanimate/sim/bvh.h"
+#include "scanimate/tracking/bvh.h"
 #include "testing/input_error.h"
 #include "testing/temp_folder.h"
 
 namespace scanimate::sim {
 using tracking::BodyShape;
 using tracking::Bone;
+using tracking::BvhChannel;
+using tracking::BvhJoint;
+using tracking::BvhJointPositions;
+using tracking::BvhMotion;
 using tracking::ClampToLimits;
+using tracking::FootSolePoints;
 using tracking::JointName;
 using tracking::kNumBones;
+using tracking::MotionClip;
 using tracking::PoseVector;
+using tracking::ReadBvh;
 using tracking::Skeleton;
+using tracking::TemplateMotionToBvh;
 using tracking::TPose;
+using tracking::WriteBvh;
 
 namespace {
 
@@ -264,7 +273,10 @@ TEST(MotionTest, ImportCanClampToTheJointLimits) {
   std::string why;
   EXPECT_FALSE(options.IsValid(&why));
   EXPECT_NE(why.find("performer_height_m"), std::string::npos) << why;
-  EXPECT_THROW(ImportBvh(motion, DetectBvhMapping(motion), options), std::invalid_argument);
+  EXPECT_NE(InputErrorOf([&] {
+              ImportBvh(motion, DetectBvhMapping(motion), options);
+            }).find("performer_height_m"),
+            std::string::npos);
 }
 
 // The template's joints follow the mapped BVH joints. Bound, for wrists and
@@ -613,7 +625,7 @@ TEST_F(WalkTest, DeterministicFromTheSeed) {
   std::string why;
   EXPECT_FALSE(bad.IsValid(&why));
   EXPECT_NE(why.find("fps"), std::string::npos);
-  EXPECT_THROW(GenerateWalk(bad), std::invalid_argument);
+  EXPECT_NE(InputErrorOf([&] { GenerateWalk(bad); }).find("fps"), std::string::npos);
 }
 
 }  // namespace

@@ -13,13 +13,16 @@
 #include "scanimate/core/mesh_io.h"
 #include "scanimate/core/pc2.h"
 #include "scanimate/core/session.h"
-#include "scanimate/sim/bvh.h"
+#include "scanimate/tracking/bvh.h"
 #include "testing/temp_folder.h"
 
 namespace scanimate::sim {
+using tracking::BvhMotion;
 using tracking::JointName;
 using tracking::kNumBones;
 using tracking::kNumDofs;
+using tracking::MotionClip;
+using tracking::ReadBvh;
 
 namespace {
 

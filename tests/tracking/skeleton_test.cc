@@ -3,6 +3,8 @@
 #include <ceres/jet.h>
 #include <gtest/gtest.h>
 
+#include "scanimate/core/error.h"
+
 #include <numbers>
 #include <random>
 #include <set>
@@ -95,7 +97,7 @@ TEST(SkeletonTest, ScaledShapeKeepsProportionsAndRejectsBadLengths) {
   std::string why;
   EXPECT_FALSE(bad.IsValid(&why));
   EXPECT_NE(why.find("forearm_length"), std::string::npos) << why;
-  EXPECT_THROW(Skeleton{bad}, std::invalid_argument);
+  EXPECT_THROW(Skeleton{bad}, InputError);
 }
 
 TEST(SkeletonTest, ClampToLimitsHonoursEveryAxis) {

@@ -547,7 +547,7 @@ TEST(TemplateBodyTest, MarkerTrianglesSpreadOverEverySegment) {
     }
     EXPECT_GT((highest - lowest).maxCoeff(), 0.03) << BoneName(bone);
   }
-  EXPECT_THROW(TemplateMarkerTriangles(body.triangle_bone(), 0), std::invalid_argument);
+  EXPECT_THROW(TemplateMarkerTriangles(body.triangle_bone(), 0), InputError);
 }
 
 TEST(TemplateBodyTest, OptionsAndGirthsAreValidated) {
@@ -562,13 +562,16 @@ TEST(TemplateBodyTest, OptionsAndGirthsAreValidated) {
   options.around = 4;
   EXPECT_FALSE(options.IsValid(&why));
   EXPECT_THAT(why, HasSubstr("around"));
-  EXPECT_THROW(TemplateBody(BodyShape(), SegmentGirths(), options), std::invalid_argument);
+  EXPECT_THAT(
+      test_support::InputErrorOf([&] { TemplateBody(BodyShape(), SegmentGirths(), options); }),
+      HasSubstr("around"));
 
   SegmentGirths girths;
   girths[Bone::kLeftShank].far_width = -0.01;
   EXPECT_FALSE(girths.IsValid(&why));
   EXPECT_THAT(why, HasSubstr("left_shank far_width"));
-  EXPECT_THROW(TemplateBody(BodyShape(), girths), std::invalid_argument);
+  EXPECT_THAT(test_support::InputErrorOf([&] { TemplateBody(BodyShape(), girths); }),
+              HasSubstr("left_shank far_width"));
 }
 
 TEST(TemplateBodyTest, ResolutionSetsTheTriangleCount) {

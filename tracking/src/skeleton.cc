@@ -1,9 +1,12 @@
 #include "scanimate/tracking/skeleton.h"
 
 #include <algorithm>
+#include <cassert>
 #include <limits>
 #include <numbers>
 #include <stdexcept>
+
+#include "scanimate/core/error.h"
 
 namespace scanimate::tracking {
 namespace {
@@ -221,7 +224,7 @@ BoneOffsets ComputeEndOffsets(const BodyShape& s) {
 
 Skeleton::Skeleton(const BodyShape& shape) : shape_(shape) {
   std::string why;
-  if (!shape.IsValid(&why)) throw std::invalid_argument(why);
+  if (!shape.IsValid(&why)) throw InputError(why);
   offsets_ = ComputeBoneOffsets(shape);
   end_offsets_ = ComputeEndOffsets(shape);
 }
@@ -246,6 +249,15 @@ std::array<Eigen::Vector3d, kNumBones> Skeleton::EndPositions(const PoseVector& 
   for (int bone = 0; bone < kNumBones; ++bone)
     ends[bone] = world_from_bone[bone] * end_offsets_[bone];
   return ends;
+}
+
+std::array<Eigen::Vector3d, 2> FootSolePoints(
+    const Skeleton& skeleton, const std::array<RigidTransform<double>, kNumBones>& world_from_bone,
+    int foot) {
+  assert(foot == static_cast<int>(Bone::kLeftFoot) || foot == static_cast<int>(Bone::kRightFoot));
+  const BodyShape& shape = skeleton.shape();
+  const Eigen::Vector3d heel(0.0, -shape.ankle_height, -shape.heel_length);
+  return {world_from_bone[foot] * heel, world_from_bone[foot] * skeleton.end_offsets()[foot]};
 }
 
 }  // namespace scanimate::tracking

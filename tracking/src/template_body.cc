@@ -307,7 +307,7 @@ TemplateBody::TemplateBody(const BodyShape& shape, const SegmentGirths& girths,
                            const TemplateOptions& options)
     : skeleton_(shape), girths_(girths), options_(options) {
   std::string why;
-  if (!girths.IsValid(&why) || !options.IsValid(&why)) throw std::invalid_argument(why);
+  if (!girths.IsValid(&why) || !options.IsValid(&why)) throw InputError(why);
   const std::array<SegmentLayout, kNumBones> layouts = MakeLayouts(shape, girths);
   for (int bone = 0; bone < kNumBones; ++bone) {
     const SegmentLayout& l = layouts[bone];
@@ -440,8 +440,7 @@ std::vector<int> ReadTemplateLabels(const std::filesystem::path& path) {
 }
 
 std::vector<int> TemplateMarkerTriangles(const std::vector<int>& triangle_bone, int per_segment) {
-  if (per_segment < 1)
-    throw std::invalid_argument("TemplateMarkerTriangles: per_segment must be positive");
+  if (per_segment < 1) throw InputError("markers per segment must be positive");
   std::array<std::vector<int>, kNumBones> by_bone;
   for (int t = 0; t < static_cast<int>(triangle_bone.size()); ++t)
     by_bone.at(triangle_bone[t]).push_back(t);

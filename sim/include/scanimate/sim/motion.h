@@ -1,7 +1,9 @@
 #pragma once
-// Motion for the template skeleton (tracking/skeleton.h): BVH clips mapped
-// onto it, resampled to the rig's frame rate, written back out as BVH, and a
-// generated walk that needs no data (docs/motion.md).
+// Motion for the simulated performer, on the template skeleton
+// (tracking/skeleton.h): BVH clips (tracking/bvh.h) mapped onto it, resampled
+// to the rig's frame rate, and a generated walk that needs no data
+// (docs/motion.md). Writing a clip as BVH is tracking's
+// (tracking/motion_clip.h).
 //
 // World frame throughout: the template's (metres, y up, floor y = 0, the
 // body faces +z in the zero pose, its left is +x).
@@ -13,21 +15,11 @@
 
 #include <Eigen/Core>
 
-#include "scanimate/sim/bvh.h"
+#include "scanimate/tracking/bvh.h"
+#include "scanimate/tracking/motion_clip.h"
 #include "scanimate/tracking/skeleton.h"
 
 namespace scanimate::sim {
-
-// A motion of the template skeleton: one pose per frame at `fps`.
-struct MotionClip {
-  double fps = 25.0;
-  std::vector<tracking::PoseVector> poses;
-  tracking::BodyShape shape;  // the skeleton the poses are for
-
-  int NumFrames() const { return static_cast<int>(poses.size()); }
-  // Seconds from the first to the last frame: (#frames - 1) / fps.
-  double Duration() const;
-};
 
 // A point of a BVH skeleton: a joint, or that joint's End Site.
 struct BvhPoint {
@@ -59,7 +51,7 @@ struct BvhMapping {
 // DAZ (60_10) hierarchies, Mixamo names and the template's own joint names
 // (TemplateMotionToBvh); the tables are in docs/motion.md. Throws InputError
 // listing the template joints it could not map.
-BvhMapping DetectBvhMapping(const BvhMotion& motion);
+BvhMapping DetectBvhMapping(const tracking::BvhMotion& motion);
 
 // A mapping from JSON:
 //   {"joints": {"root": "Hips", "spine": "Spine", ..., "right_ankle": "RightFoot"},
@@ -94,7 +86,7 @@ struct BvhImportOptions {
 // floor (a flat foot), the foot keeps the BVH's ankle-to-toe distance. Lengths
 // the BVH does not define well (heel, a root below the hips) come from the
 // template's default proportions; none is below 1% of the height.
-tracking::BodyShape BvhBodyShape(const BvhMotion& motion, const BvhMapping& mapping,
+tracking::BodyShape BvhBodyShape(const tracking::BvhMotion& motion, const BvhMapping& mapping,
                                  double height_m);
 
 // The mapped BVH points of every frame placed in the template's world as
@@ -106,7 +98,8 @@ tracking::BodyShape BvhBodyShape(const BvhMotion& motion, const BvhMapping& mapp
 // joint
 // ([bone]) and, for the leaf bones, their far end ([kNumBones + bone]; other entries are zero).
 using MappedFrame = std::array<Eigen::Vector3d, 2 * tracking::kNumBones>;
-std::vector<MappedFrame> MapBvhToTemplateWorld(const BvhMotion& motion, const BvhMapping& mapping,
+std::vector<MappedFrame> MapBvhToTemplateWorld(const tracking::BvhMotion& motion,
+                                               const BvhMapping& mapping,
                                                const BvhImportOptions& options = {});
 
 // Fits the template skeleton to every frame of the clip: the pose whose bone
@@ -115,30 +108,15 @@ std::vector<MappedFrame> MapBvhToTemplateWorld(const BvhMotion& motion, const Bv
 // plane) and joint positions best match the mapped BVH points (Ceres, each
 // frame started from the previous one; docs/motion.md gives the weights).
 // The clip keeps its own heading; its frame rate is the BVH's. Throws
-// InputError when a mapped joint is not in the BVH, a bone has no length or
-// a fit diverges.
-MotionClip ImportBvh(const BvhMotion& motion, const BvhMapping& mapping,
-                     const BvhImportOptions& options = {});
+// InputError for invalid options, when a mapped joint is not in the BVH, a
+// bone has no length or a fit diverges.
+tracking::MotionClip ImportBvh(const tracking::BvhMotion& motion, const BvhMapping& mapping,
+                               const BvhImportOptions& options = {});
 
 // The clip at another frame rate, same duration (the last frame at or
 // before the original's end): poses interpolated linearly per degree of
 // freedom, after unwrapping the angles so no step exceeds half a turn.
-MotionClip Resample(const MotionClip& clip, double fps);
-
-// The clip as a BVH of the template skeleton: joints named by JointName, in
-// bone order, offsets from the clip's BodyShape (metres), the root with
-// Xposition Yposition Zposition, every joint three rotation channels in the
-// order of its degrees of freedom (padded with the unused axes, always
-// zero), End Sites at the top of the head, hand tips and toe tips. Its joint
-// positions are exactly the template's (Skeleton::JointPositions).
-BvhMotion TemplateMotionToBvh(const MotionClip& clip);
-
-// The two points of a foot's sole, world positions: heel (below the ankle,
-// heel_length back) and toe tip. `foot` is Bone::kLeftFoot or kRightFoot.
-std::array<Eigen::Vector3d, 2> FootSolePoints(
-    const tracking::Skeleton& skeleton,
-    const std::array<tracking::RigidTransform<double>, tracking::kNumBones>& world_from_bone,
-    int foot);
+tracking::MotionClip Resample(const tracking::MotionClip& clip, double fps);
 
 struct WalkOptions {
   double duration_s = 12.0;    // clip length
@@ -158,7 +136,7 @@ struct WalkOptions {
 // on the floor (flat, then rolling over the toe tip), the swing foot clears
 // it, the pelvis bobs, sways and turns with the steps, the arms swing
 // opposite to the legs. Every pose is within the joint limits. Deterministic
-// for a given seed. Throws std::invalid_argument for invalid options.
-MotionClip GenerateWalk(const WalkOptions& options = {});
+// for a given seed. Throws InputError (the reason IsValid gives) for invalid options.
+tracking::MotionClip GenerateWalk(const WalkOptions& options = {});
 
 }  // namespace scanimate::sim

@@ -57,7 +57,8 @@ class StudioSimulation {
   // `motion` is resampled to the rig's frame rate and its root motion scaled
   // to the performer's size. Throws std::invalid_argument on invalid options,
   // std::runtime_error when no OpenGL renderer can be created.
-  StudioSimulation(Person performer, const MotionClip& motion, const SimulationOptions& options);
+  StudioSimulation(Person performer, const tracking::MotionClip& motion,
+                   const SimulationOptions& options);
   ~StudioSimulation();
   StudioSimulation(StudioSimulation&&) noexcept;
   StudioSimulation& operator=(StudioSimulation&&) noexcept;

@@ -219,4 +219,10 @@ class Skeleton {
   BoneOffsets end_offsets_;
 };
 
+// The two points of a foot's sole, world positions: heel (below the ankle,
+// heel_length back) and toe tip. `foot` is Bone::kLeftFoot or kRightFoot.
+std::array<Eigen::Vector3d, 2> FootSolePoints(
+    const Skeleton& skeleton, const std::array<RigidTransform<double>, kNumBones>& world_from_bone,
+    int foot);
+
 }  // namespace scanimate::tracking

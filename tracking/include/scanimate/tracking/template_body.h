@@ -108,8 +108,8 @@ struct TemplateOptions {
 
 class TemplateBody {
  public:
-  // Throws std::invalid_argument when the shape, girths or options are
-  // invalid (their IsValid).
+  // Throws InputError (the reason IsValid gives) when the shape, girths or
+  // options are invalid.
   explicit TemplateBody(const BodyShape& shape = {}, const SegmentGirths& girths = {},
                         const TemplateOptions& options = {});
 

@@ -1,4 +1,4 @@
-#include "scanimate/sim/bvh.h"
+#include "scanimate/tracking/bvh.h"
 
 #include <algorithm>
 #include <cmath>
@@ -15,7 +15,7 @@
 #include "testing/input_error.h"
 #include "testing/temp_folder.h"
 
-namespace scanimate::sim {
+namespace scanimate::tracking {
 namespace {
 
 namespace fs = std::filesystem;
@@ -263,4 +263,4 @@ TEST(BvhTest, UpAxisOfAZUpSkeleton) {
 }
 
 }  // namespace
-}  // namespace scanimate::sim
+}  // namespace scanimate::tracking

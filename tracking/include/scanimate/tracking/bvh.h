@@ -1,6 +1,6 @@
 #pragma once
 // Biovision hierarchy (BVH) motion files: reading, writing and forward
-// kinematics, in the file's own units and axes (see motion.h for the mapping
+// kinematics, in the file's own units and axes (see sim/motion.h for the mapping
 // onto the template skeleton).
 //
 // Conventions (those of the CMU, 3ds Max and DAZ exports and of Blender):
@@ -19,7 +19,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
-namespace scanimate::sim {
+namespace scanimate::tracking {
 
 enum class BvhChannel { kXposition, kYposition, kZposition, kXrotation, kYrotation, kZrotation };
 
@@ -90,4 +90,4 @@ Eigen::Vector3d BvhUpAxis(const BvhMotion& motion);
 // Throws InputError when the height is not positive.
 double BvhStandingHeight(const BvhMotion& motion);
 
-}  // namespace scanimate::sim
+}  // namespace scanimate::tracking

@@ -1,4 +1,4 @@
-#include "scanimate/sim/bvh.h"
+#include "scanimate/tracking/bvh.h"
 
 #include <fcntl.h>
 #include <unistd.h>
@@ -18,7 +18,7 @@
 
 #include "scanimate/core/error.h"
 
-namespace scanimate::sim {
+namespace scanimate::tracking {
 namespace fs = std::filesystem;
 namespace {
 
@@ -580,4 +580,4 @@ double BvhStandingHeight(const BvhMotion& motion) {
   return height;
 }
 
-}  // namespace scanimate::sim
+}  // namespace scanimate::tracking
