@@ -1,3 +1,9 @@
+# The benchmarks' command lines: CLI11 with the app's validators and exit
+# codes (bench_cli.h).
+add_library(bench_cli STATIC bench_cli.cc ${PROJECT_SOURCE_DIR}/app/cli_checks.cc)
+target_include_directories(bench_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/app)
+target_link_libraries(bench_cli PUBLIC scanimate::core CLI11::CLI11 PRIVATE spdlog::spdlog)
+
 add_executable(bench_retarget retarget_bench.cc)
 target_link_libraries(bench_retarget PRIVATE scanimate::retarget scanimate::sim scanimate::core)
 target_compile_definitions(bench_retarget PRIVATE SCANIMATE_SHARED_DATA="${SCANIMATE_SHARED_DATA}")
@@ -11,7 +17,7 @@ if(SCANIMATE_BUILD_TESTS)
 endif()
 
 add_executable(bench_render render_bench.cc)
-target_link_libraries(bench_render PRIVATE scanimate::sim scanimate::core opencv_imgcodecs)
+target_link_libraries(bench_render PRIVATE bench_cli scanimate::sim scanimate::core opencv_imgcodecs)
 
 if(SCANIMATE_BUILD_TESTS)
   # Smoke test: renders a few frame sets and ends in its JSON line; skipped
@@ -30,7 +36,7 @@ endif()
 # scripts/bench sim: the simulated studio (performer, walk, faults off, all
 # views) at frame rate, side by side with skinning alone and session writing.
 add_executable(bench_sim sim_bench.cc)
-target_link_libraries(bench_sim PRIVATE scanimate::sim scanimate::core)
+target_link_libraries(bench_sim PRIVATE bench_cli scanimate::sim scanimate::core)
 if(SCANIMATE_BUILD_TESTS)
   add_test(NAME bench_sim_quick COMMAND bench_sim --quick)
   set_tests_properties(bench_sim_quick PROPERTIES TIMEOUT 300 LABELS gl
@@ -41,16 +47,20 @@ endif()
 # free-running clocks, jitter and drops, scored against the simulator's frame
 # numbers (no rendering).
 add_executable(bench_sync sync_bench.cc)
-target_link_libraries(bench_sync PRIVATE scanimate::sync scanimate::sim scanimate::core)
+target_link_libraries(bench_sync PRIVATE bench_cli scanimate::sync scanimate::sim scanimate::core)
 if(SCANIMATE_BUILD_TESTS)
   add_test(NAME bench_sync_quick COMMAND bench_sync --quick)
   set_tests_properties(bench_sync_quick PROPERTIES TIMEOUT 300
     PASS_REGULAR_EXPRESSION "\\{\"sets\": [0-9]+, \"correct_pct\": [0-9.]+, \"wrong\": [0-9]+, \"incomplete_flagged\": [0-9]+\\}")
+  # A bad count is bad input: exit 2, like the app (bench_cli.h).
+  add_test(NAME bench_sync_bad_count
+    COMMAND sh -c "$<TARGET_FILE:bench_sync> --frames -1; test $? -eq 2")
+  set_tests_properties(bench_sync_bad_count PROPERTIES TIMEOUT 60)
 endif()
 
 # scripts/bench protocol: mask encodings (RLE vs PNG) and silhouette messages.
 add_executable(bench_protocol protocol_bench.cc)
-target_link_libraries(bench_protocol PRIVATE scanimate::core opencv_imgproc opencv_imgcodecs)
+target_link_libraries(bench_protocol PRIVATE bench_cli scanimate::core opencv_imgproc opencv_imgcodecs)
 if(SCANIMATE_BUILD_TESTS)
   add_test(NAME bench_protocol_quick COMMAND bench_protocol --quick)
   set_tests_properties(bench_protocol_quick PROPERTIES TIMEOUT 120
@@ -60,7 +70,7 @@ endif()
 # scripts/bench silhouettes: silhouette extraction on one core against the
 # simulated studio's ground truth (noise, shadows, flicker).
 add_executable(bench_silhouettes silhouettes_bench.cc)
-target_link_libraries(bench_silhouettes PRIVATE scanimate::acquisition scanimate::sim scanimate::core
+target_link_libraries(bench_silhouettes PRIVATE bench_cli scanimate::acquisition scanimate::sim scanimate::core
   opencv_imgcodecs opencv_imgproc)
 if(SCANIMATE_BUILD_TESTS)
   add_test(NAME bench_silhouettes_quick COMMAND bench_silhouettes --quick)

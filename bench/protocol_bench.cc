@@ -18,6 +18,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "bench_cli.h"
 #include "scanimate/core/wire.h"
 
 namespace scanimate::wire {
@@ -83,30 +84,17 @@ double MicrosecondsPer(int repeats, F&& f) {
   return std::chrono::duration<double, std::micro>(Clock::now() - start).count() / repeats;
 }
 
-int Run(int argc, char** argv) {
-  int frames = 64, width = 640, height = 480, repeats = 5;
-  std::string masks_folder;
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    auto next = [&]() -> std::string {
-      if (i + 1 >= argc) throw std::invalid_argument(arg + " needs a value");
-      return argv[++i];
-    };
-    if (arg == "--quick") {
-      frames = 8;
-      repeats = 1;
-    } else if (arg == "--masks") {
-      masks_folder = next();
-    } else if (arg == "--frames") {
-      frames = std::stoi(next());
-    } else if (arg == "--width") {
-      width = std::stoi(next());
-    } else if (arg == "--height") {
-      height = std::stoi(next());
-    } else {
-      throw std::invalid_argument("unknown argument " + arg);
-    }
-  }
+struct BenchOptions {
+  int frames = 64;
+  int width = 640;
+  int height = 480;
+  int repeats = 5;
+  std::string masks_folder;  // empty: synthetic masks
+};
+
+int Run(const BenchOptions& o) {
+  const int frames = o.frames, width = o.width, height = o.height, repeats = o.repeats;
+  const std::string& masks_folder = o.masks_folder;
   std::vector<cv::Mat> masks;
   if (masks_folder.empty()) {
     for (int k = 0; k < frames; ++k) masks.push_back(WalkingBody(width, height, k));
@@ -173,10 +161,20 @@ int Run(int argc, char** argv) {
 }  // namespace scanimate::wire
 
 int main(int argc, char** argv) {
-  try {
-    return scanimate::wire::Run(argc, argv);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "bench_protocol: %s\n", e.what());
-    return 1;
-  }
+  using namespace scanimate::bench;
+  scanimate::wire::BenchOptions o;
+  bool quick = false;
+  CLI::App cli("Mask encodings (RLE vs PNG) and silhouette messages", "bench_protocol");
+  cli.add_flag("--quick", quick, "8 masks, one repeat (the smoke test)");
+  cli.add_option("--masks", o.masks_folder, "Folder of mask PNG files instead of synthetic masks");
+  cli.add_option("--frames", o.frames, "Masks")->check(BoundedCount(1, 100000));
+  cli.add_option("--width", o.width, "Synthetic mask width")->check(BoundedCount(16, 8192));
+  cli.add_option("--height", o.height, "Synthetic mask height")->check(BoundedCount(16, 8192));
+  return ParseAndRun(cli, argc, argv, [&] {
+    if (quick) {
+      o.frames = 8;
+      o.repeats = 1;
+    }
+    return scanimate::wire::Run(o);
+  });
 }

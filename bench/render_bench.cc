@@ -24,7 +24,9 @@
 #include <Eigen/Core>
 #include <opencv2/imgcodecs.hpp>
 
+#include "bench_cli.h"
 #include "scanimate/core/mesh.h"
+#include "scanimate/core/output_location.h"
 #include "scanimate/sim/renderer.h"
 #include "scanimate/sim/rig.h"
 #include "scanimate/sim/shapes.h"
@@ -38,35 +40,20 @@ double SecondsSince(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
 
-int Run(int argc, char** argv) {
-  int frames = 50, width = 640, height = 480, triangles = 50000;
+struct BenchOptions {
+  int frames = 50;
+  int width = 640;
+  int height = 480;
+  int triangles = 50000;
   bool bayer = false;
-  std::string images_folder;
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    auto next = [&]() -> std::string {
-      if (i + 1 >= argc) throw std::invalid_argument(arg + " needs a value");
-      return argv[++i];
-    };
-    if (arg == "--quick") {
-      frames = 10;
-    } else if (arg == "--frames") {
-      frames = std::stoi(next());
-    } else if (arg == "--width") {
-      width = std::stoi(next());
-    } else if (arg == "--height") {
-      height = std::stoi(next());
-    } else if (arg == "--triangles") {
-      triangles = std::stoi(next());
-    } else if (arg == "--bayer") {
-      bayer = true;
-    } else if (arg == "--images") {
-      images_folder = next();
-    } else {
-      std::fprintf(stderr, "bench_render: unknown argument %s\n", arg.c_str());
-      return 2;
-    }
-  }
+  std::string images_folder;  // empty: none written
+};
+
+int Run(const BenchOptions& o) {
+  const int frames = o.frames, width = o.width, height = o.height, triangles = o.triangles;
+  const bool bayer = o.bayer;
+  const std::string& images_folder = o.images_folder;
+  if (!images_folder.empty()) CheckOutputLocation(images_folder, "--images");
   std::string why;
   if (!sim::HeadlessOpenGlAvailable(&why)) {
     std::fprintf(stderr, "bench_render: skipped: %s\n", why.c_str());
@@ -145,10 +132,20 @@ int Run(int argc, char** argv) {
 }  // namespace scanimate
 
 int main(int argc, char** argv) {
-  try {
-    return scanimate::Run(argc, argv);
-  } catch (const std::exception& error) {
-    std::fprintf(stderr, "bench_render: %s\n", error.what());
-    return 2;
-  }
+  using namespace scanimate::bench;
+  scanimate::BenchOptions o;
+  bool quick = false;
+  CLI::App cli("Studio renderer benchmark: every view of the default rig", "bench_render");
+  cli.add_flag("--quick", quick, "10 frame sets (the smoke test)");
+  cli.add_option("--frames", o.frames, "Frame sets to time")->check(BoundedCount(1, 100000));
+  cli.add_option("--width", o.width, "Image width")->check(BoundedCount(16, 1920));
+  cli.add_option("--height", o.height, "Image height")->check(BoundedCount(16, 1200));
+  cli.add_option("--triangles", o.triangles, "Stand-in performer's triangles")
+      ->check(BoundedCount(100, 2000000));
+  cli.add_flag("--bayer", o.bayer, "Raw BGGR Bayer frames");
+  cli.add_option("--images", o.images_folder, "Write the first frame's views as PNG files here");
+  return ParseAndRun(cli, argc, argv, [&] {
+    if (quick) o.frames = 10;
+    return scanimate::Run(o);
+  });
 }

@@ -20,7 +20,10 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "bench_cli.h"
 #include "scanimate/acquisition/silhouette.h"
+#include "scanimate/core/error.h"
+#include "scanimate/core/output_location.h"
 #include "scanimate/sim/studio.h"
 
 namespace scanimate {
@@ -132,72 +135,26 @@ CaseResult RunCase(const sim::Person& performer, const tracking::MotionClip& mot
   return result;
 }
 
-int Run(int argc, char** argv) {
-  int frames = 20, large_frames = 4, width = 640, height = 480;
+struct BenchOptions {
+  int frames = 20;
+  int large_frames = 4;  // at 1280x1024; 0: none
+  int width = 640;
+  int height = 480;
   bool bayer = false;
-  std::string dump;
-  SilhouetteOptions options;
-  sim::PersonOptions person_options;
-  person_options.target_triangles = 50000;
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    auto next = [&]() -> std::string {
-      if (i + 1 >= argc) throw std::invalid_argument(arg + " needs a value");
-      return argv[++i];
-    };
-    if (arg == "--quick") {
-      frames = 3;
-      large_frames = 1;
-      person_options.target_triangles = 20000;
-    } else if (arg == "--frames") {
-      frames = std::stoi(next());
-    } else if (arg == "--large-frames") {
-      large_frames = std::stoi(next());
-    } else if (arg == "--width") {
-      width = std::stoi(next());
-    } else if (arg == "--height") {
-      height = std::stoi(next());
-    } else if (arg == "--triangles") {
-      person_options.target_triangles = std::stoi(next());
-    } else if (arg == "--dump") {
-      dump = next();
-    } else if (arg == "--lower") {
-      options.brightness_lower = std::stod(next());
-    } else if (arg == "--upper") {
-      options.brightness_upper = std::stod(next());
-    } else if (arg == "--abs") {
-      options.chroma_abs_threshold = std::stod(next());
-    } else if (arg == "--rel") {
-      options.chroma_rel_threshold = std::stod(next());
-    } else if (arg == "--prefilter") {
-      options.prefilter_kernel = std::stoi(next());
-    } else if (arg == "--median") {
-      options.median_kernel = std::stoi(next());
-    } else if (arg == "--no-refine") {
-      options.refine_edges = false;
-    } else if (arg == "--open") {
-      options.open_kernel = std::stoi(next());
-    } else if (arg == "--close") {
-      options.close_kernel = std::stoi(next());
-    } else if (arg == "--bayer") {
-      bayer = true;
-    } else if (arg == "--method") {
-      const std::string method = next();
-      if (method == "chromaticity")
-        options.method = SilhouetteMethod::kChromaticity;
-      else if (method == "mog2")
-        options.method = SilhouetteMethod::kMog2;
-      else if (method == "knn")
-        options.method = SilhouetteMethod::kKnn;
-      else
-        throw std::invalid_argument("--method: chromaticity, mog2 or knn, not " + method);
-    } else {
-      throw std::invalid_argument("unknown argument " + arg);
-    }
-  }
-  if (frames < 1 || large_frames < 0) throw std::invalid_argument("--frames must be >= 1");
+  std::string dump;  // folder for the masks; empty: none
+  SilhouetteOptions silhouettes;
+  sim::PersonOptions person;
+};
+
+int Run(const BenchOptions& o) {
+  const int frames = o.frames, large_frames = o.large_frames, width = o.width, height = o.height;
+  const bool bayer = o.bayer;
+  const std::string& dump = o.dump;
+  const SilhouetteOptions& options = o.silhouettes;
+  const sim::PersonOptions& person_options = o.person;
+  if (!dump.empty()) CheckOutputLocation(dump, "--dump");
   std::string why;
-  if (!options.IsValid(&why) || !person_options.IsValid(&why)) throw std::invalid_argument(why);
+  if (!options.IsValid(&why) || !person_options.IsValid(&why)) throw InputError(why);
   cv::setNumThreads(1);
 
   const sim::Person performer = sim::GeneratePerson(person_options);
@@ -238,10 +195,49 @@ int Run(int argc, char** argv) {
 }  // namespace scanimate
 
 int main(int argc, char** argv) {
-  try {
-    return scanimate::Run(argc, argv);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "bench_silhouettes: %s\n", e.what());
-    return 1;
-  }
+  using namespace scanimate::bench;
+  using scanimate::SilhouetteMethod;
+  scanimate::BenchOptions o;
+  o.person.target_triangles = 50000;
+  scanimate::SilhouetteOptions& s = o.silhouettes;
+  bool quick = false;
+  CLI::App cli("Silhouette extraction on one core against the simulated studio's ground truth",
+               "bench_silhouettes");
+  cli.add_flag("--quick", quick, "3 frame sets, 1 large, a 20 K-triangle performer (smoke test)");
+  cli.add_option("--frames", o.frames, "Frame sets at --width x --height")
+      ->check(BoundedCount(1, 100000));
+  cli.add_option("--large-frames", o.large_frames, "Frame sets at 1280x1024 (0: none)")
+      ->check(BoundedCount(0, 100000));
+  cli.add_option("--width", o.width, "Image width")->check(BoundedCount(16, 1920));
+  cli.add_option("--height", o.height, "Image height")->check(BoundedCount(16, 1200));
+  cli.add_option("--triangles", o.person.target_triangles, "Performer triangles")
+      ->check(BoundedCount(20000, 500000));
+  cli.add_option("--dump", o.dump, "Write the masks into this folder");
+  cli.add_option("--lower", s.brightness_lower, "Brightness lower bound")->check(FiniteNumber());
+  cli.add_option("--upper", s.brightness_upper, "Brightness upper bound")->check(FiniteNumber());
+  cli.add_option("--abs", s.chroma_abs_threshold, "Chroma absolute threshold")
+      ->check(FiniteNumber());
+  cli.add_option("--rel", s.chroma_rel_threshold, "Chroma relative threshold")
+      ->check(FiniteNumber());
+  cli.add_option("--prefilter", s.prefilter_kernel, "Prefilter kernel")->check(BoundedCount(0, 99));
+  cli.add_option("--median", s.median_kernel, "Median kernel")->check(BoundedCount(0, 99));
+  bool no_refine = false;
+  cli.add_flag("--no-refine", no_refine, "No edge refinement");
+  cli.add_option("--open", s.open_kernel, "Opening kernel")->check(BoundedCount(0, 99));
+  cli.add_option("--close", s.close_kernel, "Closing kernel")->check(BoundedCount(0, 99));
+  cli.add_flag("--bayer", o.bayer, "Raw BGGR Bayer input");
+  AddChoice(&cli, "--method", s.method,
+            {{"chromaticity", SilhouetteMethod::kChromaticity},
+             {"mog2", SilhouetteMethod::kMog2},
+             {"knn", SilhouetteMethod::kKnn}},
+            "Extraction method");
+  return ParseAndRun(cli, argc, argv, [&] {
+    if (no_refine) s.refine_edges = false;
+    if (quick) {
+      o.frames = 3;
+      o.large_frames = 1;
+      o.person.target_triangles = 20000;
+    }
+    return scanimate::Run(o);
+  });
 }

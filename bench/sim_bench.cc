@@ -15,6 +15,8 @@
 #include <filesystem>
 #include <string>
 
+#include "bench_cli.h"
+#include "scanimate/core/error.h"
 #include "scanimate/sim/studio.h"
 
 namespace scanimate::sim {
@@ -26,38 +28,19 @@ double SecondsSince(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
 
-int Run(int argc, char** argv) {
-  int frames = 100, written_frames = 20;
-  SimulationOptions options;
-  PersonOptions person_options;
-  person_options.target_triangles = 50000;
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    auto next = [&]() -> std::string {
-      if (i + 1 >= argc) throw std::invalid_argument(arg + " needs a value");
-      return argv[++i];
-    };
-    if (arg == "--quick") {
-      frames = 10;
-      written_frames = 3;
-    } else if (arg == "--frames") {
-      frames = std::stoi(next());
-    } else if (arg == "--width") {
-      options.rig.width = std::stoi(next());
-    } else if (arg == "--height") {
-      options.rig.height = std::stoi(next());
-    } else if (arg == "--cameras") {
-      options.rig.num_cameras = std::stoi(next());
-    } else if (arg == "--triangles") {
-      person_options.target_triangles = std::stoi(next());
-    } else if (arg == "--bayer") {
-      options.studio.bayer = true;
-    } else {
-      throw std::invalid_argument("unknown argument " + arg);
-    }
-  }
+struct BenchOptions {
+  int frames = 100;
+  int written_frames = 20;
+  SimulationOptions simulation;
+  PersonOptions person;
+};
+
+int Run(BenchOptions o) {
+  SimulationOptions& options = o.simulation;
+  PersonOptions& person_options = o.person;
+  const int frames = o.frames, written_frames = o.written_frames;
   std::string why;
-  if (!options.IsValid(&why) || !person_options.IsValid(&why)) throw std::invalid_argument(why);
+  if (!options.IsValid(&why) || !person_options.IsValid(&why)) throw InputError(why);
 
   auto start = Clock::now();
   Person performer = GeneratePerson(person_options);
@@ -110,10 +93,25 @@ int Run(int argc, char** argv) {
 }  // namespace scanimate::sim
 
 int main(int argc, char** argv) {
-  try {
-    return scanimate::sim::Run(argc, argv);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "bench_sim: %s\n", e.what());
-    return 1;
-  }
+  using namespace scanimate::bench;
+  scanimate::sim::BenchOptions o;
+  o.person.target_triangles = 50000;
+  bool quick = false;
+  scanimate::sim::RigOptions& rig = o.simulation.rig;
+  CLI::App cli("Simulated-studio benchmark: frame sets of the default rig", "bench_sim");
+  cli.add_flag("--quick", quick, "10 frame sets, 3 written (the smoke test)");
+  cli.add_option("--frames", o.frames, "Frame sets to time")->check(BoundedCount(1, 100000));
+  cli.add_option("--width", rig.width, "Image width")->check(BoundedCount(16, 1920));
+  cli.add_option("--height", rig.height, "Image height")->check(BoundedCount(16, 1200));
+  cli.add_option("--cameras", rig.num_cameras, "Cameras")->check(BoundedCount(1, 64));
+  cli.add_option("--triangles", o.person.target_triangles, "Performer triangles")
+      ->check(BoundedCount(20000, 500000));
+  cli.add_flag("--bayer", o.simulation.studio.bayer, "Raw BGGR Bayer frames");
+  return ParseAndRun(cli, argc, argv, [&] {
+    if (quick) {
+      o.frames = 10;
+      o.written_frames = 3;
+    }
+    return scanimate::sim::Run(o);
+  });
 }

@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_cli.h"
 #include "scanimate/core/error.h"
 #include "scanimate/sim/faults.h"
 #include "scanimate/sync/evaluation.h"
@@ -29,37 +30,21 @@ struct Arrival {
   std::int64_t now = 0;
 };
 
-int Run(int argc, char** argv) {
+struct BenchOptions {
   std::int64_t frames = 100000;
   int cameras = 8;
-  double fps = 25, jitter_fraction = 0.25, drop = 0.01;
+  double jitter_fraction = 0.25;  // of a frame period
+  double drop = 0.01;
   std::uint32_t seed = 7;
   bool device_mode = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    auto next = [&]() -> std::string {
-      if (i + 1 >= argc) throw InputError(arg + " needs a value");
-      return argv[++i];
-    };
-    if (arg == "--quick") {
-      frames = 5000;
-    } else if (arg == "--frames") {
-      frames = std::stoll(next());
-    } else if (arg == "--cameras") {
-      cameras = std::stoi(next());
-    } else if (arg == "--jitter") {
-      jitter_fraction = std::stod(next());
-    } else if (arg == "--drop") {
-      drop = std::stod(next());
-    } else if (arg == "--seed") {
-      seed = static_cast<std::uint32_t>(std::stoul(next()));
-    } else if (arg == "--device") {
-      device_mode = true;
-    } else {
-      throw InputError("unknown argument " + arg);
-    }
-  }
-  if (frames < 1 || cameras < 1) throw InputError("--frames and --cameras must be positive");
+};
+
+int Run(const BenchOptions& o) {
+  const std::int64_t frames = o.frames;
+  const int cameras = o.cameras;
+  const double fps = 25, jitter_fraction = o.jitter_fraction, drop = o.drop;
+  const std::uint32_t seed = o.seed;
+  const bool device_mode = o.device_mode;
 
   // Device mode: a shared clock (PTP), so no offsets or drifts.
   sim::FaultOptions faults =
@@ -158,10 +143,22 @@ int Run(int argc, char** argv) {
 }  // namespace scanimate::sync
 
 int main(int argc, char** argv) {
-  try {
-    return scanimate::sync::Run(argc, argv);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "bench_sync: %s\n", e.what());
-    return 2;
-  }
+  using namespace scanimate::bench;
+  scanimate::sync::BenchOptions o;
+  bool quick = false;
+  CLI::App cli("Frame-set assembly benchmark: an 8-camera rig of free-running cameras",
+               "bench_sync");
+  cli.add_flag("--quick", quick, "5000 frames (the smoke test)");
+  cli.add_option("--frames", o.frames, "Rig frames")->check(BoundedCount(1, 10000000));
+  cli.add_option("--cameras", o.cameras, "Cameras")->check(BoundedCount(1, 64));
+  cli.add_option("--jitter", o.jitter_fraction, "Host timestamp jitter, fraction of a period")
+      ->check(FiniteNumber(0, 25));
+  cli.add_option("--drop", o.drop, "Chance each camera frame is lost")->check(FiniteNumber(0, 1));
+  cli.add_option("--seed", o.seed, "Seed of the clocks and faults")
+      ->check(BoundedCount(0, 4294967295LL));
+  cli.add_flag("--device", o.device_mode, "Device timestamps on a shared clock (PTP)");
+  return ParseAndRun(cli, argc, argv, [&] {
+    if (quick) o.frames = 5000;
+    return scanimate::sync::Run(o);
+  });
 }
