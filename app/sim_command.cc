@@ -1,19 +1,21 @@
 // scanimate sim: renders a simulated studio session (a generated or MakeHuman
 // performer moving in front of the virtual rig) or calibration footage into a
 // session folder (docs/sessions.md).
-#include <charconv>
 #include <chrono>
 #include <memory>
 #include <optional>
 
 #include <spdlog/spdlog.h>
 
+#include "cli_checks.h"
 #include "commands.h"
 #include "performer_options.h"
 #include "scanimate/core/error.h"
+#include "scanimate/core/output_location.h"
 #include "scanimate/core/progress.h"
-#include "scanimate/tracking/bvh.h"
+#include "scanimate/sim/faults.h"
 #include "scanimate/sim/studio.h"
+#include "scanimate/tracking/bvh.h"
 
 namespace scanimate::app {
 using tracking::BodyShape;
@@ -28,89 +30,39 @@ struct SimCommandOptions {
   double duration_s = 12.0;
   std::int64_t frames = 0;
   std::uint32_t seed = 1;
-  std::string calibration_board;  // empty: a performer session
+  std::optional<sim::CalibrationBoardKind> calibration_board;  // none: a performer session
   sim::SimulationOptions simulation;
-  // Faults as typed on the command line.
-  double drop_rate = 0;
-  double jitter_ms = 0;
-  double clock_offset_s = 0;
-  double clock_drift_ppm = 0;
-  std::vector<std::string> dark;
-  std::vector<std::string> disconnect;
-  std::string lighting_change;
-  double flicker = 0;
+  sim::FaultSpec faults;  // as typed on the command line
   bool quiet = false;
 };
 
-// "CAM:FROM[:UNTIL]" -> camera and frame range; UNTIL -1 means to the end.
-struct CameraRange {
-  int camera;
-  std::int64_t from;
-  std::int64_t until;
+// The most rig frames one command renders: an hour at 100 fps.
+constexpr long long kMaxFrames = 360000;
+
+std::string BoardName(sim::CalibrationBoardKind board) {
+  return board == sim::CalibrationBoardKind::kCharuco ? "charuco" : "checkerboard";
+}
+
+// Removes the output folder when the command fails after creating it, so a
+// failed run leaves nothing behind (a folder that existed before is kept).
+class RemoveOutputOnFailure {
+ public:
+  explicit RemoveOutputOnFailure(std::filesystem::path folder)
+      : folder_(std::move(folder)), existed_(std::filesystem::exists(folder_)) {}
+  ~RemoveOutputOnFailure() {
+    if (done_ || existed_) return;
+    std::error_code ignored;
+    std::filesystem::remove_all(folder_, ignored);
+  }
+  RemoveOutputOnFailure(const RemoveOutputOnFailure&) = delete;
+  RemoveOutputOnFailure& operator=(const RemoveOutputOnFailure&) = delete;
+  void Done() { done_ = true; }
+
+ private:
+  std::filesystem::path folder_;
+  bool existed_;
+  bool done_ = false;
 };
-
-template <typename T>
-T ParseNumber(std::string_view text, const std::string& option) {
-  T value{};
-  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
-  if (ec != std::errc() || end != text.data() + text.size()) {
-    throw InputError(option + ": '" + std::string(text) + "' is not a number");
-  }
-  return value;
-}
-
-CameraRange ParseCameraRange(const std::string& text, const std::string& option, int num_cameras) {
-  std::vector<std::string_view> parts;
-  std::string_view rest = text;
-  while (true) {
-    const std::size_t colon = rest.find(':');
-    parts.push_back(rest.substr(0, colon));
-    if (colon == std::string_view::npos) break;
-    rest.remove_prefix(colon + 1);
-  }
-  if (parts.size() < 2 || parts.size() > 3)
-    throw InputError(option + ": expected CAM:FROM[:UNTIL], got '" + text + "'");
-  CameraRange range{ParseNumber<int>(parts[0], option), ParseNumber<std::int64_t>(parts[1], option),
-                    parts.size() == 3 ? ParseNumber<std::int64_t>(parts[2], option) : -1};
-  if (range.camera < 0 || range.camera >= num_cameras) {
-    throw InputError(option + ": camera " + std::to_string(range.camera) + " is not in 0.." +
-                     std::to_string(num_cameras - 1));
-  }
-  if (range.from < 0 || (range.until >= 0 && range.until <= range.from)) {
-    throw InputError(option + ": the frame range of '" + text + "' is empty or negative");
-  }
-  return range;
-}
-
-sim::FaultOptions MakeFaults(const SimCommandOptions& o) {
-  const int n = o.simulation.rig.num_cameras;
-  sim::FaultOptions faults =
-      sim::FaultOptions::RandomClocks(n, o.clock_offset_s, o.clock_drift_ppm, o.seed);
-  for (sim::CameraFaults& camera : faults.cameras) camera.drop_probability = o.drop_rate;
-  faults.timestamp_jitter_s = o.jitter_ms * 1e-3;
-  faults.flicker_amplitude = o.flicker;
-  for (const std::string& text : o.dark) {
-    const CameraRange range = ParseCameraRange(text, "--dark", n);
-    faults.cameras[range.camera].dark_from_frame = range.from;
-    faults.cameras[range.camera].dark_until_frame = range.until;
-  }
-  for (const std::string& text : o.disconnect) {
-    const CameraRange range = ParseCameraRange(text, "--disconnect", n);
-    faults.cameras[range.camera].disconnect_from_frame = range.from;
-    faults.cameras[range.camera].reconnect_at_frame = range.until;
-  }
-  if (!o.lighting_change.empty()) {
-    const std::size_t colon = o.lighting_change.find(':');
-    if (colon == std::string::npos) throw InputError("--lighting-change: expected FRAME:GAIN");
-    faults.lighting_change_frame = ParseNumber<std::int64_t>(
-        std::string_view(o.lighting_change).substr(0, colon), "--lighting-change");
-    faults.lighting_change_gain = ParseNumber<double>(
-        std::string_view(o.lighting_change).substr(colon + 1), "--lighting-change");
-  }
-  std::string why;
-  if (!faults.IsValid(&why)) throw InputError(why);
-  return faults;
-}
 
 tracking::MotionClip MakeMotion(const SimCommandOptions& o, const BodyShape& performer_shape) {
   if (o.motion == "generated") {
@@ -133,21 +85,18 @@ tracking::MotionClip MakeMotion(const SimCommandOptions& o, const BodyShape& per
 }
 
 int RunSim(const SimCommandOptions& o_in) {
+  // Validate first, create last: the output location and every option are
+  // checked before any rendering, and a failed run removes what it created.
+  CheckOutputLocation(o_in.output_folder, "--out");
   SimCommandOptions o = o_in;
-  o.simulation.faults = MakeFaults(o);
+  o.simulation.faults = sim::MakeFaultOptions(o.faults, o.simulation.rig.num_cameras, o.seed);
   std::string why;
-  if (!o.calibration_board.empty()) {
+  RemoveOutputOnFailure cleanup(o.output_folder);
+  if (o.calibration_board) {
     sim::CalibrationFootageOptions footage;
     footage.rig = o.simulation.rig;
     footage.studio = o.simulation.studio;
-    if (o.calibration_board == "charuco") {
-      footage.board = sim::CalibrationBoardKind::kCharuco;
-    } else if (o.calibration_board == "checkerboard") {
-      footage.board = sim::CalibrationBoardKind::kCheckerboard;
-    } else {
-      throw InputError("--calibration-board: expected charuco or checkerboard, got '" +
-                       o.calibration_board + "'");
-    }
+    footage.board = *o.calibration_board;
     footage.num_frames = o.frames > 0 ? o.frames : 120;
     footage.seed = o.seed;
     if (!footage.IsValid(&why)) throw InputError(why);
@@ -157,10 +106,11 @@ int RunSim(const SimCommandOptions& o_in) {
     const sim::SimulationSummary summary =
         sim::WriteCalibrationSession(footage, o.output_folder, progress ? &*progress : nullptr);
     if (progress) progress->Done();
+    cleanup.Done();
     spdlog::info(
         "sim: {} frames of {} cameras with a {} board in {:.1f} s ({:.1f} frame sets/s), {:.1f} "
         "MB, renderer {}",
-        summary.frame_sets, footage.rig.num_cameras, o.calibration_board, summary.seconds,
+        summary.frame_sets, footage.rig.num_cameras, BoardName(footage.board), summary.seconds,
         summary.frame_sets / summary.seconds, summary.bytes / 1e6, summary.renderer);
     spdlog::info("sim: calibration session written to {}", o.output_folder.string());
     return kExitOk;
@@ -184,6 +134,7 @@ int RunSim(const SimCommandOptions& o_in) {
   const sim::SimulationSummary summary =
       sim::WriteSimulatedSession(simulation, o.output_folder, progress ? &*progress : nullptr);
   if (progress) progress->Done();
+  cleanup.Done();
   spdlog::info(
       "sim: {} frame sets x {} cameras ({} frames written, {} lost to faults) in {:.1f} s "
       "({:.1f} frame sets/s incl. PNG encoding), {:.1f} MB, renderer {}",
@@ -209,46 +160,75 @@ CommandRunner AddSimCommand(CLI::App& app) {
   sub->add_option("--bvh-mapping", o->bvh_mapping,
                   "JSON mapping of BVH joints onto the template (default: detect)");
   sub->add_option("--duration", o->duration_s, "Length of the generated motion, seconds")
+      ->check(FiniteNumber(0, 3600))
       ->capture_default_str();
   sub->add_option("--frames", o->frames, "Rig frames to render (0: the whole motion)")
+      ->check(BoundedCount(0, kMaxFrames))
       ->capture_default_str();
   sub->add_option("--seed", o->seed, "Seed of the motion, clocks and faults")
+      ->check(BoundedCount(0, 4294967295LL))
       ->capture_default_str();
-  sub->add_option("--calibration-board", o->calibration_board,
-                  "charuco | checkerboard: write calibration footage instead of a performer");
+  AddChoice(sub, "--calibration-board", o->calibration_board,
+            {{"charuco", sim::CalibrationBoardKind::kCharuco},
+             {"checkerboard", sim::CalibrationBoardKind::kCheckerboard}},
+            "Write calibration footage of this board instead of a performer");
   sim::RigOptions& rig = o->simulation.rig;
-  sub->add_option("--cameras", rig.num_cameras, "Cameras on the circle")->capture_default_str();
-  sub->add_option("--width", rig.width, "Image width")->capture_default_str();
-  sub->add_option("--height", rig.height, "Image height")->capture_default_str();
-  sub->add_option("--fps", rig.fps, "Frame rate")->capture_default_str();
-  sub->add_option("--radius", rig.radius_m, "Camera circle radius, m")->capture_default_str();
+  sub->add_option("--cameras", rig.num_cameras, "Cameras on the circle (1..64)")
+      ->check(BoundedCount(1, 64))
+      ->capture_default_str();
+  sub->add_option("--width", rig.width, "Image width (16..1920)")
+      ->check(BoundedCount(16, 1920))
+      ->capture_default_str();
+  sub->add_option("--height", rig.height, "Image height (16..1200)")
+      ->check(BoundedCount(16, 1200))
+      ->capture_default_str();
+  sub->add_option("--fps", rig.fps, "Frame rate")
+      ->check(FiniteNumber(0, 1000))
+      ->capture_default_str();
+  sub->add_option("--radius", rig.radius_m, "Camera circle radius, m")
+      ->check(FiniteNumber())
+      ->capture_default_str();
   sub->add_option("--camera-height", rig.camera_height_m, "Camera height, m")
+      ->check(FiniteNumber())
       ->capture_default_str();
   sub->add_option("--fov", rig.horizontal_fov_deg, "Horizontal field of view, degrees")
+      ->check(FiniteNumber(1, 179))
       ->capture_default_str();
-  sub->add_option("--k1", rig.k1, "Radial distortion k1")->capture_default_str();
-  sub->add_option("--k2", rig.k2, "Radial distortion k2")->capture_default_str();
+  sub->add_option("--k1", rig.k1, "Radial distortion k1")
+      ->check(FiniteNumber())
+      ->capture_default_str();
+  sub->add_option("--k2", rig.k2, "Radial distortion k2")
+      ->check(FiniteNumber())
+      ->capture_default_str();
   sim::StudioOptions& studio = o->simulation.studio;
   sub->add_option("--noise", studio.sensor_noise_sigma, "Sensor noise, 8-bit levels")
+      ->check(FiniteNumber(0, 255))
       ->capture_default_str();
   sub->add_flag("--bayer", studio.bayer, "Write raw BGGR Bayer frames instead of colour");
   sub->add_flag("--write-performer-meshes", o->simulation.write_performer_meshes,
                 "Also write the posed performer per frame (ground truth, large)");
-  sub->add_option("--drop-rate", o->drop_rate, "Fault: chance each camera frame is lost")
+  sim::FaultSpec& faults = o->faults;
+  sub->add_option("--drop-rate", faults.drop_rate, "Fault: chance each camera frame is lost")
+      ->check(FiniteNumber(0, 1))
       ->capture_default_str();
-  sub->add_option("--jitter-ms", o->jitter_ms, "Fault: host timestamp jitter, +- ms")
+  sub->add_option("--jitter-ms", faults.jitter_ms, "Fault: host timestamp jitter, +- ms")
+      ->check(FiniteNumber(0, 1000))
       ->capture_default_str();
-  sub->add_option("--clock-offset-s", o->clock_offset_s, "Fault: camera clock offsets within +- s")
+  sub->add_option("--clock-offset-s", faults.clock_offset_s,
+                  "Fault: camera clock offsets within +- s")
+      ->check(FiniteNumber(0, 1e6))
       ->capture_default_str();
-  sub->add_option("--clock-drift-ppm", o->clock_drift_ppm,
+  sub->add_option("--clock-drift-ppm", faults.clock_drift_ppm,
                   "Fault: camera clock drift within +- ppm")
+      ->check(FiniteNumber(0, 10000))
       ->capture_default_str();
-  sub->add_option("--dark", o->dark, "Fault: CAM:FROM[:UNTIL] frames of a camera are black");
-  sub->add_option("--disconnect", o->disconnect,
+  sub->add_option("--dark", faults.dark, "Fault: CAM:FROM[:UNTIL] frames of a camera are black");
+  sub->add_option("--disconnect", faults.disconnect,
                   "Fault: CAM:FROM[:UNTIL] a camera delivers nothing");
-  sub->add_option("--lighting-change", o->lighting_change,
+  sub->add_option("--lighting-change", faults.lighting_change,
                   "Fault: FRAME:GAIN the light changes from FRAME on");
-  sub->add_option("--flicker", o->flicker, "Fault: exposure flicker amplitude (0..0.9)")
+  sub->add_option("--flicker", faults.flicker, "Fault: exposure flicker amplitude (0..0.9)")
+      ->check(FiniteNumber(0, 0.9))
       ->capture_default_str();
   sub->add_flag("--quiet", o->quiet, "No progress output");
   return [o]() { return RunSim(*o); };

@@ -1,5 +1,5 @@
 scanimate_add_library(sim
-  SOURCES src/shapes.cc src/markers.cc src/faults.cc src/people.cc
+  SOURCES src/shapes.cc src/markers.cc src/faults.cc src/performer_spec.cc src/people.cc
           src/body_field.cc src/implicit_mesher.cc src/makehuman_person.cc
           src/bvh_mapping.cc src/bvh_placement.cc src/bvh_import.cc src/resample.cc src/pose_fit.cc
           src/walk.cc src/rig.cc src/calibration_board.cc src/renderer.cc src/egl_context.cc

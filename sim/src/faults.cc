@@ -1,8 +1,14 @@
 #include "scanimate/sim/faults.h"
 
+#include <cassert>
+#include <charconv>
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
+#include <string_view>
+#include <type_traits>
+
+#include "scanimate/core/error.h"
 
 namespace scanimate::sim {
 namespace {
@@ -113,6 +119,88 @@ CameraFrameFate FaultModel::Fate(int camera, std::int64_t k) const {
   }
   fate.light_gain = gain;
   return fate;
+}
+
+}  // namespace scanimate::sim
+
+namespace scanimate::sim {
+namespace {
+
+// "CAM:FROM[:UNTIL]" -> camera and frame range; UNTIL -1 means to the end.
+struct CameraRange {
+  int camera;
+  std::int64_t from;
+  std::int64_t until;
+};
+
+template <typename T>
+T ParseNumber(std::string_view text, const std::string& option) {
+  T value{};
+  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+  if (ec != std::errc() || end != text.data() + text.size()) {
+    throw InputError(option + ": '" + std::string(text) + "' is not a number");
+  }
+  if constexpr (std::is_floating_point_v<T>) {
+    if (!std::isfinite(value)) {
+      throw InputError(option + ": '" + std::string(text) + "' is not a finite number");
+    }
+  }
+  return value;
+}
+
+CameraRange ParseCameraRange(const std::string& text, const std::string& option, int num_cameras) {
+  std::vector<std::string_view> parts;
+  std::string_view rest = text;
+  while (true) {
+    const std::size_t colon = rest.find(':');
+    parts.push_back(rest.substr(0, colon));
+    if (colon == std::string_view::npos) break;
+    rest.remove_prefix(colon + 1);
+  }
+  if (parts.size() < 2 || parts.size() > 3)
+    throw InputError(option + ": expected CAM:FROM[:UNTIL], got '" + text + "'");
+  CameraRange range{ParseNumber<int>(parts[0], option), ParseNumber<std::int64_t>(parts[1], option),
+                    parts.size() == 3 ? ParseNumber<std::int64_t>(parts[2], option) : -1};
+  if (range.camera < 0 || range.camera >= num_cameras) {
+    throw InputError(option + ": camera " + std::to_string(range.camera) + " is not in 0.." +
+                     std::to_string(num_cameras - 1));
+  }
+  if (range.from < 0 || (range.until >= 0 && range.until <= range.from)) {
+    throw InputError(option + ": the frame range of '" + text + "' is empty or negative");
+  }
+  return range;
+}
+
+}  // namespace
+
+FaultOptions MakeFaultOptions(const FaultSpec& spec, int num_cameras, std::uint32_t seed) {
+  assert(num_cameras > 0);
+  FaultOptions faults =
+      FaultOptions::RandomClocks(num_cameras, spec.clock_offset_s, spec.clock_drift_ppm, seed);
+  for (CameraFaults& camera : faults.cameras) camera.drop_probability = spec.drop_rate;
+  faults.timestamp_jitter_s = spec.jitter_ms * 1e-3;
+  faults.flicker_amplitude = spec.flicker;
+  for (const std::string& text : spec.dark) {
+    const CameraRange range = ParseCameraRange(text, "--dark", num_cameras);
+    faults.cameras[range.camera].dark_from_frame = range.from;
+    faults.cameras[range.camera].dark_until_frame = range.until;
+  }
+  for (const std::string& text : spec.disconnect) {
+    const CameraRange range = ParseCameraRange(text, "--disconnect", num_cameras);
+    faults.cameras[range.camera].disconnect_from_frame = range.from;
+    faults.cameras[range.camera].reconnect_at_frame = range.until;
+  }
+  if (!spec.lighting_change.empty()) {
+    const std::string_view text = spec.lighting_change;
+    const std::size_t colon = text.find(':');
+    if (colon == std::string::npos) throw InputError("--lighting-change: expected FRAME:GAIN");
+    faults.lighting_change_frame =
+        ParseNumber<std::int64_t>(text.substr(0, colon), "--lighting-change");
+    faults.lighting_change_gain = ParseNumber<double>(text.substr(colon + 1), "--lighting-change");
+  }
+  std::string why;
+  if (!faults.IsValid(&why)) throw InputError(why);
+  return faults;
 }
 
 }  // namespace scanimate::sim

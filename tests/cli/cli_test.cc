@@ -191,6 +191,21 @@ TEST_F(CliTest, BadInputNamesTheFileAndWritesNothing) {
 }
 
 // `scanimate sim` and `scanimate scan` as a user runs them.
+TEST(ExampleCommand, BoundsEveryCountAndCreatesNothingOnBadInput) {
+  const test_support::TempFolder folder("example");
+  for (const std::string bad : {"--frames -1", "--frames 100000000", "--segments 1",
+                                "--target-triangles 10", "--seed -3"}) {
+    const RunResult r = RunCommand(std::string(SCANIMATE_EXE) + " example " + bad + " --out " +
+                                   Quote(folder.path() / "out"));
+    EXPECT_EQ(r.exit_code, 2) << bad << "\n" << r.output;
+    EXPECT_THAT(r.output, HasSubstr(bad.substr(0, bad.find(' ')))) << bad;
+    EXPECT_FALSE(fs::exists(folder.path() / "out")) << bad;
+  }
+  const RunResult proc = RunCommand(std::string(SCANIMATE_EXE) + " example --out /proc/x");
+  EXPECT_EQ(proc.exit_code, 2) << proc.output;
+  EXPECT_THAT(proc.output, HasSubstr("--out"));
+}
+
 TEST(SimCommand, WritesASessionAndNamesBadSettings) {
   const test_support::TempFolder folder("sim");
   const std::string sim =
@@ -216,17 +231,28 @@ TEST(SimCommand, WritesASessionAndNamesBadSettings) {
            {"--dark 9:0", "--dark: camera 9 is not in 0..7"},
            {"--disconnect 2:5:3", "--disconnect: the frame range of '2:5:3' is empty"},
            {"--lighting-change 10", "--lighting-change: expected FRAME:GAIN"},
-           {"--drop-rate 2", "drop_probability must be in [0, 1]"},
+           {"--lighting-change 10:nan", "--lighting-change: 'nan' is not a finite number"},
+           {"--drop-rate 2", "2 is above the maximum 1"},
+           {"--flicker nan", "NaN is refused"},
+           {"--jitter-ms 1e400", "out of range"},
+           {"--frames -1", "-1 is below the minimum 0"},
+           {"--width 100000", "100000 is above the maximum 1920"},
            {"--performer nobody", "nobody"},
            {"--motion /no/such/clip.bvh", "/no/such/clip.bvh"},
-           {"--calibration-board round", "--calibration-board: expected charuco or checkerboard"},
-           {"--cameras 0", "num_cameras"},
+           {"--calibration-board round", "'round' is not one of charuco, checkerboard"},
+           {"--rest-pose x", "'x' is not one of a, t"},
+           {"--cameras 0", "0 is below the minimum 1"},
        }) {
     const RunResult r = RunCommand(sim + bad.arguments + " --out " + Quote(folder.path() / "bad"));
     EXPECT_EQ(r.exit_code, 2) << bad.arguments << "\n" << r.output;
     EXPECT_THAT(r.output, HasSubstr(bad.message)) << bad.arguments;
-    EXPECT_FALSE(fs::exists(folder.path() / "bad" / "cam0")) << bad.arguments;
+    // Validate first, create last: a failed run leaves no output folder.
+    EXPECT_FALSE(fs::exists(folder.path() / "bad")) << bad.arguments;
   }
+  // An unusable output location is bad input, found before any rendering.
+  const RunResult proc = RunCommand(sim + "--frames 1 --out /proc/scanimate_sim");
+  EXPECT_EQ(proc.exit_code, 2) << proc.output;
+  EXPECT_THAT(proc.output, HasSubstr("--out"));
 }
 
 TEST(ScanCommand, WritesAScanAndValidCorrespondencesFromASessionTemplate) {

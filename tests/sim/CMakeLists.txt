@@ -1,4 +1,5 @@
 scanimate_add_test(sim_tests SOURCES shapes_test.cc faults_test.cc rig_test.cc calibration_board_test.cc
+  performer_spec_test.cc
   DEPS scanimate::sim opencv_imgproc opencv_calib3d opencv_aruco)
 scanimate_add_test(people_tests SOURCES people_test.cc DEPS scanimate::sim)
 scanimate_add_test(sim_motion_tests SOURCES motion_test.cc DEPS scanimate::sim)

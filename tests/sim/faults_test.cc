@@ -3,6 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <string>
+#include <vector>
+
+#include "scanimate/core/error.h"
+#include "testing/input_error.h"
 
 namespace scanimate::sim {
 namespace {
@@ -98,6 +103,50 @@ TEST(FaultModelTest, InvalidSettingsAreRejectedWithTheReason) {
   EXPECT_FALSE(options.IsValid(&why));
   EXPECT_NE(why.find("camera 1: drop_probability"), std::string::npos) << why;
   EXPECT_THROW(FaultModel(options, 2, 25.0), std::invalid_argument);
+}
+
+TEST(FaultSpecTest, RangesAndLightingChangeAreParsed) {
+  FaultSpec spec;
+  spec.drop_rate = 0.1;
+  spec.jitter_ms = 2.0;
+  spec.dark = {"1:10:20"};
+  spec.disconnect = {"3:5"};
+  spec.lighting_change = "40:0.5";
+  const FaultOptions faults = MakeFaultOptions(spec, 4, 9);
+  ASSERT_EQ(faults.cameras.size(), 4u);
+  EXPECT_EQ(faults.cameras[0].drop_probability, 0.1);
+  EXPECT_DOUBLE_EQ(faults.timestamp_jitter_s, 0.002);
+  EXPECT_EQ(faults.cameras[1].dark_from_frame, 10);
+  EXPECT_EQ(faults.cameras[1].dark_until_frame, 20);
+  EXPECT_EQ(faults.cameras[3].disconnect_from_frame, 5);
+  EXPECT_EQ(faults.cameras[3].reconnect_at_frame, -1);  // to the end
+  EXPECT_EQ(faults.lighting_change_frame, 40);
+  EXPECT_EQ(faults.lighting_change_gain, 0.5);
+}
+
+TEST(FaultSpecTest, BadTextIsAnInputErrorNamingTheOption) {
+  struct Case {
+    FaultSpec spec;
+    std::string message;
+  };
+  std::vector<Case> cases(6);
+  cases[0].spec.dark = {"4:0"};
+  cases[0].message = "--dark: camera 4 is not in 0..3";
+  cases[1].spec.disconnect = {"1:9:3"};
+  cases[1].message = "--disconnect: the frame range of '1:9:3' is empty";
+  cases[2].spec.dark = {"x:1"};
+  cases[2].message = "--dark: 'x' is not a number";
+  cases[3].spec.lighting_change = "12";
+  cases[3].message = "--lighting-change: expected FRAME:GAIN";
+  cases[4].spec.lighting_change = "12:inf";
+  cases[4].message = "--lighting-change: 'inf' is not a finite number";
+  cases[5].spec.drop_rate = 1.5;
+  cases[5].message = "drop_probability must be in [0, 1]";
+  for (const Case& c : cases) {
+    EXPECT_NE(test_support::InputErrorOf([&] { MakeFaultOptions(c.spec, 4, 1); }).find(c.message),
+              std::string::npos)
+        << c.message;
+  }
 }
 
 }  // namespace

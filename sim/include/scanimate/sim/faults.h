@@ -54,6 +54,25 @@ struct FaultOptions {
                                    std::uint32_t seed);
 };
 
+// Faults as a user types them (`scanimate sim --drop-rate ... --dark 2:10:20`).
+struct FaultSpec {
+  double drop_rate = 0.0;        // every camera's drop_probability
+  double jitter_ms = 0.0;        // timestamp jitter, +- ms
+  double clock_offset_s = 0.0;   // camera clock offsets drawn within +- this
+  double clock_drift_ppm = 0.0;  // camera clock drifts drawn within +- this
+  // "CAM:FROM[:UNTIL]" each (UNTIL left out: to the end).
+  std::vector<std::string> dark;        // the camera's frames are black
+  std::vector<std::string> disconnect;  // the camera delivers nothing
+  std::string lighting_change;          // "FRAME:GAIN"; empty: none
+  double flicker = 0.0;                 // exposure flicker amplitude
+};
+
+// The fault settings of an n-camera rig from `spec` (clocks drawn from
+// `seed`). Throws InputError naming the option (--dark, --disconnect,
+// --lighting-change, ...) and the text at fault, or FaultOptions::IsValid's
+// reason.
+FaultOptions MakeFaultOptions(const FaultSpec& spec, int num_cameras, std::uint32_t seed);
+
 // What one camera delivers for one rig frame.
 struct CameraFrameFate {
   bool delivered = true;    // false: dropped or disconnected, nothing written
