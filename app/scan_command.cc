@@ -18,6 +18,9 @@
 #include "scanimate/tracking/template_body.h"
 
 namespace scanimate::app {
+using tracking::ReadTemplateLabels;
+using tracking::TemplateMarkerTriangles;
+
 namespace {
 
 // Far more than a segment's triangles could usefully hold apart.

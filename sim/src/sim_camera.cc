@@ -67,7 +67,7 @@ class SharedStudio {
     walk.shape = performer.shape;
     if (options.num_frames > 0)
       walk.duration_s = std::max(1.0, options.num_frames / walk.fps + 1.0);
-    MotionClip motion;
+    tracking::MotionClip motion;
     try {
       motion = GenerateWalk(walk);
     } catch (const InputError& error) {

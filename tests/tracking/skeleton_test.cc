@@ -3,11 +3,13 @@
 #include <ceres/jet.h>
 #include <gtest/gtest.h>
 
+#include "scanimate/core/error.h"
+
 #include <numbers>
 #include <random>
 #include <set>
 
-namespace scanimate {
+namespace scanimate::tracking {
 namespace {
 
 Eigen::Vector3d Joint(const Skeleton& skeleton, const PoseVector& pose, Bone bone) {
@@ -95,7 +97,7 @@ TEST(SkeletonTest, ScaledShapeKeepsProportionsAndRejectsBadLengths) {
   std::string why;
   EXPECT_FALSE(bad.IsValid(&why));
   EXPECT_NE(why.find("forearm_length"), std::string::npos) << why;
-  EXPECT_THROW(Skeleton{bad}, std::invalid_argument);
+  EXPECT_THROW(Skeleton{bad}, InputError);
 }
 
 TEST(SkeletonTest, ClampToLimitsHonoursEveryAxis) {
@@ -152,4 +154,4 @@ TEST(SkeletonTest, JetDerivativesMatchFiniteDifferences) {
 }
 
 }  // namespace
-}  // namespace scanimate
+}  // namespace scanimate::tracking

@@ -1,11 +1,14 @@
 #include "scanimate/tracking/skeleton.h"
 
 #include <algorithm>
+#include <cassert>
 #include <limits>
 #include <numbers>
 #include <stdexcept>
 
-namespace scanimate {
+#include "scanimate/core/error.h"
+
+namespace scanimate::tracking {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
@@ -221,7 +224,7 @@ BoneOffsets ComputeEndOffsets(const BodyShape& s) {
 
 Skeleton::Skeleton(const BodyShape& shape) : shape_(shape) {
   std::string why;
-  if (!shape.IsValid(&why)) throw std::invalid_argument(why);
+  if (!shape.IsValid(&why)) throw InputError(why);
   offsets_ = ComputeBoneOffsets(shape);
   end_offsets_ = ComputeEndOffsets(shape);
 }
@@ -248,4 +251,13 @@ std::array<Eigen::Vector3d, kNumBones> Skeleton::EndPositions(const PoseVector& 
   return ends;
 }
 
-}  // namespace scanimate
+std::array<Eigen::Vector3d, 2> FootSolePoints(
+    const Skeleton& skeleton, const std::array<RigidTransform<double>, kNumBones>& world_from_bone,
+    int foot) {
+  assert(foot == static_cast<int>(Bone::kLeftFoot) || foot == static_cast<int>(Bone::kRightFoot));
+  const BodyShape& shape = skeleton.shape();
+  const Eigen::Vector3d heel(0.0, -shape.ankle_height, -shape.heel_length);
+  return {world_from_bone[foot] * heel, world_from_bone[foot] * skeleton.end_offsets()[foot]};
+}
+
+}  // namespace scanimate::tracking

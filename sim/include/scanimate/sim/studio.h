@@ -48,7 +48,7 @@ struct SimulatedCameraFrame {
 
 struct SimulatedFrameSet {
   std::int64_t frame_index = 0;
-  PoseVector pose;                            // the performer's skeleton pose
+  tracking::PoseVector pose;                  // the performer's skeleton pose
   std::vector<SimulatedCameraFrame> cameras;  // one per camera of the rig
 };
 
@@ -57,7 +57,8 @@ class StudioSimulation {
   // `motion` is resampled to the rig's frame rate and its root motion scaled
   // to the performer's size. Throws std::invalid_argument on invalid options,
   // std::runtime_error when no OpenGL renderer can be created.
-  StudioSimulation(Person performer, const MotionClip& motion, const SimulationOptions& options);
+  StudioSimulation(Person performer, const tracking::MotionClip& motion,
+                   const SimulationOptions& options);
   ~StudioSimulation();
   StudioSimulation(StudioSimulation&&) noexcept;
   StudioSimulation& operator=(StudioSimulation&&) noexcept;
@@ -65,11 +66,11 @@ class StudioSimulation {
   const SimulationOptions& options() const;
   const Calibration& calibration() const;
   const Person& performer() const;
-  const Skeleton& skeleton() const;  // the performer's
+  const tracking::Skeleton& skeleton() const;  // the performer's
   std::int64_t num_frames() const;
   double fps() const;
   // The performer's pose at a rig frame (clamped to the motion's end).
-  PoseVector PoseAt(std::int64_t frame) const;
+  tracking::PoseVector PoseAt(std::int64_t frame) const;
   // The session description of what this simulation writes.
   SessionInfo MakeSessionInfo() const;
   std::string RendererDescription() const;
