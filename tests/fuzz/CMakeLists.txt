@@ -33,9 +33,11 @@ target_compile_options(wire_fuzz_lib PUBLIC ${sanitizers} PRIVATE -fsanitize=fuz
 # The file readers (calibration.yaml, session.yaml, correspondences JSON).
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+find_package(spdlog REQUIRED)
 add_library(reader_fuzz_lib STATIC
   ${SCANIMATE_SOURCE_DIR}/core/src/camera.cc
   ${SCANIMATE_SOURCE_DIR}/core/src/session.cc
+  ${SCANIMATE_SOURCE_DIR}/core/src/config.cc
   ${SCANIMATE_SOURCE_DIR}/core/src/file_util.cc
   ${SCANIMATE_SOURCE_DIR}/core/src/mesh.cc
   ${SCANIMATE_SOURCE_DIR}/core/src/mesh_check.cc
@@ -43,7 +45,7 @@ add_library(reader_fuzz_lib STATIC
 target_include_directories(reader_fuzz_lib PUBLIC ${SCANIMATE_SOURCE_DIR}/core/include
   ${SCANIMATE_SOURCE_DIR}/retarget/include PRIVATE ${SCANIMATE_SOURCE_DIR}/core/src)
 target_link_libraries(reader_fuzz_lib PUBLIC Eigen3::Eigen opencv_core opencv_imgcodecs
-  PRIVATE yaml-cpp nlohmann_json::nlohmann_json)
+  PRIVATE yaml-cpp nlohmann_json::nlohmann_json spdlog::spdlog)
 target_compile_options(reader_fuzz_lib PUBLIC ${sanitizers} PRIVATE -fsanitize=fuzzer-no-link)
 
 set(wire_targets silhouette pose scan mask_rle)

@@ -4,6 +4,7 @@
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace scanimate;
+  using namespace scanimate::retarget;
   const std::filesystem::path file = fuzz::ScratchFolder() / "correspondences.json";
   fuzz::WriteFile(file, {reinterpret_cast<const char*>(data), size});
   fuzz::ExpectOnlyInputErrors([&] {

@@ -63,9 +63,9 @@ int WriteFileSeeds(const fs::path& out) {
   WriteCalibration(scratch / "calibration.yaml", calibration);
   Write(out / "calibration", "two_cameras", FileBytes(scratch / "calibration.yaml"));
 
-  Correspondences correspondences;
+  retarget::Correspondences correspondences;
   correspondences.pairs = {{0, 3, "left_knee"}, {7, 1, ""}, {12, 40, "head"}};
-  WriteCorrespondences(scratch / "correspondences.json", correspondences);
+  retarget::WriteCorrespondences(scratch / "correspondences.json", correspondences);
   Write(out / "correspondences", "three_pairs", FileBytes(scratch / "correspondences.json"));
 
   // session.yaml, a NUL, cam0's timestamps.csv (fuzz_session.cc).
