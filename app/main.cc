@@ -34,11 +34,22 @@ int main(int argc, char** argv) {
   runners["acquire"] = AddAcquireCommand(app);
   runners["record"] = AddRecordCommand(app);
 
-  // CLI11 reports a misspelt subcommand as "A subcommand is required"; name it.
-  if (argc > 1 && argv[1][0] != '-' && runners.count(argv[1]) == 0) {
+  // CLI11 reports a misspelt subcommand, or an unknown option before it, as
+  // "A subcommand is required"; name what is wrong instead.
+  for (int i = 1; i < argc; ++i) {
+    const std::string argument = argv[i];
+    if (runners.count(argument) != 0) break;
+    if (argument == "-h" || argument == "--help" || argument == "-v" || argument == "--verbose")
+      continue;
+    if (argument.rfind('-', 0) == 0) {
+      spdlog::error("unknown option '{}' (the options before a subcommand are --help and "
+                    "--verbose); see scanimate --help",
+                    argument);
+      return kExitBadInput;
+    }
     std::string known;
     for (const auto& runner : runners) known += (known.empty() ? "" : ", ") + runner.first;
-    spdlog::error("unknown subcommand '{}' (one of: {}); see scanimate --help", argv[1], known);
+    spdlog::error("unknown subcommand '{}' (one of: {}); see scanimate --help", argument, known);
     return kExitBadInput;
   }
   try {

@@ -26,7 +26,7 @@
 #include "scanimate/core/output_location.h"
 #include "scanimate/sim/studio.h"
 
-namespace scanimate {
+namespace scanimate::acquisition {
 namespace {
 
 using Clock = std::chrono::steady_clock;
@@ -192,14 +192,14 @@ int Run(const BenchOptions& o) {
 }
 
 }  // namespace
-}  // namespace scanimate
+}  // namespace scanimate::acquisition
 
 int main(int argc, char** argv) {
   using namespace scanimate::bench;
-  using scanimate::SilhouetteMethod;
-  scanimate::BenchOptions o;
+  using scanimate::acquisition::SilhouetteMethod;
+  scanimate::acquisition::BenchOptions o;
   o.person.target_triangles = 50000;
-  scanimate::SilhouetteOptions& s = o.silhouettes;
+  scanimate::acquisition::SilhouetteOptions& s = o.silhouettes;
   bool quick = false;
   CLI::App cli("Silhouette extraction on one core against the simulated studio's ground truth",
                "bench_silhouettes");
@@ -238,6 +238,6 @@ int main(int argc, char** argv) {
       o.large_frames = 1;
       o.person.target_triangles = 20000;
     }
-    return scanimate::Run(o);
+    return scanimate::acquisition::Run(o);
   });
 }

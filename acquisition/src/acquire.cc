@@ -144,7 +144,10 @@ AcquireConfig ReadAcquireConfig(const fs::path& file) {
   config.host = root.String("host", config.host);
   config.publish = ReadEndpoint(root, "publish", config.publish);
   config.control = ReadEndpoint(root, "control", config.control);
-  if (config.publish == config.control) root["control"].Fail("the same endpoint as publish");
+  // Two wildcard ports ("tcp://127.0.0.1:*") are two ports the system picks.
+  const bool wildcard_port = config.publish.size() > 2 && config.publish.ends_with(":*");
+  if (config.publish == config.control && !wildcard_port)
+    root["control"].Fail("the same endpoint as publish");
   const ConfigNode security = root["security"];
   if (security.defined()) {
     security.CheckKeys({"mode", "secret_key", "authorised_keys"});

@@ -13,7 +13,7 @@
 
 #include "scanimate/core/error.h"
 
-namespace scanimate {
+namespace scanimate::acquisition {
 
 namespace {
 
@@ -607,4 +607,4 @@ double MaskIoU(const cv::Mat& a, const cv::Mat& b) {
   return uni == 0 ? 1.0 : static_cast<double>(intersection) / static_cast<double>(uni);
 }
 
-}  // namespace scanimate
+}  // namespace scanimate::acquisition

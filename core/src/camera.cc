@@ -186,6 +186,12 @@ Calibration ReadCalibration(const fs::path& file) {
     }
   } catch (const cv::Exception& error) {
     Fail(file, "not readable as OpenCV FileStorage YAML (truncated or malformed): " + error.msg);
+  } catch (const InputError&) {
+    throw;
+  } catch (const std::exception& error) {
+    // OpenCV's parser lets standard exceptions escape on some garbage (a NUL
+    // inside a key gives std::length_error): still bad input, not a crash.
+    Fail(file, std::string("not readable as OpenCV FileStorage YAML (malformed): ") + error.what());
   }
   Calibration calibration;
   try {
@@ -249,6 +255,10 @@ Calibration ReadCalibration(const fs::path& file) {
     }
   } catch (const cv::Exception& error) {
     Fail(file, "malformed: " + error.msg);
+  } catch (const InputError&) {
+    throw;
+  } catch (const std::exception& error) {
+    Fail(file, std::string("malformed: ") + error.what());
   }
   return calibration;
 }

@@ -142,6 +142,24 @@ pid_t SpawnLogged(const std::vector<std::string>& arguments, const fs::path& log
   return pid;
 }
 
+// Kills and reaps a spawned process still running when the test leaves
+// (an ASSERT failed before its SIGTERM), so no daemon outlives its test.
+class ReapOnExit {
+ public:
+  explicit ReapOnExit(pid_t pid) : pid_(pid) {}
+  ~ReapOnExit() {
+    if (pid_ > 0 && waitpid(pid_, nullptr, WNOHANG) == 0) {
+      kill(pid_, SIGKILL);
+      waitpid(pid_, nullptr, 0);
+    }
+  }
+  ReapOnExit(const ReapOnExit&) = delete;
+  ReapOnExit& operator=(const ReapOnExit&) = delete;
+
+ private:
+  pid_t pid_;
+};
+
 std::string ReadText(const fs::path& file) {
   std::ifstream in(file);
   return std::string(std::istreambuf_iterator<char>(in), {});
@@ -268,7 +286,9 @@ TEST(AcquireDaemonTest, TwoDaemonsFeedOneSubscriberCompleteFrameSetsInOrder) {
   subscriber.connect("tcp://127.0.0.1:" + std::to_string(ports[2]));
 
   const pid_t a = Spawn({SCANIMATE_EXE, "acquire", "--config", config_a.string()});
+  const ReapOnExit reap_a(a);
   const pid_t b = Spawn({SCANIMATE_EXE, "acquire", "--config", config_b.string()});
+  const ReapOnExit reap_b(b);
   ASSERT_GT(a, 0);
   ASSERT_GT(b, 0);
 
@@ -393,6 +413,7 @@ TEST(AcquireDaemonTest, ReportsALostGigECameraAndRecoversWhenItReturns) {
                       "\ncameras:\n  - name: cam0\n    uri: aravis://Aravis-Fake-" + serial +
                       "\n    background: " + plate.string() + "\n    frame_rate: 20\n");
   const pid_t daemon = Spawn({SCANIMATE_EXE, "acquire", "--config", config.string()});
+  const ReapOnExit reap_daemon(daemon);
   ASSERT_GT(daemon, 0);
   zmq::context_t context;
   auto camera_state = [](const nlohmann::json& status) {
@@ -451,6 +472,7 @@ TEST(AcquireDaemonTest, ADamagedFrameIsThatCamerasErrorAndTheOthersStream) {
     text.replace(at, SimulatedSession().string().size(), session.string());
   const fs::path config = WriteConfig(temp.path(), "a.yaml", text);
   const pid_t daemon = Spawn({SCANIMATE_EXE, "acquire", "--config", config.string()});
+  const ReapOnExit reap_daemon(daemon);
   ASSERT_GT(daemon, 0);
   zmq::context_t context;
   auto error_of = [](const nlohmann::json& status, int c) {
@@ -492,6 +514,7 @@ TEST(AcquireDaemonTest, APlateOfTheWrongSizeIsRefusedAtStartUp) {
   const fs::path config = WriteConfig(temp.path(), "a.yaml", text);
   const fs::path log = temp.path() / "log.txt";
   const pid_t daemon = SpawnLogged({SCANIMATE_EXE, "acquire", "--config", config.string()}, log);
+  const ReapOnExit reap_daemon(daemon);
   ASSERT_GT(daemon, 0);
   EXPECT_EQ(WaitFor(daemon, std::chrono::seconds(30)), 2);
   EXPECT_THAT(ReadText(log), AllOf(HasSubstr("a.yaml: cameras[1].background: " + plate.string() +
@@ -507,6 +530,7 @@ TEST(AcquireDaemonTest, TheControlSocketAnswersAtOnceAfterGarbage) {
   const fs::path config =
       WriteConfig(temp.path(), "a.yaml", ConfigText("host-a", FreePort(), control_port, 0, 0));
   const pid_t daemon = Spawn({SCANIMATE_EXE, "acquire", "--config", config.string()});
+  const ReapOnExit reap_daemon(daemon);
   ASSERT_GT(daemon, 0);
   zmq::context_t context;
   ASSERT_FALSE(WaitForStatus(context, control_port, std::chrono::seconds(30), [](const auto& s) {

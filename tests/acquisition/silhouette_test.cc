@@ -13,7 +13,7 @@
 #include "scanimate/core/error.h"
 #include "scanimate/sim/studio.h"
 
-namespace scanimate {
+namespace scanimate::acquisition {
 namespace {
 
 #define SKIP_WITHOUT_OPENGL()                                                      \
@@ -300,4 +300,4 @@ TEST(SilhouetteTest, Mog2AndKnnOptionsRunWithASaneIoU) {
 }
 
 }  // namespace
-}  // namespace scanimate
+}  // namespace scanimate::acquisition

@@ -1,6 +1,7 @@
 #include "scanimate/core/camera.h"
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <random>
 #include <sstream>
@@ -262,6 +263,22 @@ TEST(CalibrationFileTest, InvalidCamerasAreNotWritten) {
   calibration.cameras[1].name = calibration.cameras[0].name;
   EXPECT_THROW(WriteCalibration(folder / "c.yaml", calibration), std::invalid_argument);
   EXPECT_FALSE(std::filesystem::exists(folder / "c.yaml"));
+}
+
+}  // namespace
+}  // namespace scanimate
+
+namespace scanimate {
+namespace {
+
+// The input fuzz_calibration found: a NUL inside a matrix key made OpenCV's
+// parser throw std::length_error, which escaped as a crash (exit 1).
+TEST(CalibrationFileTest, ParserFailureOnGarbageIsBadInput) {
+  const std::filesystem::path input = std::filesystem::path(SCANIMATE_SOURCE_DIR) /
+                                      "tests/fuzz/corpus/calibration/regression-nul-in-matrix-key";
+  ASSERT_TRUE(std::filesystem::exists(input)) << input;
+  EXPECT_NE(InputErrorOf([&] { ReadCalibration(input); }).find(input.string()),
+            std::string::npos);
 }
 
 }  // namespace

@@ -27,7 +27,7 @@
 
 #include "scanimate/core/session.h"
 
-namespace scanimate {
+namespace scanimate::acquisition {
 
 enum class SilhouetteMethod {
   kChromaticity,  // plate model, brightness ratio + colour distance (default)
@@ -143,4 +143,4 @@ class SilhouetteExtractor {
 // size; 1 when both are empty.
 double MaskIoU(const cv::Mat& a, const cv::Mat& b);
 
-}  // namespace scanimate
+}  // namespace scanimate::acquisition
