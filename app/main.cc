@@ -42,9 +42,10 @@ int main(int argc, char** argv) {
     if (argument == "-h" || argument == "--help" || argument == "-v" || argument == "--verbose")
       continue;
     if (argument.rfind('-', 0) == 0) {
-      spdlog::error("unknown option '{}' (the options before a subcommand are --help and "
-                    "--verbose); see scanimate --help",
-                    argument);
+      spdlog::error(
+          "unknown option '{}' (the options before a subcommand are --help and "
+          "--verbose); see scanimate --help",
+          argument);
       return kExitBadInput;
     }
     std::string known;

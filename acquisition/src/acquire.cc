@@ -328,8 +328,8 @@ struct AcquireDaemon::Impl {
     if (config.preview_max_side > 0) {
       net::SetPreview(frame.image, config.preview_max_side, config.preview_quality, &message);
     }
-    Outgoing outgoing{net::EncodeSilhouette(message, config.mask_encoding),
-                      camera.config.rig_index, grabbed};
+    Outgoing outgoing{net::EncodeSilhouette(message, config.mask_encoding), camera.config.rig_index,
+                      grabbed};
     std::lock_guard lock(mutex);
     if (queue.size() >= kMaxQueue) queue.pop_front();
     queue.push_back(std::move(outgoing));

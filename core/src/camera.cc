@@ -9,11 +9,13 @@
 #include <cerrno>
 #include <cmath>
 #include <cstring>
+#include <fstream>
 #include <set>
 #include <stdexcept>
 #include <string>
 #include <system_error>
 
+#include <yaml-cpp/yaml.h>
 #include <Eigen/Dense>
 #include <opencv2/core.hpp>
 
@@ -68,6 +70,17 @@ cv::Mat ToCv(const Eigen::MatrixXd& m) {
 Eigen::MatrixXd ReadMatrix(const fs::path& file, const cv::FileNode& node, const std::string& key,
                            int rows, int cols) {
   if (node.empty() || node.isNone()) Fail(file, "missing key " + key);
+  // The declared size first: OpenCV would allocate whatever rows x cols
+  // the file claims before reading a single element.
+  if (node.isMap()) {
+    const cv::FileNode declared_rows = node["rows"], declared_cols = node["cols"];
+    if (!declared_rows.isInt() || !declared_cols.isInt() ||
+        static_cast<long long>(static_cast<int>(declared_rows)) * static_cast<int>(declared_cols) !=
+            static_cast<long long>(rows) * cols) {
+      Fail(file, key + ": expected a " + std::to_string(rows) + "x" + std::to_string(cols) +
+                     " opencv-matrix (rows and cols)");
+    }
+  }
   cv::Mat m;
   try {
     node >> m;
@@ -179,6 +192,31 @@ Calibration ReadCalibration(const fs::path& file) {
   std::error_code ec;
   if (!fs::exists(file, ec)) Fail(file, "no such file");
   if (fs::is_directory(file, ec)) Fail(file, "is a directory, not a file");
+  {
+    // OpenCV's YAML reader loops forever on some malformed files (a directive
+    // line with more on it, unclosed brackets: found by fuzz_calibration), so
+    // the file must first be well-formed YAML to yaml-cpp, which fails with a
+    // line instead. OpenCV's "%YAML:1.0" directive is not YAML 1.2: blanked,
+    // keeping the line numbers.
+    std::ifstream in(file, std::ios::binary);
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::size_t first_end = std::min(text.find('\n'), text.size());
+    std::string first_line = text.substr(0, first_end);
+    if (!first_line.empty() && first_line.back() == '\r') first_line.pop_back();
+    if (first_line.rfind('%', 0) == 0) {
+      if (first_line != "%YAML:1.0" && first_line != "%YAML 1.0") {
+        Fail(file, "line 1: expected the directive '%YAML:1.0' alone on its line");
+      }
+      text.replace(0, first_end, first_end, ' ');
+    }
+    if (text.find('\0') != std::string::npos) Fail(file, "holds NUL bytes: not a YAML file");
+    try {
+      (void)YAML::Load(text);
+    } catch (const YAML::Exception& error) {
+      Fail(file, "line " + std::to_string(error.mark.line + 1) + ": not well-formed YAML (" +
+                     error.msg + ")");
+    }
+  }
   cv::FileStorage fs;
   try {
     if (!fs.open(file.string(), cv::FileStorage::READ | cv::FileStorage::FORMAT_YAML)) {

@@ -51,6 +51,7 @@ std::string PairName(std::size_t k, const CorrespondencePair& pair) {
 
 Correspondences ReadCorrespondences(const std::filesystem::path& path) {
   const std::string file = path.string();
+  if (std::filesystem::is_directory(path)) throw InputError(file + ": is a folder, not a file");
   std::ifstream in(path);
   if (!in) throw InputError(file + ": cannot open correspondences file");
   std::error_code size_error;
@@ -72,6 +73,8 @@ Correspondences ReadCorrespondences(const std::filesystem::path& path) {
     const std::size_t upto = std::min<std::size_t>(e.byte, text.size());
     const long line = 1 + std::count(text.begin(), text.begin() + upto, '\n');
     throw InputError(file + ": line " + std::to_string(line) + ": invalid JSON (" + e.what() + ")");
+  } catch (const nlohmann::json::exception& e) {  // a number out of range ("1e400")
+    throw InputError(file + ": invalid JSON (" + e.what() + ")");
   }
   if (!root.is_object()) throw InputError(file + ": top level must be a JSON object");
   if (!root.contains("version")) throw InputError(file + ": missing key \"version\"");

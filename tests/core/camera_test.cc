@@ -273,12 +273,18 @@ namespace {
 
 // The input fuzz_calibration found: a NUL inside a matrix key made OpenCV's
 // parser throw std::length_error, which escaped as a crash (exit 1).
+TEST(CalibrationFileTest, ADirectiveLineWithMoreOnItIsRefusedBeforeOpenCvLoopsOnIt) {
+  TempFolder temp("calibration");
+  const auto file = temp / "calibration.yaml";
+  std::ofstream(file) << "%YAML:1.0 [ K: ![a[b dt: d\n :    -\n";
+  EXPECT_NE(InputErrorOf([&] { ReadCalibration(file); }).find("line 1"), std::string::npos);
+}
+
 TEST(CalibrationFileTest, ParserFailureOnGarbageIsBadInput) {
   const std::filesystem::path input = std::filesystem::path(SCANIMATE_SOURCE_DIR) /
                                       "tests/fuzz/corpus/calibration/regression-nul-in-matrix-key";
   ASSERT_TRUE(std::filesystem::exists(input)) << input;
-  EXPECT_NE(InputErrorOf([&] { ReadCalibration(input); }).find(input.string()),
-            std::string::npos);
+  EXPECT_NE(InputErrorOf([&] { ReadCalibration(input); }).find(input.string()), std::string::npos);
 }
 
 }  // namespace

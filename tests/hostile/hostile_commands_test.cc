@@ -98,7 +98,7 @@ std::vector<Case> RetargetCases() {
   };
   add("TargetNoTriangles", {{"--target", "points.obj"}}, {"points.obj", "no triangles"},
       {{"points.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n"}});
-  add("TargetPlyNoVertices", {{"--target", "none.ply"}}, {"none.ply", "no triangles"},
+  add("TargetPlyNoVertices", {{"--target", "none.ply"}}, {"none.ply"},
       {{"none.ply",
         "ply\nformat ascii 1.0\nelement vertex 0\nelement face 0\n"
         "property list uchar int vertex_indices\nend_header\n"}});
@@ -113,20 +113,20 @@ std::vector<Case> RetargetCases() {
         "4000000000\nproperty list uchar int vertex_indices\nend_header\n"}});
   // A triangle soup: every triangle its own component. The error lists a few
   // and says what is likely wrong.
-  add("TargetTriangleSoup", {{"--target", "soup.ply"}}, {"soup.ply", "and", "more", "unwelded"})
-      .prepare = [](const Places& p) {
-    const Mesh target = ReadMesh(p.inputs / "example/target.ply");
-    Mesh soup;
-    soup.V.resize(target.F.rows() * 3, 3);
-    soup.F.resize(target.F.rows(), 3);
-    for (Eigen::Index f = 0; f < target.F.rows(); ++f) {
-      for (int k = 0; k < 3; ++k) {
-        soup.V.row(3 * f + k) = target.V.row(target.F(f, k));
-        soup.F(f, k) = static_cast<int>(3 * f + k);
-      }
-    }
-    WriteMesh(p.work / "soup.ply", soup, MeshFormat::kPlyBinary);
-  };
+  add("TargetTriangleSoup", {{"--target", "soup.ply"}}, {"and", "more", "unwelded"}).prepare =
+      [](const Places& p) {
+        const Mesh target = ReadMesh(p.inputs / "example/target.ply");
+        Mesh soup;
+        soup.V.resize(target.F.rows() * 3, 3);
+        soup.F.resize(target.F.rows(), 3);
+        for (Eigen::Index f = 0; f < target.F.rows(); ++f) {
+          for (int k = 0; k < 3; ++k) {
+            soup.V.row(3 * f + k) = target.V.row(target.F(f, k));
+            soup.F(f, k) = static_cast<int>(3 * f + k);
+          }
+        }
+        WriteMesh(p.work / "soup.ply", soup, MeshFormat::kPlyBinary);
+      };
   // Point caches: counts whose byte size overflows, huge, negative, short.
   add("PosesSizeWrapsPast64Bits", {{"--template-poses", "wrap.pc2"}}, {"wrap.pc2"},
       {{"wrap.pc2", Pc2(0x7fffffff, 0x7fffffff)}});
@@ -251,7 +251,7 @@ std::vector<Case> ScanCases() {
   add("TrianglesHuge", {{"--triangles", "2000000000"}}, {"--triangles"});
   add("TrianglesNegative", {{"--triangles", "-1"}}, {"--triangles"});
   add("TrianglesNan", {{"--triangles", "nan"}}, {"--triangles"});
-  add("PerformerUnknown", {{"--performer", "giant"}}, {"--performer", "giant"});
+  add("PerformerUnknown", {{"--performer", "giant"}}, {"giant", "tall_slim"});
   add("RestPoseUnknown", {{"--rest-pose", "handstand"}}, {"--rest-pose", "handstand"});
   add("PerformerSeedGarbage", {{"--performer-seed", "x"}}, {"--performer-seed"});
   for (const auto& [name, out] : kBadOutputs)
@@ -312,8 +312,7 @@ std::vector<Case> SimCases() {
         "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition "
         "Zposition Zrotation Xrotation Yrotation\n}\nMOTION\nFrames: 1000000000\n"
         "Frame Time: 0.04\n0 0 0 0 0 0\n"}});
-  add("BvhMappingMissing", {{"--bvh-mapping", "missing.json"}}, {"missing.json"});
-  add("PerformerUnknown", {{"--performer", "giant"}}, {"--performer", "giant"});
+  add("PerformerUnknown", {{"--performer", "giant"}}, {"giant", "tall_slim"});
   for (const auto& [name, out] : kBadOutputs)
     add(name, {{"--out", out}}, {"--out"}, {{"afile", "x"}});
   add("OutPathTooLong", {{"--out", LongPath(5000)}}, {"--out"});

@@ -350,6 +350,14 @@ BvhMotion ReadBvh(const fs::path& path) {
         std::from_chars(count_token.data(), count_token.data() + count_token.size(), num_frames);
     if (ec != std::errc() || ptr != count_token.data() + count_token.size() || num_frames < 0)
       parser.Fail(frames_line, "expected a frame count, got '" + std::string(count_token) + "'");
+    // Each frame needs a line of its own: a count far beyond the lines left
+    // (not just a cut-off file, reported at its end below) is refused before
+    // the frame block is allocated for it.
+    const long lines_left = static_cast<long>(parser.lines().size() - parser.line_index());
+    if (num_frames > 2 * lines_left + 1000) {
+      parser.Fail(frames_line, "'Frames: " + std::string(count_token) + "' but the file has only " +
+                                   std::to_string(lines_left) + " lines left (truncated file?)");
+    }
   }
   parser.Expect("Frame");
   parser.Expect("Time:");
