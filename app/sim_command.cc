@@ -158,7 +158,8 @@ CommandRunner AddSimCommand(CLI::App& app) {
   sub->add_option("--motion", o->motion, "generated (a walk with turns) or a BVH file")
       ->capture_default_str();
   sub->add_option("--bvh-mapping", o->bvh_mapping,
-                  "JSON mapping of BVH joints onto the template (default: detect)");
+                  "JSON mapping of BVH joints onto the template (default: detect)")
+      ->check(CLI::ExistingFile);
   sub->add_option("--duration", o->duration_s, "Length of the generated motion, seconds")
       ->check(FiniteNumber(0, 3600))
       ->capture_default_str();

@@ -107,6 +107,11 @@ AcquireCameraConfig ReadCamera(const ConfigNode& node, int index) {
   AcquireCameraConfig camera;
   camera.name = node.Required("name").AsString();
   camera.uri = node.Required("uri").AsString();
+  try {
+    (void)ParseCameraUri(camera.uri);  // the form only; the camera is opened at start
+  } catch (const InputError& error) {
+    node["uri"].Fail(error.what());
+  }
   camera.rig_index = static_cast<int>(node.Integer("rig_index", index, 0, 255));
   camera.background = node.Path("background");
   if (camera.background.empty())

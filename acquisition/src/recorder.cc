@@ -102,11 +102,12 @@ RecordSummary Record(const AcquireConfig& config, const RecordOptions& options,
     std::unique_ptr<CameraSource> source;
     std::unique_ptr<SilhouetteExtractor> extractor;
     CameraFrame first;
+    cv::Size plate_size;
   };
   std::vector<Camera> cameras;
   for (const AcquireCameraConfig& camera_config : config.cameras) {
     Camera camera{
-        &camera_config, OpenCamera(camera_config.uri, camera_config.rig_index), nullptr, {}};
+        &camera_config, OpenCamera(camera_config.uri, camera_config.rig_index), nullptr, {}, {}};
     const SettingsResult result = camera.source->Configure(camera_config.settings);
     if (result.status == SettingsResult::Status::kInvalid) {
       throw InputError(where + ": camera " + camera_config.name + ": " + result.Summary());
@@ -118,6 +119,7 @@ RecordSummary Record(const AcquireConfig& config, const RecordOptions& options,
                          camera_config.background.string() + " is missing or not an image");
       }
       camera.extractor = std::make_unique<SilhouetteExtractor>(plate, config.silhouette);
+      camera.plate_size = plate.size();
     }
     cameras.push_back(std::move(camera));
   }
@@ -138,6 +140,17 @@ RecordSummary Record(const AcquireConfig& config, const RecordOptions& options,
     if (camera.first.image.type() != CV_8UC3) {
       throw InputError(where + ": camera " + camera.config->name +
                        ": the recorder needs colour frames");
+    }
+    // A plate of another size is a config error, found before the session
+    // folder exists (as the acquire daemon does at start-up).
+    if (camera.extractor && camera.first.image.size() != camera.plate_size) {
+      const std::size_t index = static_cast<std::size_t>(&camera - cameras.data());
+      throw InputError(
+          where + ": cameras[" + std::to_string(index) +
+          "].background: " + camera.config->background.string() + " is " +
+          std::to_string(camera.plate_size.width) + "x" + std::to_string(camera.plate_size.height) +
+          ", camera " + camera.config->name + " delivers " +
+          std::to_string(camera.first.image.cols) + "x" + std::to_string(camera.first.image.rows));
     }
     if (info.cameras.empty()) {
       info.width = camera.first.image.cols;

@@ -161,7 +161,7 @@ std::vector<Case> AcquireCases() {
           "  - name: cam0\n    uri: \"sim://?camera=0\"\n    background: \"{in}/plate.png\"\n",
       {"cameras[1].name"});
   add("CameraUriUnknownScheme", ConfigLine("uri:", "    uri: \"foo://x\""), {"foo://x"});
-  add("CameraUriEmpty", ConfigLine("uri:", "    uri: \"\""), {"not a camera URI"});
+  add("CameraUriEmpty", ConfigLine("uri:", "    uri: \"\""), {"cameras[0].uri"});
   add("SimUriUnknownKey", ConfigLine("uri:", "    uri: \"sim://?camera=0&bogus=1\""), {"bogus"});
   add("SimUriWidthNan", ConfigLine("uri:", "    uri: \"sim://?camera=0&width=nan\""), {"width"});
   add("SimUriTrianglesHuge",
@@ -201,6 +201,9 @@ std::vector<Case> RecordCases() {
   add("OutPathTooLong", {{"--out", std::string(5000, 'a')}}, {"--out"});
   add("OutNonEmptyFolder", {{"--out", "full"}}, {"full"}, {{"full/something", "x"}});
   add("ConfigMissing", {{"--config", "missing.yaml"}}, {"missing.yaml"});
+  add("BackgroundWrongSize", {{"--config", "small.yaml"}}, {"cameras[0].background"},
+      {{"small.yaml", ConfigLine("background:", "    background: small.png")}})
+      .prepare = [](const Places& p) { WritePlate(p.work / "small.png", 16, 12); };
   add("CameraFailsAtStart", {{"--config", "bad.yaml"}}, {"foo://x"},
       {{"bad.yaml", ConfigLine("uri:", "    uri: \"foo://x\"")}});
   return cases;

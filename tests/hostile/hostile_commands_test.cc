@@ -312,6 +312,7 @@ std::vector<Case> SimCases() {
         "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition "
         "Zposition Zrotation Xrotation Yrotation\n}\nMOTION\nFrames: 1000000000\n"
         "Frame Time: 0.04\n0 0 0 0 0 0\n"}});
+  add("BvhMappingMissing", {{"--bvh-mapping", "missing.json"}}, {"missing.json"});
   add("PerformerUnknown", {{"--performer", "giant"}}, {"giant", "tall_slim"});
   for (const auto& [name, out] : kBadOutputs)
     add(name, {{"--out", out}}, {"--out"}, {{"afile", "x"}});
