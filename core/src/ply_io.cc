@@ -190,7 +190,7 @@ PlyHeader ParsePlyHeader(const fs::path& path, std::string_view text) {
                    "list property '" + property.name + "' in element 'vertex' is not supported");
         }
         for (int k = 0; k < 3; ++k) {
-          if (property.name == std::string_view("xyz" + k, 1)) {
+          if (property.name == std::string_view("xyz").substr(k, 1)) {
             header.coordinate_property[k] = static_cast<int>(p);
           }
         }
