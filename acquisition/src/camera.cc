@@ -138,6 +138,13 @@ void SettingsResult::Refuse(std::string message) {
   messages.push_back(std::move(message));
 }
 
+SettingsResult ValidateSettings(const CameraSettings& settings) {
+  SettingsResult result;
+  std::string why;
+  if (!settings.IsValid(&why)) result.Refuse(why);
+  return result;
+}
+
 CameraSource::~CameraSource() = default;
 
 std::string CameraUri::Get(const std::string& key, const std::string& fallback) const {

@@ -21,12 +21,8 @@ std::string Seconds(double seconds) {
 }  // namespace
 
 SettingsResult HardwareCameraSource::Configure(const CameraSettings& settings) {
-  SettingsResult result;
-  std::string why;
-  if (!settings.IsValid(&why)) {
-    result.Refuse(why);
-    return result;
-  }
+  SettingsResult result = ValidateSettings(settings);
+  if (result.status == SettingsResult::Status::kInvalid) return result;
   settings_ = settings;
   CheckSettings(&result);
   if (!device_open()) {

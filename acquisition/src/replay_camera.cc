@@ -54,12 +54,8 @@ class ReplayCamera final : public ReportingCameraSource {
   std::string uri() const override { return uri_.text; }
 
   SettingsResult Configure(const CameraSettings& settings) override {
-    SettingsResult result;
-    std::string why;
-    if (!settings.IsValid(&why)) {
-      result.Refuse(why);
-      return result;
-    }
+    SettingsResult result = ValidateSettings(settings);
+    if (result.status == SettingsResult::Status::kInvalid) return result;
     settings_ = settings;
     if (settings.exposure_us || settings.gain_db)
       result.Adjust("a replay keeps the recorded exposure and gain");

@@ -169,12 +169,8 @@ class SimCamera final : public acquisition::ReportingCameraSource {
   std::string uri() const override { return uri_.text; }
 
   SettingsResult Configure(const CameraSettings& settings) override {
-    SettingsResult result;
-    std::string why;
-    if (!settings.IsValid(&why)) {
-      result.Refuse(why);
-      return result;
-    }
+    SettingsResult result = ValidateSettings(settings);
+    if (result.status == SettingsResult::Status::kInvalid) return result;
     std::lock_guard lock(mutex_);
     settings_ = settings;
     if (settings.exposure_us || settings.gain_db)

@@ -112,9 +112,15 @@ fs::path WriteConfig(const fs::path& folder, const std::string& name, const std:
   return file;
 }
 
-pid_t Spawn(const std::vector<std::string>& arguments) {
+// Starts `arguments` as a process; with a `log`, its stdout and stderr go there.
+pid_t SpawnLogged(const std::vector<std::string>& arguments, const fs::path& log) {
   const pid_t pid = fork();
   if (pid == 0) {
+    if (!log.empty()) {
+      const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+      dup2(fd, 1);
+      dup2(fd, 2);
+    }
     std::vector<char*> argv;
     for (const std::string& argument : arguments)
       argv.push_back(const_cast<char*>(argument.c_str()));
@@ -125,22 +131,7 @@ pid_t Spawn(const std::vector<std::string>& arguments) {
   return pid;
 }
 
-// Spawn with stdout and stderr into `log`.
-pid_t SpawnLogged(const std::vector<std::string>& arguments, const fs::path& log) {
-  const pid_t pid = fork();
-  if (pid == 0) {
-    const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    dup2(fd, 1);
-    dup2(fd, 2);
-    std::vector<char*> argv;
-    for (const std::string& argument : arguments)
-      argv.push_back(const_cast<char*>(argument.c_str()));
-    argv.push_back(nullptr);
-    execv(argv[0], argv.data());
-    _exit(127);
-  }
-  return pid;
-}
+pid_t Spawn(const std::vector<std::string>& arguments) { return SpawnLogged(arguments, {}); }
 
 // Kills and reaps a spawned process still running when the test leaves
 // (an ASSERT failed before its SIGTERM), so no daemon outlives its test.

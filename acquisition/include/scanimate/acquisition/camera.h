@@ -89,6 +89,9 @@ struct SettingsResult {
   void Adjust(std::string message);
   void Refuse(std::string message);  // -> kInvalid
 };
+// The first step of every backend's Configure: Valid, or Invalid with the
+// reason CameraSettings::IsValid gives.
+SettingsResult ValidateSettings(const CameraSettings& settings);
 
 enum class CameraState { kStopped, kStreaming, kDisconnected, kReconnecting };
 std::string_view CameraStateName(CameraState state);
