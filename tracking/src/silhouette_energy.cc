@@ -1,0 +1,383 @@
+#include "silhouette_energy.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <ceres/jet.h>
+#include <Eigen/Geometry>
+
+namespace scanimate::tracking::internal {
+namespace {
+
+template <int N>
+using PointJacobian = Eigen::Matrix<double, 3, N>;
+
+// Pixel of a world point and its 2x3 derivative; false when not in front.
+bool ProjectWithJacobian(const Camera& camera, const Eigen::Vector3d& x, Eigen::Vector2d* uv,
+                         Eigen::Matrix<double, 2, 3>* jacobian) {
+  using J3 = ceres::Jet<double, 3>;
+  Eigen::Matrix<J3, 3, 1> p;
+  for (int i = 0; i < 3; ++i) p[i] = J3(x[i], i);
+  J3 u, v;
+  if (!ProjectToPixel(camera, p, &u, &v)) return false;
+  *uv = Eigen::Vector2d(u.a, v.a);
+  jacobian->row(0) = u.v.transpose();
+  jacobian->row(1) = v.v.transpose();
+  return true;
+}
+
+// Fills the residuals (and, when jacobian is not null, the row-major
+// residuals x N Jacobian) from the active points' positions x and their
+// Jacobians J: inside points first (slots 0..num_inside-1, each seen by every
+// view), then one slot per contour match.
+template <int N>
+void FillResiduals(const std::vector<const ViewFrame*>& views, int num_inside,
+                   const std::vector<ContourMatch>& matches, const EnergyWeights& weights,
+                   const std::vector<Eigen::Vector3d>& x, const std::vector<PointJacobian<N>>* J,
+                   double* residuals, double* jacobian) {
+  const int num_views = static_cast<int>(views.size());
+  std::vector<int> matches_per_view(num_views, 0);
+  for (const ContourMatch& m : matches) ++matches_per_view[m.view];
+  const double inside_scale = std::sqrt(weights.inside / std::max(1, num_inside));
+  int row = 0;
+  auto zero_row = [&](int r) {
+    residuals[r] = 0.0;
+    if (jacobian) std::fill(jacobian + r * N, jacobian + (r + 1) * N, 0.0);
+  };
+  Eigen::Vector2d uv;
+  Eigen::Matrix<double, 2, 3> dproj;
+  for (int v = 0; v < num_views; ++v) {
+    const ViewFrame& view = *views[v];
+    for (int k = 0; k < num_inside; ++k, ++row) {
+      if (!ProjectWithJacobian(view.camera(), x[k], &uv, &dproj) || !view.InImage(uv.x(), uv.y())) {
+        zero_row(row);
+        continue;
+      }
+      double d = 0.0, du = 0.0, dv = 0.0;
+      view.OutsideDistance(uv.x(), uv.y(), &d, jacobian ? &du : nullptr, jacobian ? &dv : nullptr);
+      residuals[row] = inside_scale * d;
+      if (jacobian) {
+        const Eigen::Matrix<double, 1, 3> g =
+            inside_scale * (du * dproj.row(0) + dv * dproj.row(1));
+        Eigen::Map<Eigen::Matrix<double, 1, N>>(jacobian + row * N) = g * (*J)[k];
+      }
+    }
+  }
+  for (std::size_t m = 0; m < matches.size(); ++m, row += 2) {
+    const ContourMatch& match = matches[m];
+    const int slot = num_inside + static_cast<int>(m);
+    const double scale =
+        match.weight * std::sqrt(weights.contour / std::max(1, matches_per_view[match.view]));
+    if (!ProjectWithJacobian(views[match.view]->camera(), x[slot], &uv, &dproj)) {
+      zero_row(row);
+      zero_row(row + 1);
+      continue;
+    }
+    residuals[row] = scale * (uv.x() - match.target.x());
+    residuals[row + 1] = scale * (uv.y() - match.target.y());
+    if (jacobian) {
+      Eigen::Map<Eigen::Matrix<double, 2, N, Eigen::RowMajor>>(jacobian + row * N) =
+          scale * dproj * (*J)[slot];
+    }
+  }
+}
+
+std::vector<int> ActiveVertices(const std::vector<int>& inside,
+                                const std::vector<ContourMatch>& matches) {
+  std::vector<int> active = inside;
+  for (const ContourMatch& m : matches) active.push_back(m.vertex);
+  return active;
+}
+
+}  // namespace
+
+std::vector<int> SubsampleVertices(const TemplateBody& body, int per_segment) {
+  std::vector<int> first(kNumBones + 1, body.num_vertices());
+  for (int v = body.num_vertices() - 1; v >= 0; --v) first[body.vertex_bone()[v]] = v;
+  std::vector<int> picked;
+  for (int bone = 0; bone < kNumBones; ++bone) {
+    const int begin = first[bone];
+    int end = body.num_vertices();
+    for (int b = bone + 1; b < kNumBones; ++b) end = std::min(end, first[b]);
+    const int count = end - begin;
+    const int step = std::max(1, count / std::max(1, per_segment));
+    for (int v = begin; v < end; v += step) picked.push_back(v);
+  }
+  return picked;
+}
+
+Vertices BoneFrameNormals(const TemplateBody& body) {
+  const Mesh& mesh = body.zero_pose_mesh();
+  Vertices normals = Vertices::Zero(mesh.V.rows(), 3);
+  for (int f = 0; f < mesh.F.rows(); ++f) {
+    const Eigen::Vector3d a = mesh.V.row(mesh.F(f, 0));
+    const Eigen::Vector3d b = mesh.V.row(mesh.F(f, 1));
+    const Eigen::Vector3d c = mesh.V.row(mesh.F(f, 2));
+    const Eigen::Vector3d n = (b - a).cross(c - a);
+    for (int i = 0; i < 3; ++i) normals.row(mesh.F(f, i)) += n.transpose();
+  }
+  for (int v = 0; v < normals.rows(); ++v) normals.row(v).normalize();
+  return normals;
+}
+
+int NumSilhouetteResiduals(int views, int inside_points, int matches) {
+  return views * inside_points + 2 * matches;
+}
+
+PoseSilhouetteCost::PoseSilhouetteCost(const TemplateBody& body,
+                                       std::vector<const ViewFrame*> views,
+                                       std::vector<int> inside_vertices,
+                                       std::vector<ContourMatch> matches,
+                                       const EnergyWeights& weights)
+    : body_(body),
+      views_(std::move(views)),
+      inside_vertices_(std::move(inside_vertices)),
+      matches_(std::move(matches)),
+      weights_(weights),
+      active_(ActiveVertices(inside_vertices_, matches_)) {
+  set_num_residuals(NumSilhouetteResiduals(static_cast<int>(views_.size()),
+                                           static_cast<int>(inside_vertices_.size()),
+                                           static_cast<int>(matches_.size())));
+  mutable_parameter_block_sizes()->push_back(kNumDofs);
+}
+
+bool PoseSilhouetteCost::Evaluate(double const* const* parameters, double* residuals,
+                                  double** jacobians) const {
+  const double* pose = parameters[0];
+  const int num_inside = static_cast<int>(inside_vertices_.size());
+  std::vector<Eigen::Vector3d> x(active_.size());
+  if (jacobians == nullptr || jacobians[0] == nullptr) {
+    std::array<RigidTransform<double>, kNumBones> world_from_bone;
+    ComputeWorldFromBone<double>(body_.skeleton().offsets(), pose, &world_from_bone);
+    for (std::size_t i = 0; i < active_.size(); ++i)
+      x[i] = body_.PoseVertex<double>(active_[i], world_from_bone);
+    FillResiduals<kNumDofs>(views_, num_inside, matches_, weights_, x, nullptr, residuals, nullptr);
+    return true;
+  }
+  using Jet = ceres::Jet<double, kNumDofs>;
+  std::array<Jet, kNumDofs> pose_jets;
+  for (int d = 0; d < kNumDofs; ++d) pose_jets[d] = Jet(pose[d], d);
+  std::array<Eigen::Matrix<Jet, 3, 1>, kNumBones> offsets;
+  for (int b = 0; b < kNumBones; ++b) offsets[b] = body_.skeleton().offsets()[b].cast<Jet>();
+  std::array<RigidTransform<Jet>, kNumBones> world_from_bone;
+  ComputeWorldFromBone<Jet>(offsets, pose_jets.data(), &world_from_bone);
+  std::vector<PointJacobian<kNumDofs>> J(active_.size());
+  for (std::size_t i = 0; i < active_.size(); ++i) {
+    const Eigen::Matrix<Jet, 3, 1> p = body_.PoseVertex<Jet>(active_[i], world_from_bone);
+    for (int k = 0; k < 3; ++k) {
+      x[i][k] = p[k].a;
+      J[i].row(k) = p[k].v.transpose();
+    }
+  }
+  FillResiduals<kNumDofs>(views_, num_inside, matches_, weights_, x, &J, residuals, jacobians[0]);
+  return true;
+}
+
+int ShapeBoneOf(int bone) {
+  static constexpr std::array<int, kNumBones> kShapeBone = {0, 1, 2, 3, 4, 5, 6, 4,
+                                                            5, 6, 7, 8, 9, 7, 8, 9};
+  return kShapeBone.at(bone);
+}
+
+void ExpandShapeScales(const double* shape, double* length_scale, double* girth_scale) {
+  for (int b = 0; b < kNumBones; ++b) {
+    length_scale[b] = shape[ShapeBoneOf(b)];
+    girth_scale[b] = shape[kNumShapeBones + ShapeBoneOf(b)];
+  }
+}
+
+ShapeSilhouetteCost::ShapeSilhouetteCost(const TemplateBody& body,
+                                         std::vector<const ViewFrame*> views,
+                                         std::vector<int> inside_vertices,
+                                         std::vector<ContourMatch> matches,
+                                         const EnergyWeights& weights)
+    : body_(body),
+      views_(std::move(views)),
+      inside_vertices_(std::move(inside_vertices)),
+      matches_(std::move(matches)),
+      weights_(weights),
+      active_(ActiveVertices(inside_vertices_, matches_)) {
+  set_num_residuals(NumSilhouetteResiduals(static_cast<int>(views_.size()),
+                                           static_cast<int>(inside_vertices_.size()),
+                                           static_cast<int>(matches_.size())));
+  mutable_parameter_block_sizes()->push_back(kNumDofs);
+  mutable_parameter_block_sizes()->push_back(kNumShapeParameters);
+}
+
+bool ShapeSilhouetteCost::Evaluate(double const* const* parameters, double* residuals,
+                                   double** jacobians) const {
+  constexpr int N = kNumDofs + kNumShapeParameters;
+  using Jet = ceres::Jet<double, N>;
+  const double* pose = parameters[0];
+  const double* shape = parameters[1];
+  std::array<Jet, kNumDofs> pose_jets;
+  for (int d = 0; d < kNumDofs; ++d) pose_jets[d] = Jet(pose[d], d);
+  std::array<Jet, kNumShapeParameters> shape_jets;
+  for (int s = 0; s < kNumShapeParameters; ++s) shape_jets[s] = Jet(shape[s], kNumDofs + s);
+  std::array<Jet, kNumBones> length, girth;
+  for (int b = 0; b < kNumBones; ++b) {
+    length[b] = shape_jets[ShapeBoneOf(b)];
+    girth[b] = shape_jets[kNumShapeBones + ShapeBoneOf(b)];
+  }
+  std::array<RigidTransform<Jet>, kNumBones> world_from_bone;
+  ComputeWorldFromBone<Jet>(body_.ScaledBoneOffsets<Jet>(length.data(), girth.data()),
+                            pose_jets.data(), &world_from_bone);
+  const int num_inside = static_cast<int>(inside_vertices_.size());
+  std::vector<Eigen::Vector3d> x(active_.size());
+  std::vector<PointJacobian<N>> J(active_.size());
+  for (std::size_t i = 0; i < active_.size(); ++i) {
+    const int v = active_[i];
+    const int bone = body_.vertex_bone()[v];
+    const Eigen::Matrix<Jet, 3, 1> p =
+        world_from_bone[bone] * body_.ScaledBoneFrameVertex<Jet>(v, length[bone], girth[bone]);
+    for (int k = 0; k < 3; ++k) {
+      x[i][k] = p[k].a;
+      J[i].row(k) = p[k].v.transpose();
+    }
+  }
+  const bool want = jacobians != nullptr && (jacobians[0] != nullptr || jacobians[1] != nullptr);
+  if (!want) {
+    FillResiduals<N>(views_, num_inside, matches_, weights_, x, nullptr, residuals, nullptr);
+    return true;
+  }
+  std::vector<double> full(static_cast<std::size_t>(num_residuals()) * N);
+  FillResiduals<N>(views_, num_inside, matches_, weights_, x, &J, residuals, full.data());
+  for (int r = 0; r < num_residuals(); ++r) {
+    const double* row = full.data() + static_cast<std::size_t>(r) * N;
+    if (jacobians[0]) std::copy(row, row + kNumDofs, jacobians[0] + r * kNumDofs);
+    if (jacobians[1]) std::copy(row + kNumDofs, row + N, jacobians[1] + r * kNumShapeParameters);
+  }
+  return true;
+}
+
+namespace {
+
+// Fills the pixels (centres at integer coordinates) of a triangle.
+void FillTriangle(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c,
+                  cv::Mat* mask) {
+  const int x0 = std::max(0, static_cast<int>(std::ceil(std::min({a.x(), b.x(), c.x()}))));
+  const int x1 =
+      std::min(mask->cols - 1, static_cast<int>(std::floor(std::max({a.x(), b.x(), c.x()}))));
+  const int y0 = std::max(0, static_cast<int>(std::ceil(std::min({a.y(), b.y(), c.y()}))));
+  const int y1 =
+      std::min(mask->rows - 1, static_cast<int>(std::floor(std::max({a.y(), b.y(), c.y()}))));
+  if (x0 > x1 || y0 > y1) return;
+  const double area = (b - a).x() * (c - a).y() - (b - a).y() * (c - a).x();
+  if (area == 0.0) return;
+  const double sign = area > 0 ? 1.0 : -1.0;
+  auto edge = [](const Eigen::Vector2d& p, const Eigen::Vector2d& q, double x, double y) {
+    return (q.x() - p.x()) * (y - p.y()) - (q.y() - p.y()) * (x - p.x());
+  };
+  for (int y = y0; y <= y1; ++y) {
+    unsigned char* row = mask->ptr<unsigned char>(y);
+    for (int x = x0; x <= x1; ++x) {
+      if (sign * edge(a, b, x, y) >= 0 && sign * edge(b, c, x, y) >= 0 &&
+          sign * edge(c, a, x, y) >= 0)
+        row[x] = 1;
+    }
+  }
+}
+
+}  // namespace
+
+ModelViews RenderModel(const Mesh& posed, const std::vector<const ViewFrame*>& views) {
+  ModelViews model;
+  model.low_masks.resize(views.size());
+  const int num_vertices = static_cast<int>(posed.V.rows());
+  std::vector<Eigen::Vector2d> low(num_vertices);
+  std::vector<char> valid(num_vertices);
+  for (std::size_t i = 0; i < views.size(); ++i) {
+    const ViewFrame& view = *views[i];
+    if (!view.used()) continue;
+    const double o = view.overlap_scale();
+    cv::Mat mask = cv::Mat::zeros(view.low_mask().size(), CV_8UC1);
+    const Eigen::Vector3d centre = view.camera().CentreInWorld();
+    for (int v = 0; v < num_vertices; ++v) {
+      Eigen::Vector2d uv;
+      valid[v] = view.camera().Project(posed.V.row(v).transpose(), &uv);
+      low[v] = (uv.array() + 0.5) / o - 0.5;
+    }
+    for (int f = 0; f < posed.F.rows(); ++f) {
+      const int a = posed.F(f, 0), b = posed.F(f, 1), c = posed.F(f, 2);
+      if (!valid[a] || !valid[b] || !valid[c]) continue;
+      // Back faces are covered by front faces of the closed segments.
+      const Eigen::Vector3d pa = posed.V.row(a), pb = posed.V.row(b), pc = posed.V.row(c);
+      if ((pb - pa).cross(pc - pa).dot(pa - centre) >= 0) continue;
+      FillTriangle(low[a], low[b], low[c], &mask);
+    }
+    model.low_masks[i] = mask;
+  }
+  return model;
+}
+
+double MaskOverlap(const cv::Mat& model, const cv::Mat& silhouette) {
+  int both = 0, either = 0;
+  for (int y = 0; y < model.rows; ++y) {
+    const unsigned char* m = model.ptr<unsigned char>(y);
+    const unsigned char* s = silhouette.ptr<unsigned char>(y);
+    for (int x = 0; x < model.cols; ++x) {
+      both += m[x] & s[x];
+      either += m[x] | s[x];
+    }
+  }
+  return either == 0 ? 0.0 : static_cast<double>(both) / either;
+}
+
+std::vector<ContourMatch> MatchContours(const Vertices& posed, const Vertices& normals,
+                                        const ModelViews& model,
+                                        const std::vector<const ViewFrame*>& views,
+                                        double robust_px) {
+  std::vector<ContourMatch> matches;
+  struct Candidate {
+    Eigen::Vector2d uv;
+    int vertex;
+  };
+  std::vector<Candidate> candidates;
+  for (std::size_t i = 0; i < views.size(); ++i) {
+    const ViewFrame& view = *views[i];
+    if (!view.used() || view.contour().empty()) continue;
+    const cv::Mat& mask = model.low_masks[i];
+    const double o = view.overlap_scale();
+    const Eigen::Vector3d centre = view.camera().CentreInWorld();
+    candidates.clear();
+    for (int v = 0; v < posed.rows(); ++v) {
+      const Eigen::Vector3d p = posed.row(v).transpose();
+      const Eigen::Vector3d n = normals.row(v).transpose();
+      const Eigen::Vector3d ray = (p - centre).normalized();
+      if (std::abs(n.dot(ray)) > 0.5) continue;
+      Eigen::Vector2d uv;
+      if (!view.camera().Project(p, &uv)) continue;
+      const int x = static_cast<int>(std::lround((uv.x() + 0.5) / o - 0.5));
+      const int y = static_cast<int>(std::lround((uv.y() + 0.5) / o - 0.5));
+      // On the model's outline: background within one low-resolution pixel.
+      bool outline = false;
+      for (int dy = -1; dy <= 1 && !outline; ++dy) {
+        for (int dx = -1; dx <= 1 && !outline; ++dx) {
+          const int xx = x + dx, yy = y + dy;
+          outline = xx < 0 || yy < 0 || xx >= mask.cols || yy >= mask.rows ||
+                    mask.at<unsigned char>(yy, xx) == 0;
+        }
+      }
+      if (outline) candidates.push_back({uv, v});
+    }
+    if (candidates.empty()) continue;
+    for (const Eigen::Vector2d& sample : view.contour()) {
+      double best = std::numeric_limits<double>::infinity();
+      int best_vertex = -1;
+      for (const Candidate& c : candidates) {
+        const double d = (c.uv - sample).squaredNorm();
+        if (d < best) {
+          best = d;
+          best_vertex = c.vertex;
+        }
+      }
+      const double distance = std::sqrt(best);
+      matches.push_back({static_cast<int>(i), best_vertex, sample,
+                         1.0 / std::sqrt(1.0 + (distance / robust_px) * (distance / robust_px))});
+    }
+  }
+  return matches;
+}
+
+}  // namespace scanimate::tracking::internal
