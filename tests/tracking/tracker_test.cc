@@ -35,6 +35,9 @@ TEST(TrackerTest, RecoversAKnownPoseFromItsSilhouettes) {
                                          tracker.body().skeleton(), report.pose);
   std::printf("known pose: mean %.1f mm, max %.1f mm, %d iterations, %.0f ms\n", 1e3 * error.mean,
               1e3 * error.max, report.iterations, report.milliseconds);
+  std::printf("truth root %.3f %.3f %.3f yaw %.2f; fit %.3f %.3f %.3f yaw %.2f\n", clip.poses[0][0],
+              clip.poses[0][1], clip.poses[0][2], clip.poses[0][3], report.pose[0], report.pose[1],
+              report.pose[2], report.pose[3]);
   EXPECT_EQ(report.views_used, 8);
   EXPECT_LT(error.mean, 0.020);
 }

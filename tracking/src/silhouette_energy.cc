@@ -13,17 +13,31 @@ namespace {
 template <int N>
 using PointJacobian = Eigen::Matrix<double, 3, N>;
 
-// Pixel of a world point and its 2x3 derivative; false when not in front.
+// Pixel of a world point and its 2x3 derivative (Camera::Project's maths,
+// differentiated by hand); false when not in front.
 bool ProjectWithJacobian(const Camera& camera, const Eigen::Vector3d& x, Eigen::Vector2d* uv,
                          Eigen::Matrix<double, 2, 3>* jacobian) {
-  using J3 = ceres::Jet<double, 3>;
-  Eigen::Matrix<J3, 3, 1> p;
-  for (int i = 0; i < 3; ++i) p[i] = J3(x[i], i);
-  J3 u, v;
-  if (!ProjectToPixel(camera, p, &u, &v)) return false;
-  *uv = Eigen::Vector2d(u.a, v.a);
-  jacobian->row(0) = u.v.transpose();
-  jacobian->row(1) = v.v.transpose();
+  const Eigen::Vector3d p = camera.rotation_cam_from_world * x + camera.translation_cam_from_world;
+  if (!(p.z() > 1e-6)) return false;
+  const double iz = 1.0 / p.z();
+  const double a = p.x() * iz, b = p.y() * iz;
+  const auto& k = camera.intrinsics.distortion;
+  const double r2 = a * a + b * b;
+  const double radial = 1.0 + ((k[4] * r2 + k[1]) * r2 + k[0]) * r2;
+  const double dradial = k[0] + (2.0 * k[1] + 3.0 * k[4] * r2) * r2;  // d radial / d r2
+  const double xd = a * radial + 2.0 * k[2] * a * b + k[3] * (r2 + 2.0 * a * a);
+  const double yd = b * radial + k[2] * (r2 + 2.0 * b * b) + 2.0 * k[3] * a * b;
+  const double fx = camera.intrinsics.fx, fy = camera.intrinsics.fy;
+  *uv = Eigen::Vector2d(fx * xd + camera.intrinsics.cx, fy * yd + camera.intrinsics.cy);
+  Eigen::Matrix2d d_distorted;  // d(xd, yd) / d(a, b)
+  d_distorted(0, 0) = radial + 2.0 * a * a * dradial + 2.0 * k[2] * b + 6.0 * k[3] * a;
+  d_distorted(0, 1) = 2.0 * a * b * dradial + 2.0 * k[2] * a + 2.0 * k[3] * b;
+  d_distorted(1, 0) = 2.0 * a * b * dradial + 2.0 * k[2] * a + 2.0 * k[3] * b;
+  d_distorted(1, 1) = radial + 2.0 * b * b * dradial + 6.0 * k[2] * b + 2.0 * k[3] * a;
+  Eigen::Matrix<double, 2, 3> d_normalised;  // d(a, b) / d p
+  d_normalised << iz, 0.0, -a * iz, 0.0, iz, -b * iz;
+  const Eigen::Matrix2d focal = Eigen::Vector2d(fx, fy).asDiagonal();
+  *jacobian = focal * d_distorted * d_normalised * camera.rotation_cam_from_world;
   return true;
 }
 
@@ -155,19 +169,45 @@ bool PoseSilhouetteCost::Evaluate(double const* const* parameters, double* resid
     FillResiduals<kNumDofs>(views_, num_inside, matches_, weights_, x, nullptr, residuals, nullptr);
     return true;
   }
-  using Jet = ceres::Jet<double, kNumDofs>;
-  std::array<Jet, kNumDofs> pose_jets;
-  for (int d = 0; d < kNumDofs; ++d) pose_jets[d] = Jet(pose[d], d);
-  std::array<Eigen::Matrix<Jet, 3, 1>, kNumBones> offsets;
-  for (int b = 0; b < kNumBones; ++b) offsets[b] = body_.skeleton().offsets()[b].cast<Jet>();
-  std::array<RigidTransform<Jet>, kNumBones> world_from_bone;
-  ComputeWorldFromBone<Jet>(offsets, pose_jets.data(), &world_from_bone);
+  // A rotation degree of freedom turns every point x of its bone and the
+  // bones below about its world axis w through the joint c: dx = w x (x - c);
+  // a root translation moves them along its axis.
+  std::array<RigidTransform<double>, kNumBones> world_from_bone;
+  std::array<Eigen::Vector3d, kNumDofs> axis, centre;
+  const auto& dofs = Dofs();
+  const auto& offsets = body_.skeleton().offsets();
+  for (int bone = 0; bone < kNumBones; ++bone) {
+    const int parent = kBoneParent[bone];
+    const Eigen::Matrix3d parent_rotation =
+        parent < 0 ? Eigen::Matrix3d::Identity() : world_from_bone[parent].rotation;
+    Eigen::Vector3d joint = parent < 0 ? offsets[bone] : world_from_bone[parent] * offsets[bone];
+    const int first = FirstDof(bone);
+    for (int d = first; d < first + NumDofs(bone); ++d) {
+      if (dofs[d].kind == DofKind::kTranslation) joint += dofs[d].axis * pose[d];
+    }
+    Eigen::Matrix3d rotation = parent_rotation;
+    for (int d = first; d < first + NumDofs(bone); ++d) {
+      if (dofs[d].kind != DofKind::kRotation) {
+        axis[d] = dofs[d].axis;  // the root's parent frame is the world
+        continue;
+      }
+      axis[d] = rotation * dofs[d].axis;
+      centre[d] = joint;
+      rotation = rotation * AxisAngleRotation(dofs[d].axis, pose[d]);
+    }
+    world_from_bone[bone].rotation = rotation;
+    world_from_bone[bone].translation = joint;
+  }
   std::vector<PointJacobian<kNumDofs>> J(active_.size());
   for (std::size_t i = 0; i < active_.size(); ++i) {
-    const Eigen::Matrix<Jet, 3, 1> p = body_.PoseVertex<Jet>(active_[i], world_from_bone);
-    for (int k = 0; k < 3; ++k) {
-      x[i][k] = p[k].a;
-      J[i].row(k) = p[k].v.transpose();
+    const int bone = body_.vertex_bone()[active_[i]];
+    x[i] = body_.PoseVertex<double>(active_[i], world_from_bone);
+    J[i].setZero();
+    for (int b = bone; b >= 0; b = kBoneParent[b]) {
+      for (int d = FirstDof(b); d < FirstDof(b) + NumDofs(b); ++d) {
+        J[i].col(d) =
+            dofs[d].kind == DofKind::kTranslation ? axis[d] : axis[d].cross(x[i] - centre[d]);
+      }
     }
   }
   FillResiduals<kNumDofs>(views_, num_inside, matches_, weights_, x, &J, residuals, jacobians[0]);

@@ -2,6 +2,7 @@
 // the previous frames (or a global search), fit, test for loss.
 #include "scanimate/tracking/tracker.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -101,6 +102,13 @@ struct Tracker::Impl {
     internal::ViewOptions view;
     view.min_coverage = options.min_view_coverage;
     view.max_coverage = options.max_view_coverage;
+    // Overlap tests on about 160 pixels across, the distance transform on
+    // about 320 (measured: finer costs time and gains nothing).
+    int width = 0;
+    for (const Camera& camera : calibration.cameras)
+      width = std::max(width, camera.intrinsics.width);
+    view.overlap_scale = std::max(1, width / 160);
+    view.distance_scale = std::max(1, width / 320);
     return view;
   }
 
@@ -129,7 +137,7 @@ struct Tracker::Impl {
     const Eigen::Vector3d centre = CentroidRayIntersection(views);
     const Eigen::Vector3d zero_root = body.skeleton().offsets()[kRootBone];
     std::vector<PoseVector> starts;
-    for (const PoseVector& canonical : {APose(60.0), TPose()}) {
+    for (const PoseVector& canonical : {APose(80.0), APose(45.0), TPose()}) {
       for (int k = 0; k < 8; ++k) {
         PoseVector pose = canonical;
         pose[0] = centre.x() - zero_root.x();
@@ -150,7 +158,7 @@ struct Tracker::Impl {
     }
     std::sort(scored.begin(), scored.end(),
               [](const auto& a, const auto& b) { return a.first > b.first; });
-    const std::vector<SolveStage> refine = {{kRootBones, 1, 5}, {kTorsoBones, 1, 5}, {{}, 2, 8}};
+    const std::vector<SolveStage> refine = {{kRootBones, 1, 5}, {kTorsoBones, 1, 5}, {{}, 5, 10}};
     for (std::size_t i = 0; i < std::min<std::size_t>(3, scored.size()); ++i) {
       PoseVector pose = scored[i].second;
       const auto result = solver.Solve(views, refine, PosePrior{}, has_deadline, deadline, &pose);
