@@ -254,7 +254,8 @@ FrameReport Tracker::Track(const TrackingFrame& frame) {
   }
 
   PoseVector pose;
-  if (impl.need_global || impl.history.empty()) {
+  const bool searched = impl.need_global || impl.history.empty();
+  if (searched) {
     pose = impl.GlobalSearch(used, has_deadline, deadline, &report.iterations);
     report.recovered = !impl.history.empty();
   } else {
@@ -276,6 +277,8 @@ FrameReport Tracker::Track(const TrackingFrame& frame) {
     impl.need_global = true;
   } else {
     impl.need_global = false;
+    // A pose from a global search starts a new history: no velocity across a loss.
+    if (searched) impl.history.clear();
     impl.history.push_back(pose);
     if (impl.history.size() > 3) impl.history.erase(impl.history.begin());
   }
