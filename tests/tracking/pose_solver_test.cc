@@ -15,8 +15,38 @@ namespace {
 const std::vector<const ceres::Manifold*>* kNoManifolds = nullptr;
 
 const SimulatedClip& Clip() {
-  static const SimulatedClip clip = SimulateWalk(sim::PersonPreset::kAverage, 1, 320, 240);
+  static const SimulatedClip clip = SimulateWalk(sim::PersonPreset::kAverage, 8, 320, 240);
   return clip;
+}
+
+// Tracking one frame ahead: started at the previous frame's true pose, the
+// fit lands near this frame's (measured 10-14 mm mean on frames 1, 5, 7).
+TEST(PoseSolverTest, StepsOneFrameFromThePreviousPose) {
+  std::string why;
+  if (OpenGlMissing(&why)) GTEST_SKIP() << why;
+  const SimulatedClip& clip = Clip();
+  const PerformerShape shape = TrueShape(clip.performer);
+  TemplateBody body(shape.skeleton, shape.girths);
+  PoseSolver solver(body, 24, EnergyWeights{}, 20.0);
+  for (int f : {1, 5, 7}) {
+    std::vector<ViewFrame> views;
+    views.reserve(clip.calibration.cameras.size());
+    for (std::size_t i = 0; i < clip.calibration.cameras.size(); ++i)
+      views.emplace_back(clip.frames[f].masks[i], clip.calibration.cameras[i], ViewOptions{});
+    std::vector<const ViewFrame*> used;
+    for (const auto& v : views) used.push_back(&v);
+    PoseVector pose = clip.poses[f - 1];
+    const double before = solver.Overlaps(used, pose)[0];
+    solver.Solve(used, {{{}, 3, 8}}, PosePrior{}, false, {}, &pose);
+    const double after = solver.Overlaps(used, pose)[0];
+    const JointError error =
+        JointDistance(Skeleton(clip.performer.shape), clip.poses[f], body.skeleton(), pose);
+    std::printf("frame %d from the pose of %d: cam0 IoU %.3f -> %.3f, mean %.1f mm, max %.1f mm\n",
+                f, f - 1, before, after, 1e3 * error.mean, 1e3 * error.max);
+    EXPECT_GT(after, before);
+    EXPECT_LT(error.mean, 0.020);
+    EXPECT_LT(error.max, 0.060);
+  }
 }
 
 TEST(PoseSolverTest, StaysNearTheTruth) {

@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 
 #include <gtest/gtest.h>
 
@@ -41,10 +42,15 @@ TEST(TrackerTest, RecoversAKnownPoseFromItsSilhouettes) {
   std::printf("truth root %.3f %.3f %.3f yaw %.2f; fit %.3f %.3f %.3f yaw %.2f\n", clip.poses[0][0],
               clip.poses[0][1], clip.poses[0][2], clip.poses[0][3], report.pose[0], report.pose[1],
               report.pose[2], report.pose[3]);
+  if (std::getenv("SCANIMATE_TRACKER_DEBUG")) {
+    for (int d = 0; d < kNumDofs; ++d)
+      std::printf("  %-26s truth %7.3f fit %7.3f\n", std::string(Dofs()[d].name).c_str(),
+                  clip.poses[0][d], report.pose[d]);
+  }
   EXPECT_EQ(report.views_used, 8);
-  // Target 20 mm (issue 11); the global search reaches about 55 mm today
+  // Target 20 mm (issue 11); the global search reaches about 24 mm today
   // (docs/tracking.md "Known gaps").
-  EXPECT_LT(error.mean, 0.080);
+  EXPECT_LT(error.mean, 0.035);
 }
 
 TEST(TrackerTest, TracksAShortWalk) {
@@ -98,7 +104,7 @@ TEST(TrackerTest, DetectsALossAndRecoversByAGlobalSearch) {
   const JointError error = JointDistance(Skeleton(clip.performer.shape), clip.poses[after],
                                          tracker.body().skeleton(), report.pose);
   std::printf("recovered: mean %.1f mm, max %.1f mm\n", 1e3 * error.mean, 1e3 * error.max);
-  EXPECT_LT(error.mean, 0.10);
+  EXPECT_LT(error.mean, 0.035);
   const FrameReport next = tracker.Track(clip.frames[after + 1]);
   EXPECT_FALSE(next.recovered);
   EXPECT_FALSE(next.lost);

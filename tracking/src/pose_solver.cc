@@ -1,5 +1,8 @@
 #include "pose_solver.h"
 
+#include <cmath>
+#include <string_view>
+
 #include <ceres/manifold.h>
 #include <ceres/normal_prior.h>
 #include <ceres/problem.h>
@@ -30,7 +33,21 @@ PoseSolver::PoseSolver(const TemplateBody& body, int points_per_segment,
       inside_(SubsampleVertices(body, points_per_segment)),
       bone_normals_(BoneFrameNormals(body)),
       weights_(weights),
-      robust_px_(robust_px) {}
+      robust_px_(robust_px) {
+  // What silhouettes barely see: twists about a limb's own axis, the head's
+  // turn and nod, sideways bends of the wrists and ankles. A weak pull
+  // towards the neutral angle keeps them from wandering (measured: without
+  // it the first frame of the walk fits the neck 39 degrees turned and the
+  // pelvis 20 degrees off, the spine twisted back).
+  rest_inverse_sigma_.setZero();
+  const auto& dofs = Dofs();
+  for (int d = 0; d < kNumDofs; ++d) {
+    const std::string_view name = dofs[d].name;
+    if (name.ends_with("_twist") || name.ends_with("_deviation") || name.ends_with("_inversion"))
+      rest_inverse_sigma_[d] = 1.0 / 0.3;
+    if (name.starts_with("neck_")) rest_inverse_sigma_[d] = 1.0 / 0.3;
+  }
+}
 
 Mesh PoseSolver::PosedMesh(const PoseVector& pose) const {
   return Mesh{body_.Pose(pose), body_.zero_pose_mesh().F};
@@ -93,6 +110,12 @@ SolveResult PoseSolver::Solve(const std::vector<const ViewFrame*>& views,
       if (prior.active) {
         const Eigen::MatrixXd A = prior.inverse_sigma.asDiagonal();
         const Eigen::VectorXd b = prior.mean;
+        problem.AddResidualBlock(new ceres::NormalPrior(A, b), nullptr, pose->data());
+      }
+      if (rest_prior_weight_ > 0.0) {
+        const Eigen::MatrixXd A =
+            (rest_inverse_sigma_ * std::sqrt(rest_prior_weight_)).asDiagonal();
+        const Eigen::VectorXd b = Eigen::VectorXd::Zero(kNumDofs);
         problem.AddResidualBlock(new ceres::NormalPrior(A, b), nullptr, pose->data());
       }
       for (int d = 0; d < kNumDofs; ++d) {

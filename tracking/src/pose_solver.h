@@ -34,6 +34,9 @@ class PoseSolver {
              double robust_px);
 
   const TemplateBody& body() const { return body_; }
+  // Weight of the neutral-angle prior on poorly observed degrees of freedom
+  // (0: off).
+  void set_rest_prior_weight(double weight) { rest_prior_weight_ = weight; }
 
   // Refines *pose (within the joint limits) on the views, stage by stage.
   // Stops early past `deadline` (when has_deadline).
@@ -55,6 +58,8 @@ class PoseSolver {
   Vertices bone_normals_;
   EnergyWeights weights_;
   double robust_px_;
+  PoseVector rest_inverse_sigma_;
+  double rest_prior_weight_ = 1.0;
 };
 
 }  // namespace scanimate::tracking::internal

@@ -104,7 +104,7 @@ PerformerShape FitPerformerShape(const Calibration& calibration,
   internal::ViewOptions view_options;
   int width = 0;
   for (const Camera& camera : calibration.cameras) width = std::max(width, camera.intrinsics.width);
-  view_options.overlap_scale = std::max(1, width / 160);
+  view_options.overlap_scale = std::max(1, width / 320);
   view_options.distance_scale = std::max(1, width / 320);
   std::vector<std::vector<internal::ViewFrame>> views(chosen.size());
   std::vector<std::vector<const internal::ViewFrame*>> used(chosen.size());

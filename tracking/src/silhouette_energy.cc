@@ -115,8 +115,19 @@ std::vector<int> SubsampleVertices(const TemplateBody& body, int per_segment) {
     int end = body.num_vertices();
     for (int b = bone + 1; b < kNumBones; ++b) end = std::min(end, first[b]);
     const int count = end - begin;
-    const int step = std::max(1, count / std::max(1, per_segment));
-    for (int v = begin; v < end; v += step) picked.push_back(v);
+    // A golden-ratio stride through the segment's ring-by-ring vertex list
+    // spreads the picks both along and around it (an even stride that is a
+    // multiple of the ring size would pick a few lines along the segment).
+    const int wanted = std::min(count, per_segment);
+    std::vector<char> taken(count, 0);
+    const int stride = std::max(1, static_cast<int>(0.6180339887 * count));
+    int at = 0;
+    for (int k = 0; k < wanted; ++k) {
+      while (taken[at]) at = (at + 1) % count;
+      taken[at] = 1;
+      picked.push_back(begin + at);
+      at = (at + stride) % count;
+    }
   }
   return picked;
 }
@@ -371,6 +382,7 @@ std::vector<ContourMatch> MatchContours(const Vertices& posed, const Vertices& n
   std::vector<ContourMatch> matches;
   struct Candidate {
     Eigen::Vector2d uv;
+    Eigen::Vector2d normal;  // the projected outward normal
     int vertex;
   };
   std::vector<Candidate> candidates;
@@ -399,19 +411,30 @@ std::vector<ContourMatch> MatchContours(const Vertices& posed, const Vertices& n
                     mask.at<unsigned char>(yy, xx) == 0;
         }
       }
-      if (outline) candidates.push_back({uv, v});
+      if (!outline) continue;
+      Eigen::Vector2d tip;
+      if (!view.camera().Project(p + 0.01 * n, &tip)) continue;
+      const Eigen::Vector2d normal = tip - uv;
+      if (normal.norm() < 1e-9) continue;
+      candidates.push_back({uv, normal.normalized(), v});
     }
     if (candidates.empty()) continue;
-    for (const Eigen::Vector2d& sample : view.contour()) {
+    for (std::size_t s = 0; s < view.contour().size(); ++s) {
+      const Eigen::Vector2d& sample = view.contour()[s];
+      const Eigen::Vector2d& sample_normal = view.contour_normals()[s];
       double best = std::numeric_limits<double>::infinity();
       int best_vertex = -1;
       for (const Candidate& c : candidates) {
+        // Only outlines facing the same way: the front edge of one leg is
+        // not the back edge of the other.
+        if (c.normal.dot(sample_normal) < 0.3) continue;
         const double d = (c.uv - sample).squaredNorm();
         if (d < best) {
           best = d;
           best_vertex = c.vertex;
         }
       }
+      if (best_vertex < 0) continue;
       const double distance = std::sqrt(best);
       matches.push_back({static_cast<int>(i), best_vertex, sample,
                          1.0 / std::sqrt(1.0 + (distance / robust_px) * (distance / robust_px))});

@@ -1,6 +1,7 @@
 #include "silhouette_views.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 
 #include <opencv2/imgproc.hpp>
@@ -79,10 +80,25 @@ ViewFrame::ViewFrame(const cv::Mat& mask, const Camera& camera, const ViewOption
       std::max<std::size_t>(1, length / static_cast<std::size_t>(options.contour_samples));
   std::size_t k = 0;
   for (const auto& c : contours) {
-    for (const cv::Point& p : c) {
+    const int n = static_cast<int>(c.size());
+    for (int j = 0; j < n; ++j) {
+      const cv::Point& p = c[j];
       if (k++ % step != 0) continue;
       if (p.x <= 0 || p.y <= 0 || p.x >= mask.cols - 1 || p.y >= mask.rows - 1) continue;
+      // The normal across the tangent of a few neighbours, turned outwards
+      // (towards the background).
+      const int w = std::min(3, n / 2);
+      const cv::Point& a = c[(j - w + n) % n];
+      const cv::Point& b = c[(j + w) % n];
+      Eigen::Vector2d normal(b.y - a.y, -(b.x - a.x));
+      if (normal.norm() < 1e-9) continue;
+      normal.normalize();
+      const int x = static_cast<int>(std::lround(p.x + 2.0 * normal.x()));
+      const int y = static_cast<int>(std::lround(p.y + 2.0 * normal.y()));
+      if (x >= 0 && y >= 0 && x < mask.cols && y < mask.rows && mask.at<unsigned char>(y, x) != 0)
+        normal = -normal;
       contour_.emplace_back(p.x, p.y);
+      contour_normals_.push_back(normal);
     }
   }
 

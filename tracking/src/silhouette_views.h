@@ -69,6 +69,8 @@ class ViewFrame {
 
   // Contour samples (full-resolution pixels), none on the image border.
   const std::vector<Eigen::Vector2d>& contour() const { return contour_; }
+  // The outward unit normal of the silhouette at each contour sample.
+  const std::vector<Eigen::Vector2d>& contour_normals() const { return contour_normals_; }
   // The silhouette at 1/overlap_scale (CV_8UC1, 0 or 1).
   const cv::Mat& low_mask() const { return low_mask_; }
   int overlap_scale() const { return options_.overlap_scale; }
@@ -87,6 +89,7 @@ class ViewFrame {
   std::unique_ptr<ceres::Grid2D<float, 1>> grid_;
   std::unique_ptr<ceres::BiCubicInterpolator<ceres::Grid2D<float, 1>>> interpolator_;
   std::vector<Eigen::Vector2d> contour_;
+  std::vector<Eigen::Vector2d> contour_normals_;
   cv::Mat low_mask_;
 };
 

@@ -107,7 +107,7 @@ struct Tracker::Impl {
     int width = 0;
     for (const Camera& camera : calibration.cameras)
       width = std::max(width, camera.intrinsics.width);
-    view.overlap_scale = std::max(1, width / 160);
+    view.overlap_scale = std::max(1, width / 320);
     view.distance_scale = std::max(1, width / 320);
     return view;
   }
@@ -137,11 +137,21 @@ struct Tracker::Impl {
     const Eigen::Vector3d centre = CentroidRayIntersection(views);
     const Eigen::Vector3d zero_root = body.skeleton().offsets()[kRootBone];
     std::vector<PoseVector> starts;
-    for (const PoseVector& canonical : {APose(80.0), APose(45.0), TPose()}) {
+    // Legs bent as in a step or a crouch: straight-legged starts do not
+    // reach knees bent past about 50 degrees (measured on the walk's first
+    // frame).
+    PoseVector bent = APose(80.0);
+    for (Bone thigh : {Bone::kLeftThigh, Bone::kRightThigh}) {
+      bent[FirstDof(static_cast<int>(thigh))] = 0.5;
+      bent[FirstDof(static_cast<int>(thigh) + 1)] = 1.0;
+      bent[FirstDof(static_cast<int>(thigh) + 2)] = 0.4;
+    }
+    bent[1] = -0.08;
+    for (const PoseVector& canonical : {APose(80.0), APose(45.0), TPose(), bent}) {
       for (int k = 0; k < 8; ++k) {
         PoseVector pose = canonical;
         pose[0] = centre.x() - zero_root.x();
-        pose[1] = 0.0;
+        pose[1] = canonical[1];
         pose[2] = centre.z() - zero_root.z();
         pose[3] = k * 45.0 * kDeg;
         starts.push_back(pose);
