@@ -89,7 +89,7 @@ struct Tracker::Impl {
       : calibration(calibration_in),
         options(options_in),
         body(MakeBody(shape)),
-        solver(body, 24, internal::EnergyWeights{}, 20.0) {}
+        solver(body, 12, internal::EnergyWeights{}, 20.0) {}
 
   Calibration calibration;
   TrackerOptions options;
