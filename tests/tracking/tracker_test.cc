@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 
 #include <gtest/gtest.h>
 
@@ -57,9 +58,12 @@ TEST(TrackerTest, TracksAShortWalk) {
   SKIP_WITHOUT_OPENGL();
   const SimulatedClip& clip = Walk();
   Tracker tracker(clip.calibration, TrueShape(clip.performer));
-  double mean = 0.0, worst = 0.0, iou_min = 1.0, ms = 0.0;
+  double mean = 0.0, worst = 0.0, iou_min = 1.0, ms = 0.0, cpu_ms = 0.0;
   for (std::size_t f = 0; f < clip.frames.size(); ++f) {
+    const std::clock_t cpu_start = std::clock();
     const FrameReport report = tracker.Track(clip.frames[f]);
+    if (f > 0)
+      cpu_ms += 1e3 * (std::clock() - cpu_start) / CLOCKS_PER_SEC / (clip.frames.size() - 1);
     const JointError error = JointDistance(Skeleton(clip.performer.shape), clip.poses[f],
                                            tracker.body().skeleton(), report.pose);
     mean += error.mean / clip.frames.size();
@@ -71,8 +75,8 @@ TEST(TrackerTest, TracksAShortWalk) {
                 *std::min_element(report.iou.begin(), report.iou.end()), report.iterations,
                 report.milliseconds, report.lost ? " LOST" : "");
   }
-  std::printf("walk: mean %.1f mm, worst %.1f mm, min IoU %.3f, %.1f ms/frame\n", 1e3 * mean,
-              1e3 * worst, iou_min, ms);
+  std::printf("walk: mean %.1f mm, worst %.1f mm, min IoU %.3f, %.1f ms/frame (%.1f ms CPU)\n",
+              1e3 * mean, 1e3 * worst, iou_min, ms, cpu_ms);
   // Targets: mean 20 mm, worst 60 mm, IoU 0.95; what it reaches today is
   // asserted (docs/tracking.md "Known gaps").
   EXPECT_LT(mean, WalkMeanLimit());

@@ -64,18 +64,23 @@ void FillResiduals(const std::vector<const ViewFrame*>& views, int num_inside,
   for (int v = 0; v < num_views; ++v) {
     const ViewFrame& view = *views[v];
     for (int k = 0; k < num_inside; ++k, ++row) {
-      if (!ProjectWithJacobian(view.camera(), x[k], &uv, &dproj) || !view.InImage(uv.x(), uv.y())) {
+      if (!view.camera().Project(x[k], &uv) || !view.InImage(uv.x(), uv.y())) {
         zero_row(row);
         continue;
       }
       double d = 0.0, du = 0.0, dv = 0.0;
-      view.OutsideDistance(uv.x(), uv.y(), &d, jacobian ? &du : nullptr, jacobian ? &dv : nullptr);
+      view.OutsideDistance(uv.x(), uv.y(), &d, &du, &dv);
       residuals[row] = inside_scale * d;
-      if (jacobian) {
-        const Eigen::Matrix<double, 1, 3> g =
-            inside_scale * (du * dproj.row(0) + dv * dproj.row(1));
-        Eigen::Map<Eigen::Matrix<double, 1, N>>(jacobian + row * N) = g * (*J)[k];
+      if (!jacobian) continue;
+      // Most points lie inside, where the distance is flat zero: no
+      // projection Jacobian needed (the row is exactly zero).
+      if (du == 0.0 && dv == 0.0) {
+        std::fill(jacobian + row * N, jacobian + (row + 1) * N, 0.0);
+        continue;
       }
+      ProjectWithJacobian(view.camera(), x[k], &uv, &dproj);
+      const Eigen::Matrix<double, 1, 3> g = inside_scale * (du * dproj.row(0) + dv * dproj.row(1));
+      Eigen::Map<Eigen::Matrix<double, 1, N>>(jacobian + row * N) = g * (*J)[k];
     }
   }
   for (std::size_t m = 0; m < matches.size(); ++m, row += 2) {
