@@ -41,7 +41,7 @@ Eigen::Vector3d PixelRay(const Camera& camera, const Eigen::Vector2d& pixel);
 struct ViewOptions {
   int distance_scale = 2;     // distance transform at 1/distance_scale of the image
   int overlap_scale = 4;      // overlap (IoU) and outline tests at 1/overlap_scale
-  int contour_samples = 120;  // about this many contour samples per view
+  int contour_samples = 80;  // about this many contour samples per view
   double min_coverage = 0.0005;
   double max_coverage = 0.6;
 };
