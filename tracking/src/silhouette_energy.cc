@@ -340,19 +340,23 @@ void FillTriangle(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eige
 ModelViews RenderModel(const Mesh& posed, const std::vector<const ViewFrame*>& views) {
   ModelViews model;
   model.low_masks.resize(views.size());
+  model.pixels.resize(views.size());
+  model.in_front.resize(views.size());
   const int num_vertices = static_cast<int>(posed.V.rows());
   std::vector<Eigen::Vector2d> low(num_vertices);
-  std::vector<char> valid(num_vertices);
   for (std::size_t i = 0; i < views.size(); ++i) {
     const ViewFrame& view = *views[i];
     if (!view.used()) continue;
     const double o = view.overlap_scale();
     cv::Mat mask = cv::Mat::zeros(view.low_mask().size(), CV_8UC1);
     const Eigen::Vector3d centre = view.camera().CentreInWorld();
+    std::vector<Eigen::Vector2d>& pixels = model.pixels[i];
+    std::vector<char>& valid = model.in_front[i];
+    pixels.assign(num_vertices, Eigen::Vector2d::Zero());
+    valid.assign(num_vertices, 0);
     for (int v = 0; v < num_vertices; ++v) {
-      Eigen::Vector2d uv;
-      valid[v] = view.camera().Project(posed.V.row(v).transpose(), &uv);
-      low[v] = (uv.array() + 0.5) / o - 0.5;
+      valid[v] = view.camera().Project(posed.V.row(v).transpose(), &pixels[v]);
+      low[v] = (pixels[v].array() + 0.5) / o - 0.5;
     }
     for (int f = 0; f < posed.F.rows(); ++f) {
       const int a = posed.F(f, 0), b = posed.F(f, 1), c = posed.F(f, 2);
@@ -403,8 +407,8 @@ std::vector<ContourMatch> MatchContours(const Vertices& posed, const Vertices& n
       const Eigen::Vector3d n = normals.row(v).transpose();
       const Eigen::Vector3d ray = (p - centre).normalized();
       if (std::abs(n.dot(ray)) > 0.5) continue;
-      Eigen::Vector2d uv;
-      if (!view.camera().Project(p, &uv)) continue;
+      if (!model.in_front[i][v]) continue;
+      const Eigen::Vector2d& uv = model.pixels[i][v];
       const int x = static_cast<int>(std::lround((uv.x() + 0.5) / o - 0.5));
       const int y = static_cast<int>(std::lround((uv.y() + 0.5) / o - 0.5));
       // On the model's outline: background within one low-resolution pixel.

@@ -94,6 +94,10 @@ void ExpandShapeScales(const double* shape, double* length_scale, double* girth_
 // The model's own silhouettes and outline at a posed state.
 struct ModelViews {
   std::vector<cv::Mat> low_masks;  // per view, 0/1 at the view's overlap scale (empty: unused)
+  // Per view, every vertex's pixel (full resolution) and whether it is in
+  // front of the camera.
+  std::vector<std::vector<Eigen::Vector2d>> pixels;
+  std::vector<std::vector<char>> in_front;
 };
 
 // Rasterises the posed template (V #V by 3) into every used view at its
