@@ -214,13 +214,18 @@ bool PoseSilhouetteCost::Evaluate(double const* const* parameters, double* resid
     world_from_bone[bone].rotation = rotation;
     world_from_bone[bone].translation = joint;
   }
+  std::array<int, kNumBones> first_dof, end_dof;
+  for (int b = 0; b < kNumBones; ++b) {
+    first_dof[b] = FirstDof(b);
+    end_dof[b] = first_dof[b] + NumDofs(b);
+  }
   std::vector<PointJacobian<kNumDofs>> J(active_.size());
   for (std::size_t i = 0; i < active_.size(); ++i) {
     const int bone = body_.vertex_bone()[active_[i]];
     x[i] = body_.PoseVertex<double>(active_[i], world_from_bone);
     J[i].setZero();
     for (int b = bone; b >= 0; b = kBoneParent[b]) {
-      for (int d = FirstDof(b); d < FirstDof(b) + NumDofs(b); ++d) {
+      for (int d = first_dof[b]; d < end_dof[b]; ++d) {
         J[i].col(d) =
             dofs[d].kind == DofKind::kTranslation ? axis[d] : axis[d].cross(x[i] - centre[d]);
       }
