@@ -39,8 +39,8 @@ bool ProjectToPixel(const Camera& camera, const Eigen::Matrix<T, 3, 1>& world, T
 Eigen::Vector3d PixelRay(const Camera& camera, const Eigen::Vector2d& pixel);
 
 struct ViewOptions {
-  int distance_scale = 2;     // distance transform at 1/distance_scale of the image
-  int overlap_scale = 4;      // overlap (IoU) and outline tests at 1/overlap_scale
+  int distance_scale = 2;    // distance transform at 1/distance_scale of the image
+  int overlap_scale = 4;     // overlap (IoU) and outline tests at 1/overlap_scale
   int contour_samples = 80;  // about this many contour samples per view
   double min_coverage = 0.0005;
   double max_coverage = 0.6;
