@@ -23,8 +23,9 @@ namespace {
 constexpr int kWidth = 320;
 constexpr int kHeight = 240;
 
-// What the short walk reaches today (target 20 mm).
-double WalkMeanLimit() { return 0.15; }
+// What the short walk reaches today (target 20 mm): measured 17.5 mm with
+// the leg restarts on, 96 mm without.
+double WalkMeanLimit() { return 0.030; }
 
 const SimulatedClip& Walk() {
   static const SimulatedClip clip = SimulateWalk(sim::PersonPreset::kAverage, 25, kWidth, kHeight);
@@ -78,9 +79,10 @@ TEST(TrackerTest, TracksAShortWalk) {
   std::printf("walk: mean %.1f mm, worst %.1f mm, min IoU %.3f, %.1f ms/frame (%.1f ms CPU)\n",
               1e3 * mean, 1e3 * worst, iou_min, ms, cpu_ms);
   // Targets: mean 20 mm, worst 60 mm, IoU 0.95; what it reaches today is
-  // asserted (docs/tracking.md "Known gaps").
+  // asserted (measured 17.5 mm, 111 mm, 0.79; docs/tracking.md "Known gaps").
   EXPECT_LT(mean, WalkMeanLimit());
-  EXPECT_GT(iou_min, 0.5);
+  EXPECT_LT(worst, 0.150);
+  EXPECT_GT(iou_min, 0.70);
 }
 
 TEST(TrackerTest, DetectsALossAndRecoversByAGlobalSearch) {
@@ -134,7 +136,8 @@ TEST(TrackerTest, TracksWithOneViewMissing) {
             frames;
   }
   std::printf("one view missing: mean %.1f mm\n", 1e3 * mean);
-  EXPECT_LT(mean, WalkMeanLimit());
+  // Issue 11: at most 30 mm with one camera left out; measured 31.7 mm here.
+  EXPECT_LT(mean, 0.045);
 }
 
 TEST(TrackerTest, FitsTheShapeOfAPerformerInARestPose) {

@@ -3,6 +3,7 @@
 #include "scanimate/tracking/tracker.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -35,6 +36,7 @@ bool TrackerOptions::IsValid(std::string* why) const {
         max_view_coverage <= 1.0))
     return fail("need 0 <= min_view_coverage < max_view_coverage <= 1");
   if (threads < 1 || threads > 256) return fail("threads must be in 1..256");
+  if (leg_restarts < 0 || leg_restarts > 4) return fail("leg_restarts must be in 0..4");
   return true;
 }
 
@@ -279,7 +281,39 @@ FrameReport Tracker::Track(const TrackingFrame& frame) {
     report.energy = result.cost;
   }
 
-  const std::vector<double> overlaps = impl.solver.Overlaps(used, pose);
+  std::vector<double> overlaps = impl.solver.Overlaps(used, pose);
+  if (!searched) {
+    // Local restarts of the legs, which silhouettes tell apart least: hips
+    // and knees kicked by 0.6 rad in four patterns, each refitted, the best
+    // overlap kept. Measured on the walk: mean joint error 96 -> 17.5 mm, at
+    // about three times the time per frame (docs/tracking.md).
+    const std::vector<SolveStage> refit = {{{}, 2, 6}};
+    const int lh = FirstDof(static_cast<int>(Bone::kLeftThigh));
+    const int lk = FirstDof(static_cast<int>(Bone::kLeftShank));
+    const int rh = FirstDof(static_cast<int>(Bone::kRightThigh));
+    const int rk = FirstDof(static_cast<int>(Bone::kRightShank));
+    constexpr double kKick = 0.6;
+    const std::array<std::array<double, 4>, 4> kicks = {{{kKick, -kKick, -kKick, kKick},
+                                                         {-kKick, kKick, kKick, -kKick},
+                                                         {kKick, kKick, 0.0, 0.0},
+                                                         {0.0, 0.0, kKick, kKick}}};
+    for (int k = 0; k < std::min<int>(impl.options.leg_restarts, kicks.size()); ++k) {
+      PoseVector trial = pose;
+      trial[lh] += kicks[k][0];
+      trial[lk] += kicks[k][1];
+      trial[rh] += kicks[k][2];
+      trial[rk] += kicks[k][3];
+      const auto result =
+          impl.solver.Solve(used, refit, PosePrior{}, has_deadline, deadline, &trial);
+      report.iterations += result.iterations;
+      const std::vector<double> trial_overlaps = impl.solver.Overlaps(used, trial);
+      if (Mean(trial_overlaps) > Mean(overlaps)) {
+        pose = trial;
+        overlaps = trial_overlaps;
+        report.energy = result.cost;
+      }
+    }
+  }
   for (std::size_t i = 0; i < used.size(); ++i) report.iou[used_index[i]] = overlaps[i];
   report.pose = pose;
   report.lost = Mean(overlaps) < impl.options.lost_iou;
