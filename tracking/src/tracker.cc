@@ -99,6 +99,7 @@ struct Tracker::Impl {
   PoseSolver solver;
   std::vector<PoseVector> history;  // the last good poses, newest last
   bool need_global = true;
+  double recent_iou = 0.0;  // the best mean IoU of the recent frames, decaying 2 % a frame
 
   internal::ViewOptions ViewOptions() const {
     internal::ViewOptions view;
@@ -282,11 +283,14 @@ FrameReport Tracker::Track(const TrackingFrame& frame) {
   }
 
   std::vector<double> overlaps = impl.solver.Overlaps(used, pose);
-  if (!searched) {
+  // Only when the overlap falls 3 % under the recent best: a good fit is
+  // not beaten by a kicked one (measured on the walk: the same poses with
+  // restarts on every frame, 229 ms CPU per frame, as with this test, 64 ms).
+  if (!searched && Mean(overlaps) < 0.97 * impl.recent_iou) {
     // Local restarts of the legs, which silhouettes tell apart least: hips
     // and knees kicked by 0.6 rad in four patterns, each refitted, the best
-    // overlap kept. Measured on the walk: mean joint error 96 -> 17.5 mm, at
-    // about three times the time per frame (docs/tracking.md).
+    // overlap kept. Measured on the walk: mean joint error 96 -> 17.5 mm
+    // (docs/tracking.md).
     const std::vector<SolveStage> refit = {{{}, 2, 6}};
     const int lh = FirstDof(static_cast<int>(Bone::kLeftThigh));
     const int lk = FirstDof(static_cast<int>(Bone::kLeftShank));
@@ -315,6 +319,7 @@ FrameReport Tracker::Track(const TrackingFrame& frame) {
     }
   }
   for (std::size_t i = 0; i < used.size(); ++i) report.iou[used_index[i]] = overlaps[i];
+  impl.recent_iou = searched ? Mean(overlaps) : std::max(0.98 * impl.recent_iou, Mean(overlaps));
   report.pose = pose;
   report.lost = Mean(overlaps) < impl.options.lost_iou;
   if (report.lost) {

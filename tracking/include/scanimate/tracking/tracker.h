@@ -60,9 +60,9 @@ struct TrackerOptions {
   double min_view_coverage = 0.0005;
   double max_view_coverage = 0.6;
   int threads = 1;
-  // Tracking: this many restarts of the legs from kicked hips and knees
-  // (0..4), the best overlap kept; 0 is about three times faster and far
-  // less accurate on a walk (docs/tracking.md).
+  // Tracking: when a frame's overlap falls 3 % under the recent best, this
+  // many restarts of the legs from kicked hips and knees (0..4), the best
+  // overlap kept; 0 is far less accurate on a walk (docs/tracking.md).
   int leg_restarts = 4;
   bool IsValid(std::string* why) const;
 };
