@@ -1,5 +1,6 @@
 #include "scanimate/core/camera.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -8,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <Eigen/Geometry>
 #include <opencv2/calib3d.hpp>
@@ -265,26 +267,161 @@ TEST(CalibrationFileTest, InvalidCamerasAreNotWritten) {
   EXPECT_FALSE(std::filesystem::exists(folder / "c.yaml"));
 }
 
-}  // namespace
-}  // namespace scanimate
-
-namespace scanimate {
-namespace {
-
-// The input fuzz_calibration found: a NUL inside a matrix key made OpenCV's
-// parser throw std::length_error, which escaped as a crash (exit 1).
-TEST(CalibrationFileTest, ADirectiveLineWithMoreOnItIsRefusedBeforeOpenCvLoopsOnIt) {
-  TempFolder temp("calibration");
-  const auto file = temp / "calibration.yaml";
-  std::ofstream(file) << "%YAML:1.0 [ K: ![a[b dt: d\n :    -\n";
-  EXPECT_NE(InputErrorOf([&] { ReadCalibration(file); }).find("line 1"), std::string::npos);
+// The file as OpenCV tools write it (cv::FileStorage, whatever its layout:
+// float distortion as a 5x1 column, keys of their own) is read as written.
+TEST(CalibrationFileTest, ReadsWhatOpenCvFileStorageWrites) {
+  TempFolder folder("calibration");
+  const Calibration calibration = RandomCalibration(2, 21);
+  const std::filesystem::path file = folder / "opencv.yaml";
+  {
+    cv::FileStorage fs(file.string(), cv::FileStorage::WRITE);
+    fs << "calibration_time"
+       << "Wed Dec 16 12:00:00 2026";
+    fs << "camera_count" << 2;
+    fs << "camera_names"
+       << "["
+       << "cam0"
+       << "cam1"
+       << "]";
+    fs << "cameras"
+       << "[";
+    for (const Camera& camera : calibration.cameras) {
+      const CameraIntrinsics& in = camera.intrinsics;
+      const cv::Mat K = (cv::Mat_<double>(3, 3) << in.fx, 0, in.cx, 0, in.fy, in.cy, 0, 0, 1);
+      cv::Mat distortion(5, 1, CV_32F);
+      for (int k = 0; k < 5; ++k) distortion.at<float>(k) = static_cast<float>(in.distortion[k]);
+      cv::Mat R(3, 3, CV_64F), t(3, 1, CV_64F);
+      for (int r = 0; r < 3; ++r) {
+        t.at<double>(r) = camera.translation_cam_from_world(r);
+        for (int c = 0; c < 3; ++c) R.at<double>(r, c) = camera.rotation_cam_from_world(r, c);
+      }
+      fs << "{"
+         << "name" << camera.name << "image_width" << in.width << "image_height" << in.height << "K"
+         << K << "distortion" << distortion << "R" << R << "t" << t << "rms" << 0.25 << "}";
+    }
+    fs << "]";
+  }
+  const Calibration read = ReadCalibration(file);
+  ASSERT_EQ(read.cameras.size(), 2u);
+  for (std::size_t i = 0; i < 2; ++i) {
+    const Camera& a = calibration.cameras[i];
+    const Camera& b = read.cameras[i];
+    EXPECT_EQ(b.name, a.name);
+    EXPECT_EQ(b.intrinsics.width, a.intrinsics.width);
+    EXPECT_EQ(b.intrinsics.fx, a.intrinsics.fx);
+    EXPECT_EQ(b.intrinsics.cy, a.intrinsics.cy);
+    for (int k = 0; k < 5; ++k) {
+      // Written as floats with 9 digits: the same float, not the same double.
+      EXPECT_EQ(static_cast<float>(b.intrinsics.distortion[k]),
+                static_cast<float>(a.intrinsics.distortion[k]));
+    }
+    EXPECT_EQ(b.rotation_cam_from_world, a.rotation_cam_from_world);
+    EXPECT_EQ(b.translation_cam_from_world, a.translation_cam_from_world);
+  }
 }
 
-TEST(CalibrationFileTest, ParserFailureOnGarbageIsBadInput) {
-  const std::filesystem::path input = std::filesystem::path(SCANIMATE_SOURCE_DIR) /
-                                      "tests/fuzz/corpus/calibration/regression-nul-in-matrix-key";
-  ASSERT_TRUE(std::filesystem::exists(input)) << input;
-  EXPECT_NE(InputErrorOf([&] { ReadCalibration(input); }).find(input.string()), std::string::npos);
+// Names that are not plain words are quoted so that both readers, ours and
+// OpenCV's, get the same string back.
+TEST(CalibrationFileTest, AwkwardCameraNamesRoundTripThroughBothReaders) {
+  TempFolder folder("calibration");
+  const std::vector<std::string> names = {"cam 0",  "true", "1",    "a\"b\\c", "-x",
+                                          "#not a", "null", "k: v", "[0]",     "caméra"};
+  Calibration calibration = RandomCalibration(static_cast<int>(names.size()), 3);
+  for (std::size_t i = 0; i < names.size(); ++i) calibration.cameras[i].name = names[i];
+  const std::filesystem::path file = folder / "calibration.yaml";
+  WriteCalibration(file, calibration);
+  const Calibration read = ReadCalibration(file);
+  ASSERT_EQ(read.cameras.size(), names.size());
+  cv::FileStorage fs(file.string(), cv::FileStorage::READ);
+  ASSERT_TRUE(fs.isOpened());
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    EXPECT_EQ(read.cameras[i].name, names[i]);
+    EXPECT_EQ(static_cast<std::string>(fs["camera_names"][static_cast<int>(i)]), names[i]);
+    EXPECT_EQ(static_cast<std::string>(fs["cameras"][static_cast<int>(i)]["name"]), names[i]);
+  }
+  calibration.cameras[0].name = "new\nline";
+  EXPECT_THROW(WriteCalibration(file, calibration), std::invalid_argument);
+}
+
+// Every mistake is "FILE:LINE: KEY: what", LINE the line of the value at
+// fault (docs/calibration.md).
+TEST(CalibrationFileTest, ErrorsNameTheFileTheLineAndTheKey) {
+  TempFolder folder("calibration");
+  const std::filesystem::path good = folder / "good.yaml";
+  WriteCalibration(good, RandomCalibration(2, 8));
+  const std::string text = ReadText(good);
+  // The 1-based line of the first `what` after `after`.
+  const auto line_of = [&](const std::string& what, const std::string& after) {
+    const std::size_t at = text.find(what, text.find(after));
+    EXPECT_NE(at, std::string::npos) << what;
+    return std::to_string(1 + std::count(text.begin(), text.begin() + at, '\n'));
+  };
+  const auto replaced = [&](const std::string& after, const std::string& from,
+                            const std::string& to) {
+    std::string changed = text;
+    const std::size_t at = changed.find(from, changed.find(after));
+    EXPECT_NE(at, std::string::npos) << from;
+    return changed.replace(at, from.size(), to);
+  };
+  const std::filesystem::path bad = folder / "bad.yaml";
+  struct Row {
+    std::string text, expected;
+  };
+  const std::string f = bad.string() + ":";
+  const std::vector<Row> rows = {
+      {replaced("name: cam1", "R: !!opencv-matrix", "Q: !!opencv-matrix"),
+       f + line_of("name: cam1", "cameras:") + ": cameras[1].R: missing"},
+      {replaced("name: cam0", "data: [ ", "data: [ 2., "),
+       f + line_of("data: [", "name: cam0") + ": cameras[0].K.data: holds 10 numbers"},
+      {replaced("name: cam0", "dt: d", "dt: 3d"),
+       f + line_of("dt: d", "name: cam0") + ": cameras[0].K.dt: '3d' is not a one-channel"},
+      {replaced("name: cam0", "rows: 3", "rows: 2"),
+       f + line_of("K: ", "name: cam0") + ": cameras[0].K: expected a 3x3 !!opencv-matrix"},
+      {replaced("name: cam1", "image_width: ", "image_width: 1e400 #"),
+       f + line_of("image_width", "name: cam1") + ": cameras[1].image_width: '1e400'"},
+      {replaced("name: cam1", "image_height: 480", "image_height: 480\n      image_height: 2"),
+       f + std::to_string(std::stoi(line_of("image_height", "name: cam1")) + 1) +
+           ": cameras[1].image_height: appears twice"},
+      {replaced("", "version: 1", "version: 2"), f + "3: version: unsupported"},
+      {replaced("", "camera_count: 2", "camera_count: 3"),
+       f + line_of("   -", "cameras:") + ": cameras: holds 2 cameras but camera_count is 3"},
+      {replaced("", "   - cam1", "   - cam9"),
+       f + line_of("name: cam1", "") + ": cameras[1].name: 'cam1' but camera_names[1] is 'cam9'"},
+      {replaced("", "name: cam1", "name: cam0"),
+       f + line_of("name: cam1", "") + ": cameras[1].name: 'cam0' but camera_names[1] is 'cam1'"},
+      {replaced("name: cam1",
+                "R: !!opencv-matrix\n         rows: 3\n         cols: 3\n"
+                "         dt: d\n         data: [ ",
+                "R: !!opencv-matrix\n         rows: 3\n         cols: 3\n"
+                "         dt: d\n         data: [ -"),
+       f + line_of("R: ", "name: cam1") + ": cameras[1].R: not a rotation"},
+      {replaced("name: cam0", "0., ", ".nan, "),
+       f + line_of("0., ", "name: cam0") + ": cameras[0].K.data[1]: '.nan' is not a finite"},
+      {"%YAML:1.0 [ K: ![a[b dt: d\n :    -\n", bad.string() + ": line 1: expected the directive"},
+      {"%YAML:1.0\n---\n- a\n- b\n", f + "3: not a calibration file"},
+      {"", f + "1: not a calibration file"},
+  };
+  for (const Row& row : rows) {
+    WriteText(bad, row.text);
+    EXPECT_THAT(InputErrorOf([&] { ReadCalibration(bad); }), ::testing::HasSubstr(row.expected));
+  }
+}
+
+// The inputs on which OpenCV's FileStorage parser looped forever or
+// crashed (found by fuzz_calibration): each one is refused, naming the file.
+TEST(CalibrationFileTest, TheFuzzersInputsAreRefusedAsBadInput) {
+  const std::filesystem::path corpus =
+      std::filesystem::path(SCANIMATE_SOURCE_DIR) / "tests/fuzz/corpus/calibration";
+  int inputs = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(corpus)) {
+    EXPECT_THAT(InputErrorOf([&] { ReadCalibration(entry.path()); }),
+                ::testing::HasSubstr(entry.path().string()));
+    ++inputs;
+  }
+  EXPECT_GE(inputs, 6);
+  // A device that never ends is read only up to the size limit.
+  EXPECT_THAT(InputErrorOf([] { ReadCalibration("/dev/zero"); }),
+              ::testing::HasSubstr("/dev/zero"));
 }
 
 }  // namespace

@@ -36,6 +36,7 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(spdlog REQUIRED)
 add_library(reader_fuzz_lib STATIC
   ${SCANIMATE_SOURCE_DIR}/core/src/camera.cc
+  ${SCANIMATE_SOURCE_DIR}/core/src/calibration_file.cc
   ${SCANIMATE_SOURCE_DIR}/core/src/session.cc
   ${SCANIMATE_SOURCE_DIR}/core/src/config.cc
   ${SCANIMATE_SOURCE_DIR}/core/src/file_util.cc

@@ -6,16 +6,6 @@
 set(SCANIMATE_FUZZ_SECONDS 20 CACHE STRING "seconds each fuzz test runs (env SCANIMATE_FUZZ_SECONDS overrides at run time)")
 find_program(SCANIMATE_CLANGXX NAMES clang++ clang++-14)
 set(fuzz_targets silhouette pose scan mask_rle calibration session correspondences)
-# fuzz_calibration is built but runs only when asked: OpenCV's FileStorage
-# reader (which ReadCalibration still uses) loops forever on some malformed
-# files, and the fuzzer finds a new one within 20 s often enough to make CI a
-# lottery. Run it by hand with -DSCANIMATE_FUZZ_CALIBRATION=ON until the
-# calibration file is read without OpenCV's parser (issue 15 note).
-option(SCANIMATE_FUZZ_CALIBRATION "run fuzz_calibration in ctest" OFF)
-set(fuzz_tests ${fuzz_targets})
-if(NOT SCANIMATE_FUZZ_CALIBRATION)
-  list(REMOVE_ITEM fuzz_tests calibration)
-endif()
 
 # The seed corpus: valid messages of every kind, from the GCC-built encoders.
 add_executable(fuzz_write_seeds fuzz/write_seeds.cc)
@@ -41,7 +31,7 @@ if(SCANIMATE_CLANGXX)
     INSTALL_COMMAND ""
     BUILD_ALWAYS ON
     DEPENDS wire_schema)
-  foreach(target IN LISTS fuzz_tests)
+  foreach(target IN LISTS fuzz_targets)
     # Committed inputs (regressions the fuzzer once found) join the seeds.
     set(committed "")
     if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/${target})
@@ -56,7 +46,7 @@ if(SCANIMATE_CLANGXX)
   endforeach()
 else()
   message(STATUS "clang++ not found: the fuzz tests will report themselves skipped")
-  foreach(target IN LISTS fuzz_tests)
+  foreach(target IN LISTS fuzz_targets)
     add_test(NAME fuzz_${target}
       COMMAND sh -c "echo 'fuzz_${target}: skipped, clang++ (libFuzzer) was not found at configure time'; exit 77")
     set_tests_properties(fuzz_${target} PROPERTIES LABELS fuzz SKIP_RETURN_CODE 77)

@@ -48,15 +48,15 @@ struct Calibration {
 };
 
 // Writes the calibration as an OpenCV FileStorage YAML file (the keys are in
-// docs/calibration.md), through a temporary file renamed into place. Throws
+// docs/calibration.md; written as text, OpenCV tools read it), through a temporary file renamed into place. Throws
 // InputError naming the file when it cannot be written, and std::invalid_argument
 // when a camera is not valid (empty or duplicate names, non-positive size or
 // focal length, non-finite numbers, R not a rotation).
 void WriteCalibration(const std::filesystem::path& file, const Calibration& calibration);
 
 // Reads a file written by WriteCalibration (or by hand / OpenCV tools with the
-// same keys). Throws InputError naming the file and the key on anything
-// missing or malformed.
+// same keys), with yaml-cpp, not OpenCV's parser. Throws InputError
+// "FILE:LINE: KEY: what" on anything missing or malformed.
 Calibration ReadCalibration(const std::filesystem::path& file);
 
 }  // namespace scanimate

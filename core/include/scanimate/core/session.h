@@ -4,7 +4,7 @@
 // touches"; the layout is documented in docs/sessions.md).
 //
 //   SESSION/session.yaml                      rig, fps, cameras, start time
-//   SESSION/calibration.yaml                  OpenCV FileStorage (core/camera.h)
+//   SESSION/calibration.yaml                  OpenCV FileStorage YAML (core/camera.h)
 //   SESSION/<camera>/timestamps.csv           one line per completed frame
 //   SESSION/<camera>/frames/<index>.png       lossless frames
 //   SESSION/<camera>/masks/<index>.png        silhouettes, when recorded
