@@ -25,9 +25,13 @@ Person MakePerformer(const PerformerSpec& spec) {
     if (spec.makehuman_subdivisions < 0 || spec.makehuman_subdivisions > 3) {
       throw InputError("--makehuman-subdivisions must be in 0..3");
     }
-    const std::string recipe = spec.performer.substr(kMakeHuman.size());
-    return BakeMakeHumanPerson(MakeHumanFolder(spec), MakeHumanRecipeByName(recipe),
-                               spec.makehuman_subdivisions);
+    MakeHumanRecipe recipe;
+    try {
+      recipe = MakeHumanRecipeByName(spec.performer.substr(kMakeHuman.size()));
+    } catch (const InputError& error) {
+      throw InputError(std::string("--performer: ") + error.what());
+    }
+    return BakeMakeHumanPerson(MakeHumanFolder(spec), recipe, spec.makehuman_subdivisions);
   }
   // A mesh file: a scanned body standing in its rest pose.
   const std::filesystem::path file(spec.performer);
@@ -35,7 +39,12 @@ Person MakePerformer(const PerformerSpec& spec) {
     return SkinScannedBody(ReadMesh(file), spec.rest_pose, file.string());
   }
   PersonOptions options;
-  options.preset = ParsePersonPreset(spec.performer);
+  try {
+    options.preset = ParsePersonPreset(spec.performer);
+  } catch (const InputError& error) {
+    throw InputError(std::string("--performer: ") + error.what() +
+                     " (or makehuman:RECIPE, or a FILE.obj/.ply)");
+  }
   options.seed = spec.seed;
   options.target_triangles = spec.triangles;
   options.rest_pose = spec.rest_pose;
