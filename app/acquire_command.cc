@@ -1,15 +1,15 @@
 // scanimate acquire: the acquire daemon of one capture host (a thin main
 // around acquisition's AcquireDaemon): cameras -> silhouettes -> `sil`
 // messages, status on the control socket, SIGTERM stops cleanly, systemd's
-// READY and WATCHDOG notifications.
+// READY and WATCHDOG notifications. Its options: acquire_options.cc.
 #include <signal.h>
 #include <systemd/sd-daemon.h>
 
 #include <atomic>
-#include <memory>
 
 #include <spdlog/spdlog.h>
 
+#include "command_line.h"
 #include "commands.h"
 #include "scanimate/acquisition/acquire.h"
 
@@ -28,8 +28,10 @@ void InstallStopHandlers() {
   sigaction(SIGINT, &action, nullptr);
 }
 
-int RunAcquire(const std::filesystem::path& config_file) {
-  const acquisition::AcquireConfig config = acquisition::ReadAcquireConfig(config_file);
+}  // namespace
+
+int RunAcquire(const AcquireCommandOptions& o) {
+  const acquisition::AcquireConfig config = acquisition::ReadAcquireConfig(o.config);
   acquisition::AcquireDaemon daemon(config);
   InstallStopHandlers();
   spdlog::info("acquire: {} camera(s) of host '{}'; publishing on {}, control on {}",
@@ -56,15 +58,6 @@ int RunAcquire(const std::filesystem::path& config_file) {
   }
   spdlog::info("acquire: stopped");
   return kExitOk;
-}
-
-}  // namespace
-
-CommandRunner AddAcquireCommand(CLI::App& app) {
-  auto config = std::make_shared<std::filesystem::path>();
-  CLI::App* sub = app.add_subcommand("acquire", "Run the acquire daemon of this capture host");
-  sub->add_option("--config", *config, "acquire.yaml (docs/acquire.md)")->required();
-  return [config]() { return RunAcquire(*config); };
 }
 
 }  // namespace scanimate::app

@@ -1,12 +1,11 @@
 // scanimate example: writes a generated retarget input (the embedded default
 // of the demo): an articulated chain template, its motion, a target tube of
-// another size and their correspondences.
-#include <memory>
+// another size and their correspondences (its options: example_options.cc).
 #include <vector>
 
 #include <spdlog/spdlog.h>
 
-#include "cli_checks.h"
+#include "command_line.h"
 #include "commands.h"
 #include "scanimate/core/error.h"
 #include "scanimate/core/mesh_io.h"
@@ -20,18 +19,10 @@
 namespace scanimate::app {
 namespace {
 
-struct ExampleOptions {
-  std::filesystem::path output_folder;
-  int segments = 6;
-  int frames = 250;  // 10 s at 25 fps
-  int target_triangles = 50000;
-  int markers_per_segment = 8;
-  unsigned seed = 1;
-};
-
 // Creates the output folder and writes the example into it.
-void WriteFiles(const ExampleOptions& o, const sim::ChainTemplate& chain, const Mesh& target,
-                const retarget::Correspondences& correspondences, const std::vector<sim::ChainPose>& motion) {
+void WriteFiles(const ExampleCommandOptions& o, const sim::ChainTemplate& chain, const Mesh& target,
+                const retarget::Correspondences& correspondences,
+                const std::vector<sim::ChainPose>& motion) {
   std::filesystem::create_directories(o.output_folder);
   WriteMesh(o.output_folder / "template_reference.obj", chain.mesh, MeshFormat::kObj);
   WriteMesh(o.output_folder / "target.ply", target, MeshFormat::kPlyBinary);
@@ -45,7 +36,7 @@ void WriteFiles(const ExampleOptions& o, const sim::ChainTemplate& chain, const 
 // Validate first, create last: the counts are bounded by the command line,
 // the output location is checked before any work, the folder is created only
 // once everything is computed, and removed again when writing fails.
-void WriteExample(const ExampleOptions& o) {
+void WriteExample(const ExampleCommandOptions& o) {
   CheckOutputLocation(o.output_folder, "--out");
   const double segment_length = 0.3;
   const auto chain = sim::MakeChainTemplate(o.segments, segment_length, 0.05, 6, 12);
@@ -72,27 +63,9 @@ void WriteExample(const ExampleOptions& o) {
 
 }  // namespace
 
-CommandRunner AddExampleCommand(CLI::App& app) {
-  auto options = std::make_shared<ExampleOptions>();
-  CLI::App* sub = app.add_subcommand(
-      "example", "Write a generated retarget input: chain template, its motion, a target tube");
-  sub->add_option("--out", options->output_folder, "Output folder")->required();
-  sub->add_option("--segments", options->segments, "Template segments (2..64)")
-      ->check(BoundedCount(2, 64))
-      ->capture_default_str();
-  sub->add_option("--frames", options->frames, "Frames of motion (25 fps, 1..100000)")
-      ->check(BoundedCount(1, 100000))
-      ->capture_default_str();
-  sub->add_option("--target-triangles", options->target_triangles, "Target size (500..2000000)")
-      ->check(BoundedCount(500, 2000000))
-      ->capture_default_str();
-  sub->add_option("--seed", options->seed, "Motion seed")
-      ->check(BoundedCount(0, 4294967295LL))
-      ->capture_default_str();
-  return [options]() {
-    WriteExample(*options);
-    return kExitOk;
-  };
+int RunExample(const ExampleCommandOptions& o) {
+  WriteExample(o);
+  return kExitOk;
 }
 
 }  // namespace scanimate::app

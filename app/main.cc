@@ -1,5 +1,6 @@
 // scanimate: one program, one subcommand per job. See README.md.
 #include <exception>
+#include <functional>
 #include <map>
 #include <string>
 
@@ -7,6 +8,7 @@
 #include <spdlog/spdlog.h>
 #include <opencv2/core/utils/logger.hpp>
 
+#include "command_line.h"
 #include "commands.h"
 #include "scanimate/core/error.h"
 #include "scanimate/sim/sim_camera.h"
@@ -22,46 +24,29 @@ int main(int argc, char** argv) {
   scanimate::sim::RegisterSimCameraBackend();  // sim:// cameras (acquire, record)
 
   CLI::App app{"scanimate: marker-less capture, tracking and motion transfer onto body scans"};
-  app.require_subcommand(1);
-  bool verbose = false;
-  app.add_flag("-v,--verbose", verbose, "More log output");
-
-  std::map<std::string, CommandRunner> runners;
-  runners["retarget"] = AddRetargetCommand(app);
-  runners["example"] = AddExampleCommand(app);
-  runners["sim"] = AddSimCommand(app);
-  runners["scan"] = AddScanCommand(app);
-  runners["acquire"] = AddAcquireCommand(app);
-  runners["record"] = AddRecordCommand(app);
-
-  // CLI11 reports a misspelt subcommand, or an unknown option before it, as
-  // "A subcommand is required"; name what is wrong instead.
-  for (int i = 1; i < argc; ++i) {
-    const std::string argument = argv[i];
-    if (runners.count(argument) != 0) break;
-    if (argument == "-h" || argument == "--help" || argument == "-v" || argument == "--verbose")
-      continue;
-    if (argument.rfind('-', 0) == 0) {
-      spdlog::error(
-          "unknown option '{}' (the options before a subcommand are --help and "
-          "--verbose); see scanimate --help",
-          argument);
-      return kExitBadInput;
-    }
-    std::string known;
-    for (const auto& runner : runners) known += (known.empty() ? "" : ", ") + runner.first;
-    spdlog::error("unknown subcommand '{}' (one of: {}); see scanimate --help", argument, known);
-    return kExitBadInput;
-  }
+  CommandLineOptions options;
+  AddCommands(app, &options);
   try {
-    app.parse(argc, argv);
+    ParseCommandLine(app, argc, argv);
   } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
     app.exit(e);
     return kExitBadInput;
+  } catch (const scanimate::InputError& e) {
+    spdlog::error("{}", e.what());
+    return kExitBadInput;
   }
-  if (verbose) spdlog::set_level(spdlog::level::debug);
+  // Each subcommand's runner (command_line.h), by name.
+  const std::map<std::string, std::function<int()>> runners = {
+      {"retarget", [&] { return RunRetarget(options.retarget); }},
+      {"example", [&] { return RunExample(options.example); }},
+      {"sim", [&] { return RunSim(options.sim); }},
+      {"scan", [&] { return RunScan(options.scan); }},
+      {"acquire", [&] { return RunAcquire(options.acquire); }},
+      {"record", [&] { return RunRecord(options.record); }},
+  };
+  if (options.verbose) spdlog::set_level(spdlog::level::debug);
   for (const CLI::App* sub : app.get_subcommands()) {
     try {
       return runners.at(sub->get_name())();

@@ -1,14 +1,13 @@
 // scanimate record: the cameras of an acquire.yaml into a recorded session
 // (docs/sessions.md). SIGTERM/SIGINT stop it cleanly; a SIGKILL leaves every
-// completed frame readable.
+// completed frame readable. Its options: record_options.cc.
 #include <signal.h>
 
 #include <atomic>
-#include <memory>
 
 #include <spdlog/spdlog.h>
 
-#include "cli_checks.h"
+#include "command_line.h"
 #include "commands.h"
 #include "scanimate/acquisition/recorder.h"
 #include "scanimate/core/output_location.h"
@@ -20,10 +19,7 @@ std::atomic<bool> record_stop{false};
 
 void RequestRecordStop(int) { record_stop.store(true); }
 
-struct RecordCommandOptions {
-  std::filesystem::path config;
-  acquisition::RecordOptions record;
-};
+}  // namespace
 
 int RunRecord(const RecordCommandOptions& o) {
   // Validate first, create last: the output location before any camera opens.
@@ -46,27 +42,6 @@ int RunRecord(const RecordCommandOptions& o) {
                o.record.output_folder.string());
   for (const std::string& error : summary.camera_errors) spdlog::warn("record: {}", error);
   return kExitOk;
-}
-
-}  // namespace
-
-CommandRunner AddRecordCommand(CLI::App& app) {
-  auto o = std::make_shared<RecordCommandOptions>();
-  CLI::App* sub =
-      app.add_subcommand("record", "Record the cameras of an acquire.yaml into a session");
-  sub->add_option("--config", o->config, "acquire.yaml (the cameras and their plates)")->required();
-  sub->add_option("--out", o->record.output_folder, "Session folder to create")->required();
-  sub->add_option("--frames", o->record.frames, "Frames per camera (0: until stopped)")
-      ->capture_default_str()
-      ->check(BoundedCount(0, 100'000'000));
-  sub->add_option("--duration", o->record.duration_s, "Seconds (0: until stopped)")
-      ->capture_default_str()
-      ->check(FiniteNumber(0, 366.0 * 24 * 3600));
-  sub->add_option("--calibration", o->record.calibration,
-                  "calibration.yaml to store with the session");
-  sub->add_flag("!--no-masks", o->record.write_masks, "Do not extract and store silhouettes");
-  sub->add_flag("!--no-disk-check", o->record.check_disk, "Skip the disk speed check");
-  return [o]() { return RunRecord(*o); };
 }
 
 }  // namespace scanimate::app

@@ -1,12 +1,11 @@
 // scanimate scan: writes a generated (or MakeHuman) body scan, the target of
 // retargeting, and optionally suggested correspondences from a simulated
-// session's template onto it.
-#include <memory>
+// session's template onto it. Its options: scan_options.cc.
 #include <optional>
 
 #include <spdlog/spdlog.h>
 
-#include "cli_checks.h"
+#include "command_line.h"
 #include "commands.h"
 #include "performer_options.h"
 #include "scanimate/core/error.h"
@@ -20,18 +19,6 @@
 namespace scanimate::app {
 using tracking::ReadTemplateLabels;
 using tracking::TemplateMarkerTriangles;
-
-namespace {
-
-// Far more than a segment's triangles could usefully hold apart.
-constexpr int kMaxMarkersPerSegment = 200;
-
-struct ScanCommandOptions {
-  std::filesystem::path output_folder;
-  PerformerChoice performer;
-  std::filesystem::path template_session;
-  int markers_per_segment = 6;
-};
 
 // Validate first, create last: the output location, the session and its
 // ground truth are checked, and the correspondences suggested and validated,
@@ -78,27 +65,6 @@ int RunScan(const ScanCommandOptions& o) {
                correspondences->pairs.size(), o.template_session.string(),
                correspondences_file.string());
   return kExitOk;
-}
-
-}  // namespace
-
-CommandRunner AddScanCommand(CLI::App& app) {
-  auto o = std::make_shared<ScanCommandOptions>();
-  // A scan is someone else than the default performer, at scan resolution.
-  o->performer.performer = "tall_slim";
-  o->performer.triangles = 100000;
-  CLI::App* sub = app.add_subcommand(
-      "scan", "Write a generated body scan (and correspondences from a session's template)");
-  sub->add_option("--out", o->output_folder, "Output folder: scan.ply (and correspondences.json)")
-      ->required();
-  AddPerformerOptions(sub, &o->performer);
-  sub->add_option("--template", o->template_session,
-                  "A simulated session: suggest correspondences from its template onto the scan");
-  sub->add_option("--markers-per-segment", o->markers_per_segment,
-                  "Marker triangles per template segment")
-      ->check(BoundedCount(1, kMaxMarkersPerSegment))
-      ->capture_default_str();
-  return [o]() { return RunScan(*o); };
 }
 
 }  // namespace scanimate::app

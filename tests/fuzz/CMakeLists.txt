@@ -1,7 +1,8 @@
 # The libFuzzer targets, as their own small project configured with clang++
 # (the main build is GCC's): tests/CMakeLists.txt adds it as an
 # ExternalProject. It compiles the decoders' sources from net/ (and the file
-# readers' from core/ and retarget/: calibration.yaml, session.yaml, correspondences) with
+# readers' from core/, retarget/ and acquisition/: calibration.yaml,
+# session.yaml, correspondences, acquire.yaml; and the app's command line) with
 # -fsanitize=fuzzer,address,undefined against the schema header the main
 # build generated (SCANIMATE_WIRE_GENERATED_DIR).
 cmake_minimum_required(VERSION 3.25)
@@ -49,14 +50,50 @@ target_link_libraries(reader_fuzz_lib PUBLIC Eigen3::Eigen opencv_core opencv_im
   PRIVATE yaml-cpp nlohmann_json::nlohmann_json spdlog::spdlog)
 target_compile_options(reader_fuzz_lib PUBLIC ${sanitizers} PRIVATE -fsanitize=fuzzer-no-link)
 
+# acquire.yaml: its reader with what it calls (the camera URI's form, the
+# settings' and silhouette options' checks, net's endpoint rules). The
+# reader opens no camera, so the backends are left out (no_camera_backends.cc).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBZMQ REQUIRED IMPORTED_TARGET libzmq)
+find_package(OpenCV 4 REQUIRED COMPONENTS video)
+add_library(acquire_config_fuzz_lib STATIC
+  ${SCANIMATE_SOURCE_DIR}/acquisition/src/acquire_config.cc
+  ${SCANIMATE_SOURCE_DIR}/acquisition/src/camera.cc
+  ${SCANIMATE_SOURCE_DIR}/acquisition/src/negotiation.cc
+  ${SCANIMATE_SOURCE_DIR}/acquisition/src/silhouette.cc
+  ${SCANIMATE_SOURCE_DIR}/net/src/secure_socket.cc
+  no_camera_backends.cc)
+target_include_directories(acquire_config_fuzz_lib PUBLIC ${SCANIMATE_SOURCE_DIR}/acquisition/include
+  ${SCANIMATE_SOURCE_DIR}/net/include PRIVATE ${SCANIMATE_SOURCE_DIR}/acquisition/src)
+target_link_libraries(acquire_config_fuzz_lib PUBLIC reader_fuzz_lib opencv_video PkgConfig::LIBZMQ)
+target_compile_options(acquire_config_fuzz_lib PUBLIC ${sanitizers} PRIVATE -fsanitize=fuzzer-no-link)
+
+# The command line: the app's option registration (app/*_options.cc), which
+# links no library code, over the libraries' headers (their options structs).
+find_package(CLI11 REQUIRED)
+find_package(fmt REQUIRED)
+set(app ${SCANIMATE_SOURCE_DIR}/app)
+add_library(command_line_fuzz_lib STATIC
+  ${app}/command_line.cc ${app}/cli_checks.cc ${app}/performer_options.cc
+  ${app}/retarget_options.cc ${app}/example_options.cc ${app}/sim_options.cc
+  ${app}/scan_options.cc ${app}/acquire_options.cc ${app}/record_options.cc)
+target_include_directories(command_line_fuzz_lib PUBLIC ${app})
+foreach(library core net tracking retarget sim acquisition)
+  target_include_directories(command_line_fuzz_lib PUBLIC ${SCANIMATE_SOURCE_DIR}/${library}/include)
+endforeach()
+target_link_libraries(command_line_fuzz_lib PUBLIC CLI11::CLI11 fmt::fmt Eigen3::Eigen opencv_core)
+target_compile_options(command_line_fuzz_lib PUBLIC ${sanitizers} PRIVATE -fsanitize=fuzzer-no-link)
+
 set(wire_targets silhouette pose scan mask_rle)
 set(reader_targets calibration session correspondences)
-foreach(target IN LISTS wire_targets reader_targets)
+foreach(target IN LISTS wire_targets reader_targets ITEMS acquire_config command_line)
   add_executable(fuzz_${target} fuzz_${target}.cc)
   if(target IN_LIST wire_targets)
     target_link_libraries(fuzz_${target} PRIVATE wire_fuzz_lib)
-  else()
+  elseif(target IN_LIST reader_targets)
     target_link_libraries(fuzz_${target} PRIVATE reader_fuzz_lib)
+  else()
+    target_link_libraries(fuzz_${target} PRIVATE ${target}_fuzz_lib)
   endif()
   target_compile_options(fuzz_${target} PRIVATE -fsanitize=fuzzer)
   target_link_options(fuzz_${target} PRIVATE -fsanitize=fuzzer ${sanitizers})

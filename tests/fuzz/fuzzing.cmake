@@ -5,7 +5,8 @@
 # report themselves skipped.
 set(SCANIMATE_FUZZ_SECONDS 20 CACHE STRING "seconds each fuzz test runs (env SCANIMATE_FUZZ_SECONDS overrides at run time)")
 find_program(SCANIMATE_CLANGXX NAMES clang++ clang++-14)
-set(fuzz_targets silhouette pose scan mask_rle calibration session correspondences)
+set(fuzz_targets silhouette pose scan mask_rle calibration session correspondences acquire_config
+  command_line)
 
 # The seed corpus: valid messages of every kind, from the GCC-built encoders.
 add_executable(fuzz_write_seeds fuzz/write_seeds.cc)
@@ -14,8 +15,10 @@ set(fuzz_seeds ${CMAKE_CURRENT_BINARY_DIR}/fuzz-seeds)
 add_custom_command(OUTPUT ${fuzz_seeds}/stamp
   COMMAND ${CMAKE_COMMAND} -E rm -rf ${fuzz_seeds}
   COMMAND fuzz_write_seeds ${fuzz_seeds}
+  COMMAND ${CMAKE_COMMAND} -E copy ${CMAKE_SOURCE_DIR}/systemd/etc/scanimate/acquire.yaml
+    ${fuzz_seeds}/acquire_config/shipped
   COMMAND ${CMAKE_COMMAND} -E touch ${fuzz_seeds}/stamp
-  DEPENDS fuzz_write_seeds
+  DEPENDS fuzz_write_seeds ${CMAKE_SOURCE_DIR}/systemd/etc/scanimate/acquire.yaml
   COMMENT "fuzz: writing the seed corpus")
 add_custom_target(fuzz_seeds ALL DEPENDS ${fuzz_seeds}/stamp)
 

@@ -7,6 +7,7 @@
 #include <fstream>
 #include <iostream>
 #include <string>
+#include <vector>
 
 #include <opencv2/imgproc.hpp>
 
@@ -90,8 +91,101 @@ int WriteFileSeeds(const fs::path& out) {
   session.insert(session.end(), timestamps.begin(), timestamps.end());
   Write(out / "session", "two_cameras", session);
 
+  // acquire.yaml with every key (the shipped /etc file is a seed too:
+  // tests/fuzz/fuzzing.cmake copies it).
+  const std::string acquire =
+      "host: capture-2\n"
+      "publish: \"tcp://[::1]:*\"\n"
+      "control: ipc:///run/scanimate/control\n"
+      "security:\n  mode: curve\n  secret_key: keys/a.key_secret\n  authorised_keys: keys/clients\n"
+      "silhouette:\n  method: mog2\n  mask_encoding: png\n"
+      "preview:\n  max_side: 160\n  quality: 50\n"
+      "watchdog_interval_s: 0.5\n"
+      "cameras:\n"
+      "  - name: cam0\n    uri: \"replay:///s%20a?camera=cam0&loop=1&rate=fast\"\n"
+      "    background: plates/cam0.png\n    rig_index: 3\n    exposure_us: 800.5\n"
+      "    gain_db: -3\n    frame_rate: 50\n    width: 640\n    height: 480\n"
+      "    pixel_format: BayerRG8\n    trigger: hardware\n    trigger_line: Line1\n"
+      "    ptp: yes\n    debayer: true\n    packet_resend: false\n"
+      "  - {name: cam1, uri: 'sim://?camera=1&width=32', background: /b.png, trigger: software}\n";
+  Write(out / "acquire_config", "every_key", Bytes(acquire.begin(), acquire.end()));
+
+  // Command lines (fuzz_command_line.cc: the arguments after `scanimate`,
+  // NUL-separated): each subcommand with most of its options.
+  const std::vector<std::vector<std::string>> command_lines = {
+      {"retarget", "--template-ref", "t.obj",  "--template-poses",
+       "p.pc2",    "--target",       "s.ply",  "--correspondences",
+       "c.json",   "--out",          "o",      "--format",
+       "pc2",      "--method",       "direct", "--ordering",
+       "amd",      "--translation",  "none",   "--body-scale",
+       "1.5",      "--threads",      "4",      "--overwrite",
+       "--quiet"},
+      {"-v", "example", "--out", "e", "--segments", "3", "--frames", "10", "--target-triangles",
+       "600", "--seed", "7"},
+      {"sim",
+       "--out",
+       "s",
+       "--performer",
+       "child",
+       "--triangles",
+       "20000",
+       "--rest-pose",
+       "t",
+       "--performer-seed",
+       "3",
+       "--motion",
+       "generated",
+       "--duration",
+       "2",
+       "--frames",
+       "5",
+       "--cameras",
+       "2",
+       "--width",
+       "64",
+       "--height",
+       "48",
+       "--fps",
+       "30",
+       "--radius",
+       "3",
+       "--fov",
+       "50",
+       "--k1",
+       "-0.1",
+       "--noise",
+       "1",
+       "--bayer",
+       "--drop-rate",
+       "0.1",
+       "--dark",
+       "0:1:2",
+       "--disconnect",
+       "1:3",
+       "--lighting-change",
+       "2:0.5",
+       "--flicker",
+       "0.2",
+       "--quiet"},
+      {"sim", "--out", "c", "--calibration-board", "charuco", "--cameras", "4"},
+      {"scan", "--out", "o", "--performer", "makehuman:heavy_male", "--makehuman-dir", "m",
+       "--makehuman-subdivisions", "0", "--template", "s", "--markers-per-segment", "4"},
+      {"acquire", "--config", "acquire.yaml"},
+      {"record", "--config", "a.yaml", "--out", "r", "--frames", "10", "--duration", "1.5",
+       "--calibration", "c.yaml", "--no-masks", "--no-disk-check"},
+      {"sim", "--help"},
+  };
+  for (std::size_t i = 0; i < command_lines.size(); ++i) {
+    Bytes joined;
+    for (const std::string& arg : command_lines[i]) {
+      if (!joined.empty()) joined.push_back(0);
+      joined.insert(joined.end(), arg.begin(), arg.end());
+    }
+    Write(out / "command_line", command_lines[i][0] + "_" + std::to_string(i), joined);
+  }
+
   fs::remove_all(scratch);
-  return 3;
+  return 4 + static_cast<int>(command_lines.size());
 }
 
 int Run(const fs::path& out) {

@@ -1,0 +1,122 @@
+#pragma once
+// The whole `scanimate` command line. Every subcommand has two halves, in
+// two files, so that the command line can be built and parsed without
+// running anything (tests/fuzz/fuzz_command_line.cc parses random argument
+// vectors with it):
+//
+//   <name>_options.cc  void Add<Name>Options(CLI::App& app, <Name>CommandOptions* o)
+//                      adds the subcommand, its options and their parse-time
+//                      checks (cli_checks.h). It reads, opens and creates
+//                      nothing, and links no library code.
+//   <name>_command.cc  int Run<Name>(const <Name>CommandOptions& o)
+//                      runs it once parsed; returns the exit code (commands.h).
+//
+// A new subcommand adds its options struct and the two declarations below,
+// a line in AddCommands (command_line.cc) and one in main.cc's table.
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+#include "scanimate/acquisition/recorder.h"
+#include "scanimate/retarget/offline.h"
+#include "scanimate/sim/calibration_board.h"
+#include "scanimate/sim/faults.h"
+#include "scanimate/sim/performer_spec.h"
+#include "scanimate/sim/studio.h"
+
+namespace scanimate::app {
+
+// `scanimate retarget`: a template motion onto a target scan, offline.
+struct RetargetCommandOptions {
+  retarget::OfflineRetargetJob job;
+  bool quiet = false;
+};
+void AddRetargetOptions(CLI::App& app, RetargetCommandOptions* o);
+int RunRetarget(const RetargetCommandOptions& o);
+
+// `scanimate example`: a generated retarget input.
+struct ExampleCommandOptions {
+  std::filesystem::path output_folder;
+  int segments = 6;
+  int frames = 250;  // 10 s at 25 fps
+  int target_triangles = 50000;
+  int markers_per_segment = 8;
+  unsigned seed = 1;
+};
+void AddExampleOptions(CLI::App& app, ExampleCommandOptions* o);
+int RunExample(const ExampleCommandOptions& o);
+
+// `scanimate sim`: a simulated studio session or calibration footage.
+struct SimCommandOptions {
+  std::filesystem::path output_folder;
+  sim::PerformerSpec performer;
+  std::string motion = "generated";
+  std::filesystem::path bvh_mapping;
+  double duration_s = 12.0;
+  std::int64_t frames = 0;
+  std::uint32_t seed = 1;
+  std::optional<sim::CalibrationBoardKind> calibration_board;  // none: a performer session
+  sim::SimulationOptions simulation;
+  sim::FaultSpec faults;  // as typed on the command line
+  bool quiet = false;
+};
+void AddSimOptions(CLI::App& app, SimCommandOptions* o);
+int RunSim(const SimCommandOptions& o);
+
+// `scanimate scan`: a generated body scan (and correspondences onto it).
+struct ScanCommandOptions {
+  std::filesystem::path output_folder;
+  // A scan is someone else than sim's default performer, at scan resolution.
+  sim::PerformerSpec performer = [] {
+    sim::PerformerSpec scan;
+    scan.performer = "tall_slim";
+    scan.triangles = 100000;
+    return scan;
+  }();
+  std::filesystem::path template_session;
+  int markers_per_segment = 6;
+};
+void AddScanOptions(CLI::App& app, ScanCommandOptions* o);
+int RunScan(const ScanCommandOptions& o);
+
+// `scanimate acquire`: the acquire daemon of this capture host.
+struct AcquireCommandOptions {
+  std::filesystem::path config;  // acquire.yaml
+};
+void AddAcquireOptions(CLI::App& app, AcquireCommandOptions* o);
+int RunAcquire(const AcquireCommandOptions& o);
+
+// `scanimate record`: the cameras of an acquire.yaml into a session.
+struct RecordCommandOptions {
+  std::filesystem::path config;  // acquire.yaml
+  acquisition::RecordOptions record;
+};
+void AddRecordOptions(CLI::App& app, RecordCommandOptions* o);
+int RunRecord(const RecordCommandOptions& o);
+
+// What a parse fills in: the options before the subcommand, and every
+// subcommand's (only the chosen one's are used).
+struct CommandLineOptions {
+  bool verbose = false;
+  RetargetCommandOptions retarget;
+  ExampleCommandOptions example;
+  SimCommandOptions sim;
+  ScanCommandOptions scan;
+  AcquireCommandOptions acquire;
+  RecordCommandOptions record;
+};
+
+// Adds every subcommand to `app` (which requires exactly one), writing into
+// `options`, which must outlive `app`.
+void AddCommands(CLI::App& app, CommandLineOptions* options);
+
+// Parses argv into the options AddCommands registered. Throws CLI11's
+// ParseError (CallForHelp for --help) or InputError naming an unknown
+// subcommand or an unknown option before it (CLI11 would say only "A
+// subcommand is required"). Runs nothing.
+void ParseCommandLine(CLI::App& app, int argc, const char* const* argv);
+
+}  // namespace scanimate::app
