@@ -4,6 +4,7 @@
 #include <signal.h>
 
 #include <atomic>
+#include <string>
 
 #include <spdlog/spdlog.h>
 
@@ -40,8 +41,15 @@ int RunRecord(const RecordCommandOptions& o) {
   spdlog::info("record: {} frames, {:.1f} MB in {:.1f} s ({:.1f} MB/s written); session in {}",
                summary.frames, summary.bytes / 1e6, summary.seconds, summary.mb_per_s(),
                o.record.output_folder.string());
-  for (const std::string& error : summary.camera_errors) spdlog::warn("record: {}", error);
-  return kExitOk;
+  if (summary.camera_errors.empty()) return kExitOk;
+  // A camera that failed lost frames: the session keeps every good frame
+  // (the others' and the failed camera's before its fault), but lacks these,
+  // so the run is not a success (docs/acquire.md).
+  std::string errors;
+  for (const std::string& error : summary.camera_errors) errors += "; " + error;
+  spdlog::error("record: the session in {} is incomplete, {} camera(s) lost frames{}",
+                o.record.output_folder.string(), summary.camera_errors.size(), errors);
+  return kExitBadInput;
 }
 
 }  // namespace scanimate::app

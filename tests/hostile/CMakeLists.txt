@@ -8,7 +8,8 @@ target_link_libraries(hostile_tests PRIVATE scanimate::core opencv_imgcodecs
   GTest::gtest GTest::gtest_main GTest::gmock)
 target_compile_definitions(hostile_tests PRIVATE
   SCANIMATE_EXE="$<TARGET_FILE:scanimate>"
-  SCANIMATE_BINARY_DIR="${CMAKE_BINARY_DIR}")
+  SCANIMATE_BINARY_DIR="${CMAKE_BINARY_DIR}"
+  SCANIMATE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_dependencies(hostile_tests scanimate)
 # Each row bounds its own run (Case::timeout_s); this bounds the row's
 # process, which may first write the shared inputs (about 10 s).

@@ -280,6 +280,7 @@ TEST_P(HostileTest, Run) {
   }
   for (const std::string& path : Listing(places.inputs))
     EXPECT_FALSE(IsStaging(path)) << "staging left in the shared inputs: " << path;
+  if (c.verify) c.verify(places);
   fs::remove_all(root);
 }
 

@@ -46,7 +46,10 @@ struct Case {
   std::vector<std::string> forbidden;    // substrings it must not hold
   std::vector<std::string> may_create;   // paths (relative to the work folder) a success may add
   std::vector<std::string> must_vanish;  // paths the run must remove (stale staging)
-  int timeout_s = 30;                    // past it the run is a hang: killed, failed
+  // More checks of what the run left (a partial result's contents), after
+  // the others; gtest EXPECTs.
+  std::function<void(const Places&)> verify;
+  int timeout_s = 30;  // past it the run is a hang: killed, failed
   // An interrupted run: `signal` is sent once an entry whose name starts
   // with `signal_when` appears in the folder `signal_in`. The run may then
   // end by that signal or with any exit code; what it leaves is checked.

@@ -120,6 +120,25 @@ std::vector<Case> AcquireCases() {
   add("CurveWithoutSecretKey", kConfig + "security:\n  mode: curve\n", {"security.secret_key"})
       .forbidden = {"secret_key_file"};
   add("SecurityModeUnknown", kConfig + "security:\n  mode: maybe\n", {"security.mode"});
+  // The key files, named: both keys given, so the config gets past the
+  // check that each is there.
+  const auto curve = [](const std::string& secret, const std::string& clients) {
+    return kConfig + "security:\n  mode: curve\n  secret_key: " + secret +
+           "\n  authorised_keys: " + clients + "\n";
+  };
+  add("SecretKeyFileMissing", curve("missing.key_secret", "clients"), {"missing.key_secret"})
+      .files.push_back({"clients/", ""});
+  Case& garbage =
+      add("SecretKeyFileGarbage", curve("bad.key_secret", "clients"), {"bad.key_secret"});
+  garbage.files.push_back({"bad.key_secret", "metadata\ncurve\n    secret-key = \"not a key\"\n"});
+  garbage.files.push_back({"clients/", ""});
+  // ZeroMQ's CURVE test pair (RFC 26), so the secret key reads and the
+  // missing folder is what is named.
+  add("AuthorisedKeysFolderMissing", curve("server.key_secret", "noclients"), {"noclients"})
+      .files.push_back(
+          {"server.key_secret",
+           "metadata\ncurve\n    public-key = \"Yne@$w-vo<fVvi]a<NY6T1ed:M$fCG*[IaLV{hID\"\n"
+           "    secret-key = \"D:)Q[IlAW!ahhC2ac:9*A}h:p?([4%wOTJ%JR%cs\"\n"});
   // Background plates: checked at start-up, naming cameras[i].background.
   add("BackgroundWrongSize", ConfigLine("background:", "    background: small.png"),
       {"cameras[0].background"})
@@ -160,6 +179,7 @@ std::vector<Case> AcquireCases() {
       kConfig +
           "  - name: cam0\n    uri: \"sim://?camera=0\"\n    background: \"{in}/plate.png\"\n",
       {"cameras[1].name"});
+  add("CameraNameEmpty", ConfigLine("name:", "  - name: \"\""), {"cameras[0].name"});
   add("CameraUriUnknownScheme", ConfigLine("uri:", "    uri: \"foo://x\""), {"foo://x"});
   add("CameraUriEmpty", ConfigLine("uri:", "    uri: \"\""), {"cameras[0].uri"});
   add("SimUriUnknownKey", ConfigLine("uri:", "    uri: \"sim://?camera=0&bogus=1\""), {"bogus"});
@@ -206,6 +226,29 @@ std::vector<Case> RecordCases() {
       .prepare = [](const Places& p) { WritePlate(p.work / "small.png", 16, 12); };
   add("CameraFailsAtStart", {{"--config", "bad.yaml"}}, {"foo://x"},
       {{"bad.yaml", ConfigLine("uri:", "    uri: \"foo://x\"")}});
+  // A replayed frame damaged mid-recording (cam0's second): the other camera
+  // records on and the session is kept, but it lacks that frame, so the run
+  // exits 2 naming the frame (docs/acquire.md).
+  Case& damaged =
+      add("ReplayFrameDamaged", {{"--config", "two.yaml"}},
+          {"incomplete", "cam0", "s/cam0/frames/000001.png"},
+          {{"two.yaml", Replace(kConfig, "{in}/session?camera=0", "{case}/s?camera=0") +
+                            "  - name: cam1\n    uri: \"replay://{case}/s?camera=1&rate=fast\"\n"
+                            "    background: \"{in}/plate.png\"\n"}});
+  damaged.prepare = [](const Places& p) {
+    fs::copy(p.inputs / "session", p.work / "s", fs::copy_options::recursive);
+    const fs::path frame = p.work / "s/cam0/frames/000001.png";
+    const std::string png = Text(frame);
+    Write(frame, png.substr(0, png.size() / 2));
+  };
+  damaged.may_create = {"sess"};
+  damaged.verify = [](const Places& p) {
+    // Every good frame is in the session: cam0's first, both of cam1's.
+    const std::string session = Text(p.work / "sess/session.yaml");
+    EXPECT_NE(session.find("finished: true"), std::string::npos) << session;
+    EXPECT_NE(session.find("cam0: 1\n"), std::string::npos) << session;
+    EXPECT_NE(session.find("cam1: 2\n"), std::string::npos) << session;
+  };
   return cases;
 }
 
@@ -238,6 +281,28 @@ std::vector<Case> CalibrationCases() {
   };
   add("IsAFolder", "", {"calfolder"}).args = With(kRecord, {{"--calibration", "calfolder"}});
   cases.back().files.push_back({"calfolder/", ""});
+  // Read with yaml-cpp, not OpenCV's parser: each mistake is FILE:LINE: KEY.
+  add("DuplicateKey",
+      Replace(Calibration(), "image_height: 24", "image_height: 24\n      image_height: 48"),
+      {"cal.yaml:12", "cameras[0].image_height", "twice"});
+  add("UnterminatedQuote", Replace(Calibration(), "name: cam0", "name: \"cam0"), {"cal.yaml"})
+      .forbidden = {"missing"};
+  add("MatrixDataCountWrong", Replace(Calibration(), "0., 0., 3.", "0., 3."),
+      {"cal.yaml", "cameras[0].t.data", "holds 2 numbers"});
+  add("MatrixHugeDeclared",
+      Replace(Calibration(), "rows: 3\n         cols: 1", "rows: 100000\n         cols: 100000"),
+      {"cal.yaml", "cameras[0].t"});
+  add("VersionUnknown", Replace(Calibration(), "version: 1", "version: 7"),
+      {"cal.yaml:3", "version"});
+  add("NameNotListed", Replace(Calibration(), "   - cam0", "   - cam9"),
+      {"cal.yaml", "cameras[0].name", "cam9"});
+  add("NulBytes", std::string("%YAML:1.0\n---\nversion: 1\0\n", 26), {"cal.yaml", "NUL"});
+  // The input on which OpenCV's own reader looped forever (fuzz_calibration).
+  add("OpenCvReaderLoop", "", {"cal.yaml"}).prepare = [](const Places& p) {
+    fs::copy_file(fs::path(SCANIMATE_SOURCE_DIR) /
+                      "tests/fuzz/corpus/calibration/regression-opencv-reader-loops-3",
+                  p.work / "cal.yaml", fs::copy_options::overwrite_existing);
+  };
   return cases;
 }
 

@@ -251,7 +251,9 @@ std::vector<Case> ScanCases() {
   add("TrianglesHuge", {{"--triangles", "2000000000"}}, {"--triangles"});
   add("TrianglesNegative", {{"--triangles", "-1"}}, {"--triangles"});
   add("TrianglesNan", {{"--triangles", "nan"}}, {"--triangles"});
-  add("PerformerUnknown", {{"--performer", "giant"}}, {"giant", "tall_slim"});
+  add("PerformerUnknown", {{"--performer", "giant"}}, {"--performer", "giant", "tall_slim"});
+  add("PerformerRecipeUnknown", {{"--performer", "makehuman:giant"}},
+      {"--performer", "giant", "heavy_male"});
   add("RestPoseUnknown", {{"--rest-pose", "handstand"}}, {"--rest-pose", "handstand"});
   add("PerformerSeedGarbage", {{"--performer-seed", "x"}}, {"--performer-seed"});
   for (const auto& [name, out] : kBadOutputs)
@@ -313,7 +315,9 @@ std::vector<Case> SimCases() {
         "Zposition Zrotation Xrotation Yrotation\n}\nMOTION\nFrames: 1000000000\n"
         "Frame Time: 0.04\n0 0 0 0 0 0\n"}});
   add("BvhMappingMissing", {{"--bvh-mapping", "missing.json"}}, {"missing.json"});
-  add("PerformerUnknown", {{"--performer", "giant"}}, {"giant", "tall_slim"});
+  add("PerformerUnknown", {{"--performer", "giant"}}, {"--performer", "giant", "tall_slim"});
+  add("PerformerRecipeUnknown", {{"--performer", "makehuman:giant"}},
+      {"--performer", "giant", "heavy_male"});
   for (const auto& [name, out] : kBadOutputs)
     add(name, {{"--out", out}}, {"--out"}, {{"afile", "x"}});
   add("OutPathTooLong", {{"--out", LongPath(5000)}}, {"--out"});
