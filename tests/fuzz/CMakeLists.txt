@@ -72,12 +72,12 @@ target_compile_options(acquire_config_fuzz_lib PUBLIC ${sanitizers} PRIVATE -fsa
 # links no library code, over the libraries' headers (their options structs).
 find_package(CLI11 REQUIRED)
 find_package(fmt REQUIRED)
-set(app ${SCANIMATE_SOURCE_DIR}/app)
-add_library(command_line_fuzz_lib STATIC
-  ${app}/command_line.cc ${app}/cli_checks.cc ${app}/performer_options.cc
-  ${app}/retarget_options.cc ${app}/example_options.cc ${app}/sim_options.cc
-  ${app}/scan_options.cc ${app}/acquire_options.cc ${app}/record_options.cc)
-target_include_directories(command_line_fuzz_lib PUBLIC ${app})
+# The list is the app's own (SCANIMATE_APP_OPTION_SOURCES, app/CMakeLists.txt).
+if(NOT SCANIMATE_APP_OPTION_SOURCES)
+  message(FATAL_ERROR "SCANIMATE_APP_OPTION_SOURCES (the app's option sources) is needed")
+endif()
+add_library(command_line_fuzz_lib STATIC ${SCANIMATE_APP_OPTION_SOURCES})
+target_include_directories(command_line_fuzz_lib PUBLIC ${SCANIMATE_SOURCE_DIR}/app)
 foreach(library core net tracking retarget sim acquisition)
   target_include_directories(command_line_fuzz_lib PUBLIC ${SCANIMATE_SOURCE_DIR}/${library}/include)
 endforeach()

@@ -25,12 +25,17 @@ add_custom_target(fuzz_seeds ALL DEPENDS ${fuzz_seeds}/stamp)
 if(SCANIMATE_CLANGXX)
   include(ExternalProject)
   set(fuzz_build ${CMAKE_CURRENT_BINARY_DIR}/fuzz-clang)
+  # The app's option sources (app/CMakeLists.txt), for fuzz_command_line.
+  get_property(app_option_sources GLOBAL PROPERTY SCANIMATE_APP_OPTION_SOURCES)
+  string(REPLACE ";" "|" app_option_sources_bars "${app_option_sources}")
   ExternalProject_Add(scanimate_fuzzers
     SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/fuzz
     BINARY_DIR ${fuzz_build}
+    LIST_SEPARATOR |
     CMAKE_ARGS -DCMAKE_CXX_COMPILER=${SCANIMATE_CLANGXX} -DCMAKE_BUILD_TYPE=RelWithDebInfo
       -DSCANIMATE_SOURCE_DIR=${CMAKE_SOURCE_DIR}
       -DSCANIMATE_WIRE_GENERATED_DIR=${SCANIMATE_WIRE_GENERATED_DIR}
+      "-DSCANIMATE_APP_OPTION_SOURCES=${app_option_sources_bars}"
     INSTALL_COMMAND ""
     BUILD_ALWAYS ON
     DEPENDS wire_schema)
