@@ -10,6 +10,7 @@
 #include <cstddef>
 #include <fstream>
 #include <limits>
+#include <locale>
 #include <set>
 #include <sstream>
 #include <stdexcept>
@@ -251,6 +252,7 @@ void WriteCalibration(const fs::path& file, const Calibration& calibration) {
   // The layout OpenCV's FileStorage writes (3-space indents, "-" alone on
   // the line before each camera's map), so the file looks as it always did.
   std::ostringstream out;
+  out.imbue(std::locale::classic());  // integers without a locale's separators
   out << "%YAML:1.0\n---\n";
   out << "version: " << kFormatVersion << "\n";
   out << "camera_count: " << calibration.cameras.size() << "\n";
