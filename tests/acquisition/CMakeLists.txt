@@ -1,4 +1,5 @@
 scanimate_add_test(acquisition_tests SOURCES camera_test.cc negotiation_test.cc replay_test.cc
+  daemon_test.cc
   DEPS scanimate::acquisition opencv_imgproc opencv_imgcodecs)
 # A real GigE Vision peer: Aravis's fake camera on loopback (skips without it).
 # Only one fake camera can run at a time (GVCP port 3956): a resource lock.

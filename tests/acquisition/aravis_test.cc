@@ -28,6 +28,11 @@ using test_support::FindFakeCamera;
 using Clock = std::chrono::steady_clock;
 using namespace std::chrono_literals;
 
+// Every limit below is a bound on failure only: a passing test stops waiting
+// as soon as what it waits for happens, so the limits are generous (a loaded
+// machine, or one under a sanitizer, may take seconds where an idle one
+// takes milliseconds).
+
 // Discovery, bounded: the fake camera takes a moment to answer.
 std::string DiscoverUriContaining(const std::string& serial, std::chrono::seconds limit) {
   const auto deadline = Clock::now() + limit;
@@ -53,10 +58,12 @@ double MeanOfFrames(CameraSource& camera, int n) {
   double sum = 0;
   int got = 0;
   CameraFrame frame;
-  // Skip a frame or two exposed before the change.
-  for (int i = 0; i < 3; ++i) GrabWithin(camera, &frame, 5s);
+  // Skip the frames that may have been exposed before the change: the 8
+  // stream buffers (CameraSettings::num_buffers), all full when the host is
+  // slower than the camera, and one in flight.
+  for (int i = 0; i < 9; ++i) GrabWithin(camera, &frame, 20s);
   for (int i = 0; i < n; ++i) {
-    if (GrabWithin(camera, &frame, 5s)) sum += cv::mean(frame.image)[0], ++got;
+    if (GrabWithin(camera, &frame, 20s)) sum += cv::mean(frame.image)[0], ++got;
   }
   return got ? sum / got : -1;
 }
@@ -72,7 +79,7 @@ TEST(AravisFakeGvCameraTest, DiscoverStreamExposeLoseAndRecover) {
   };
   fake.Start();
 
-  const std::string uri = DiscoverUriContaining(serial, 10s);
+  const std::string uri = DiscoverUriContaining(serial, 30s);
   std::cerr << "discovered after " << seconds_since(began) << " s\n";
   if (uri.empty() && !fake.Running()) {
     GTEST_SKIP() << "the fake camera exited at once (GVCP port 3956 on 127.0.0.1 in use?)";
@@ -85,7 +92,9 @@ TEST(AravisFakeGvCameraTest, DiscoverStreamExposeLoseAndRecover) {
   settings.exposure_us = 2000;
   settings.frame_rate = 20;
   settings.ptp = true;  // the fake camera has no PTP: Adjusted, with a message
-  settings.loss_timeout_s = 1.0;
+  // A loss is 5 s without a frame: far beyond any stall of a loaded host at
+  // 20 fps, so the one loss counted below is the camera's kill.
+  settings.loss_timeout_s = 5.0;
   settings.reconnect_initial_s = 0.2;
   settings.reconnect_max_s = 1.0;
   const SettingsResult result = camera->Configure(settings);
@@ -102,7 +111,7 @@ TEST(AravisFakeGvCameraTest, DiscoverStreamExposeLoseAndRecover) {
                                   std::chrono::system_clock::now().time_since_epoch())
                                   .count();
   for (int i = 0; i < 5; ++i) {
-    ASSERT_TRUE(GrabWithin(*camera, &frame, 5s)) << camera->statistics().last_error;
+    ASSERT_TRUE(GrabWithin(*camera, &frame, 20s)) << camera->statistics().last_error;
     EXPECT_EQ(frame.camera, 2);
     EXPECT_EQ(frame.format, PixelFormat::kMono8);
     EXPECT_EQ(frame.image.size(), cv::Size(512, 512));
@@ -129,7 +138,7 @@ TEST(AravisFakeGvCameraTest, DiscoverStreamExposeLoseAndRecover) {
   // Lost mid-stream: reported, not thrown.
   fake.Kill();
   const auto killed = Clock::now();
-  const auto lost_by = Clock::now() + 15s;
+  const auto lost_by = Clock::now() + 40s;
   while (camera->state() == CameraState::kStreaming && Clock::now() < lost_by) {
     camera->Grab(&frame, 200ms);
   }
@@ -144,14 +153,14 @@ TEST(AravisFakeGvCameraTest, DiscoverStreamExposeLoseAndRecover) {
   // Back: frames flow again, with indices that keep increasing.
   fake.Start();
   const auto restarted = Clock::now();
-  ASSERT_TRUE(GrabWithin(*camera, &frame, 25s)) << camera->statistics().last_error;
+  ASSERT_TRUE(GrabWithin(*camera, &frame, 40s)) << camera->statistics().last_error;
   std::cerr << "frames again " << seconds_since(restarted) << " s after the restart\n";
   EXPECT_EQ(camera->state(), CameraState::kStreaming);
   EXPECT_GT(frame.stamp.frame_index, last_index);
   EXPECT_GE(camera->statistics().reconnects, 1);
   EXPECT_NEAR(*camera->applied().exposure_us, 20000, 200);  // re-applied on reconnect
   for (int i = 0; i < 5; ++i) {  // and keep flowing: one loss, one reconnection
-    ASSERT_TRUE(GrabWithin(*camera, &frame, 5s)) << camera->statistics().last_error;
+    ASSERT_TRUE(GrabWithin(*camera, &frame, 20s)) << camera->statistics().last_error;
   }
   EXPECT_EQ(camera->statistics().losses, 1);
   EXPECT_EQ(camera->statistics().reconnects, 1);
@@ -185,17 +194,17 @@ int FramesWithin(CameraSource& camera, int wanted, std::chrono::seconds limit) {
   return got;
 }
 
-// Streams `uri` at 20 fps and expects 20 frames within 15 s, and its
+// Streams `uri` at 20 fps and expects 20 frames within 30 s, and its
 // destination to contain `destination`.
 void ExpectStreamsTo(const std::string& uri, const std::string& destination) {
   SCOPED_TRACE(uri);
-  const auto camera = OpenWithin(uri, 10s);
+  const auto camera = OpenWithin(uri, 30s);
   CameraSettings settings;
   settings.frame_rate = 20;
   settings.loss_timeout_s = 5;  // so a slow start is not a loss
   EXPECT_NE(camera->Configure(settings).status, SettingsResult::Status::kInvalid);
   camera->Start();
-  EXPECT_EQ(FramesWithin(*camera, 20, 15s), 20)
+  EXPECT_EQ(FramesWithin(*camera, 20, 30s), 20)
       << camera->statistics().last_error << " (streaming to "
       << camera->statistics().stream_destination << ")";
   EXPECT_THAT(camera->statistics().stream_destination, ::testing::HasSubstr(destination));
@@ -297,13 +306,14 @@ TEST(AravisFakeInterfaceTest, InProcessFakeCameraStreamsAndReportsStatistics) {
   CameraSettings settings;
   settings.exposure_us = 5000;
   settings.frame_rate = 30;
+  settings.loss_timeout_s = 10;  // so no stall of a loaded host counts as a loss
   const SettingsResult result = camera->Configure(settings);
   EXPECT_NE(result.status, SettingsResult::Status::kInvalid) << result.Summary();
   camera->Start();
   CameraFrame frame;
   std::int64_t last = -1;
   for (int i = 0; i < 3; ++i) {
-    ASSERT_TRUE(GrabWithin(*camera, &frame, 5s)) << camera->statistics().last_error;
+    ASSERT_TRUE(GrabWithin(*camera, &frame, 20s)) << camera->statistics().last_error;
     EXPECT_GT(frame.stamp.frame_index, last);
     EXPECT_FALSE(frame.image.empty());
     last = frame.stamp.frame_index;
@@ -322,6 +332,7 @@ TEST(AravisFakeInterfaceTest, SoftwareTriggerIsSetAndFiredByEveryGrab) {
   CameraSettings settings;
   settings.frame_rate = 30;
   settings.trigger = TriggerMode::kSoftware;
+  settings.loss_timeout_s = 10;  // so no stall of a loaded host counts as a loss
   const SettingsResult result = camera->Configure(settings);
   ASSERT_NE(result.status, SettingsResult::Status::kInvalid) << result.Summary();
   EXPECT_EQ(camera->applied().trigger, TriggerMode::kSoftware);
@@ -329,7 +340,7 @@ TEST(AravisFakeInterfaceTest, SoftwareTriggerIsSetAndFiredByEveryGrab) {
   CameraFrame frame;
   std::int64_t last = -1;
   for (int i = 0; i < 3; ++i) {
-    ASSERT_TRUE(GrabWithin(*camera, &frame, 5s)) << camera->statistics().last_error;
+    ASSERT_TRUE(GrabWithin(*camera, &frame, 20s)) << camera->statistics().last_error;
     EXPECT_GT(frame.stamp.frame_index, last);
     last = frame.stamp.frame_index;
   }

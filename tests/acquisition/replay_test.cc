@@ -17,6 +17,10 @@ using test_support::InputErrorOf;
 using test_support::TempFolder;
 using ::testing::HasSubstr;
 
+// A bound on failure only: a frame that is due comes at once, so a passing
+// test never waits this long, however loaded the machine.
+constexpr std::chrono::seconds kBound(30);
+
 // Two cameras, 32x24 BGR; camera 1 drops rig frame 2. Frames are
 // `spacing_ms` apart on the host clock.
 std::filesystem::path WriteSession(const TempFolder& temp, int spacing_ms) {
@@ -51,7 +55,7 @@ TEST(ReplayCameraTest, FastReplayDeliversEveryRecordedFrameWithItsStamp) {
   EXPECT_EQ(camera->state(), CameraState::kStreaming);
   std::vector<FrameStamp> stamps;
   CameraFrame frame;
-  while (camera->Grab(&frame, std::chrono::milliseconds(100)) == GrabResult::kFrame) {
+  while (camera->Grab(&frame, kBound) == GrabResult::kFrame) {
     EXPECT_EQ(frame.camera, 5);
     EXPECT_EQ(frame.format, PixelFormat::kBgr8);
     ASSERT_EQ(frame.image.size(), cv::Size(32, 24));
@@ -65,18 +69,31 @@ TEST(ReplayCameraTest, FastReplayDeliversEveryRecordedFrameWithItsStamp) {
   EXPECT_EQ(camera->statistics().dropped, 1);  // rig frame 12 was not recorded
 }
 
-TEST(ReplayCameraTest, RecordedRateWaitsForTheNextFrameAndLoops) {
+TEST(ReplayCameraTest, RecordedRateWaitsForTheNextFrame) {
   TempFolder temp("replay");
-  const auto folder = WriteSession(temp, 300);
+  // Ten minutes apart: no stall of a loaded machine brings the second frame
+  // due within the test.
+  const auto folder = WriteSession(temp, 600'000);
+  const auto camera = OpenCamera("replay://" + folder.string() + "?camera=0", 0);
+  camera->Start();
+  CameraFrame frame;
+  ASSERT_EQ(camera->Grab(&frame, kBound), GrabResult::kFrame);  // the first is due at once
+  EXPECT_EQ(frame.stamp.frame_index, 10);
+  EXPECT_EQ(camera->Grab(&frame, std::chrono::milliseconds(1)), GrabResult::kTimeout);
+  EXPECT_EQ(frame.stamp.frame_index, 10) << "a timed-out Grab leaves the frame alone";
+  EXPECT_EQ(camera->state(), CameraState::kStreaming);
+}
+
+TEST(ReplayCameraTest, RecordedRateDeliversInOrderAndLoops) {
+  TempFolder temp("replay");
+  const auto folder = WriteSession(temp, 40);
   const auto camera = OpenCamera("replay://" + folder.string() + "?camera=0&loop=1", 0);
   camera->Start();
   CameraFrame frame;
-  ASSERT_EQ(camera->Grab(&frame, std::chrono::milliseconds(1000)), GrabResult::kFrame);
-  EXPECT_EQ(frame.stamp.frame_index, 10);
-  // The next frame is due 300 ms after the first: not within 1 ms.
-  EXPECT_EQ(camera->Grab(&frame, std::chrono::milliseconds(1)), GrabResult::kTimeout);
-  ASSERT_EQ(camera->Grab(&frame, std::chrono::milliseconds(2000)), GrabResult::kFrame);
-  EXPECT_EQ(frame.stamp.frame_index, 11);
+  for (std::int64_t k = 10; k < 22; ++k) {  // 5 recorded frames, looped past twice
+    ASSERT_EQ(camera->Grab(&frame, kBound), GrabResult::kFrame);
+    EXPECT_EQ(frame.stamp.frame_index, k);
+  }
 }
 
 TEST(ReplayCameraTest, LoopContinuesTheFrameIndices) {
@@ -87,7 +104,7 @@ TEST(ReplayCameraTest, LoopContinuesTheFrameIndices) {
   CameraFrame frame;
   std::int64_t previous = -1;
   for (int i = 0; i < 12; ++i) {
-    ASSERT_EQ(camera->Grab(&frame, std::chrono::milliseconds(100)), GrabResult::kFrame);
+    ASSERT_EQ(camera->Grab(&frame, kBound), GrabResult::kFrame);
     EXPECT_EQ(frame.stamp.frame_index, previous < 0 ? 10 : previous + 1);
     previous = frame.stamp.frame_index;
   }
@@ -106,11 +123,11 @@ void ExpectBrokenFrameStopsTheReplay(const std::function<void(const std::filesys
   camera->Start();
   CameraFrame frame;
   for (int k = 10; k < 12; ++k) {
-    ASSERT_EQ(camera->Grab(&frame, std::chrono::milliseconds(100)), GrabResult::kFrame);
+    ASSERT_EQ(camera->Grab(&frame, kBound), GrabResult::kFrame);
     EXPECT_EQ(frame.stamp.frame_index, k);
   }
   GrabResult result = GrabResult::kFrame;
-  EXPECT_NO_THROW(result = camera->Grab(&frame, std::chrono::milliseconds(100)));
+  EXPECT_NO_THROW(result = camera->Grab(&frame, kBound));
   EXPECT_EQ(result, GrabResult::kLost);
   EXPECT_EQ(frame.stamp.frame_index, 11) << "a failed Grab leaves the frame alone";
   EXPECT_EQ(camera->state(), CameraState::kStopped);

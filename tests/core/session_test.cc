@@ -263,19 +263,22 @@ TEST(SessionTest, EveryListedFrameSurvivesSigkill) {
     }
     _exit(1);
   }
-  // Kill it once it has written a few frames (bounded wait).
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  // Kill it once it has written a few frames. The bound is on failure only
+  // (a writer that writes nothing); a loaded machine just takes longer.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
   const fs::path last_camera_timestamps = folder / "cam2" / "timestamps.csv";
-  while (std::chrono::steady_clock::now() < deadline) {
+  bool wrote_some = false;
+  while (!wrote_some && std::chrono::steady_clock::now() < deadline) {
     std::error_code ec;
-    if (fs::exists(last_camera_timestamps, ec) && fs::file_size(last_camera_timestamps, ec) > 200)
-      break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    wrote_some =
+        fs::exists(last_camera_timestamps, ec) && fs::file_size(last_camera_timestamps, ec) > 200;
+    if (!wrote_some) std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
   ASSERT_EQ(kill(child, SIGKILL), 0);
   int status = 0;
   ASSERT_EQ(waitpid(child, &status, 0), child);
   ASSERT_TRUE(WIFSIGNALED(status));
+  ASSERT_TRUE(wrote_some) << "the writer listed no frames of cam2 within 60 s";
 
   const SessionReader reader(folder);
   std::size_t frames = 0;

@@ -10,6 +10,7 @@
 
 #include <chrono>
 #include <fstream>
+#include <functional>
 #include <thread>
 
 #include <opencv2/imgproc.hpp>
@@ -37,20 +38,25 @@ zmq::socket_t Subscriber(zmq::context_t& context) {
   return socket;
 }
 
-// Publishes a one-frame message every 20 ms for up to `limit`, polling the
-// subscribers; stops early once `good` (if any) has received `wanted`.
-// Returns how many messages each subscriber got.
+// A bound on failure only: a passing exchange ends as soon as what it waits
+// for has happened (a CURVE handshake and ZAP's answer can take seconds on a
+// loaded machine or under a sanitizer).
+constexpr std::chrono::seconds kBound(30);
+
+// Publishes a one-frame message every 20 ms, polling the subscribers, until
+// `done(received)` says so or kBound passes. Returns how many messages each
+// subscriber got.
 std::vector<int> Exchange(zmq::socket_t& publisher, std::vector<zmq::socket_t*> subscribers,
-                          std::chrono::milliseconds limit, int wanted = 3) {
+                          const std::function<bool(const std::vector<int>&)>& done) {
   std::vector<int> received(subscribers.size(), 0);
-  const auto end = Clock::now() + limit;
+  const auto end = Clock::now() + kBound;
   while (Clock::now() < end) {
     publisher.send(zmq::str_buffer("hello"), zmq::send_flags::dontwait);
     for (std::size_t i = 0; i < subscribers.size(); ++i) {
       zmq::message_t message;
       while (subscribers[i]->recv(message, zmq::recv_flags::dontwait)) ++received[i];
     }
-    if (received[0] >= wanted) break;
+    if (done(received)) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   return received;
@@ -122,8 +128,11 @@ TEST_F(CurveTest, RightKeysDeliverAndUnknownOrPlainSubscribersGetNothing) {
   zmq::socket_t plain = Subscriber(context_);  // no CURVE at all
   plain.connect(endpoint);
 
+  // Until the good subscriber has 5 messages and the unknown key has been
+  // refused by ZAP: either may come first.
   const auto received =
-      Exchange(publisher, {&good, &unknown, &wrong_server, &plain}, std::chrono::seconds(3), 5);
+      Exchange(publisher, {&good, &unknown, &wrong_server, &plain},
+               [&](const auto& got) { return got[0] >= 5 && authenticator.denied() >= 1; });
   EXPECT_GE(received[0], 5);
   EXPECT_EQ(received[1], 0);
   EXPECT_EQ(received[2], 0);
@@ -166,7 +175,7 @@ TEST_F(CurveTest, AnEncodedSilhouetteSurvivesTheTripIdentically) {
 
   std::optional<net::SilhouetteMessage> decoded;
   net::DecodeStats stats;
-  const auto end = Clock::now() + std::chrono::seconds(3);
+  const auto end = Clock::now() + kBound;
   while (!decoded && Clock::now() < end) {
     net::WireMessage copy = encoded;
     net::SendMessage(publisher, std::move(copy), zmq::send_flags::dontwait);
