@@ -170,6 +170,7 @@ const Vertices& TemplatePoseSource::Frame(int k) {
 std::vector<Vertices> ReadTemplatePoses(const fs::path& path, const Mesh& reference) {
   TemplatePoseSource source(path, reference);
   std::vector<Vertices> frames;
+  frames.reserve(static_cast<std::size_t>(source.size()));
   for (int k = 0; k < source.size(); ++k) frames.push_back(source.Frame(k));
   return frames;
 }

@@ -50,7 +50,7 @@ Eigen::Vector3d TriangleCentroid(const Vertices& V, const Triangles& F, int t) {
 Eigen::Matrix3d PolarRotation(const Eigen::Matrix3d& F) {
   Eigen::JacobiSVD<Eigen::Matrix3d> svd(F, Eigen::ComputeFullU | Eigen::ComputeFullV);
   Eigen::Matrix3d U = svd.matrixU();
-  const Eigen::Matrix3d V = svd.matrixV();
+  const Eigen::Matrix3d& V = svd.matrixV();
   if ((U * V.transpose()).determinant() < 0) U.col(2) *= -1;
   return U * V.transpose();
 }

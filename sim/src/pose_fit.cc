@@ -82,6 +82,7 @@ double PoseFitter::Fit(PoseVector* pose) const {
                                       2, 3, 1, 2>(new FitCost{this}, num_residuals);
   ceres::Problem problem;
   std::vector<double*> blocks;
+  blocks.reserve(kNumBones);
   for (int bone = 0; bone < kNumBones; ++bone) blocks.push_back(pose->data() + FirstDof(bone));
   problem.AddResidualBlock(cost, nullptr, blocks);
   for (int bone = 0; bone < kNumBones; ++bone) {

@@ -140,6 +140,9 @@ void StudioRenderer::Impl::ShadeStudioRow(std::size_t view, int y, uint8_t* row)
     uint8_t* target = row + 3 * x;
     for (int c = 0; c < 3; ++c) {
       const float value = static_cast<float>(target[c]) - static_cast<float>(d[c]) * shadowed;
+      // Non-negative, so adding 0.5 and truncating rounds to nearest, and
+      // costs less than lround in this per-pixel loop.
+      // NOLINTNEXTLINE(bugprone-incorrect-roundings)
       target[c] = static_cast<uint8_t>(std::max(value, 0.0f) + 0.5f);
     }
   }

@@ -147,7 +147,8 @@ void StudioRenderer::Impl::RenderStudioGbuffer() {
         Eigen::Vector3d(-s, 0, -s), Eigen::Vector3d(s, 0, -s), Eigen::Vector3d(s, 0, s),
         Eigen::Vector3d(-s, 0, s)};
     for (int w = 0; w < 4; ++w) {
-      const Eigen::Vector3d a = corners[w], b = corners[(w + 1) % 4];
+      const Eigen::Vector3d& a = corners[w];
+      const Eigen::Vector3d& b = corners[(w + 1) % 4];
       const Eigen::Vector3d along = b - a;
       const Eigen::Vector3d inward = Eigen::Vector3d(0, 1, 0).cross(along).normalized();
       // Rows from the top (v = 1 - h / wall_v) down to the floor (v = 1).
