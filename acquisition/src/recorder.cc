@@ -240,6 +240,7 @@ RecordSummary Record(const AcquireConfig& config, const RecordOptions& options,
     }
   };
   std::vector<std::thread> threads;
+  threads.reserve(cameras.size());
   for (int c = 0; c < static_cast<int>(cameras.size()); ++c) threads.emplace_back(record_camera, c);
   for (std::thread& thread : threads) thread.join();
   for (Camera& camera : cameras) camera.source->Stop();

@@ -287,7 +287,8 @@ struct SilhouetteExtractor::Impl {
       const int k = options.median_kernel;
       cv::boxFilter(raw, vote_sum, CV_16U, cv::Size(k, k), cv::Point(-1, -1), false,
                     cv::BORDER_REPLICATE);
-      cv::compare(vote_sum, (k * k + 1) / 2 * 255, raw, cv::CMP_GE);
+      const int majority = (k * k + 1) / 2;  // of k * k votes (k is odd), 255 each
+      cv::compare(vote_sum, majority * 255, raw, cv::CMP_GE);
     }
     if (options.open_kernel > 1)
       cv::morphologyEx(raw, m, cv::MORPH_OPEN, open_element);
