@@ -518,7 +518,7 @@ TEST(AcquireDaemonTest, APlateOfTheWrongSizeIsRefusedAtStartUp) {
 // the next status request is answered (a REP socket there threw EFSM). The
 // bound is on failure only, generous for a loaded machine: it no longer
 // tells a socket that answers in seconds from one that answers at once.
-TEST(AcquireDaemonTest, TheControlSocketAnswersAtOnceAfterGarbage) {
+TEST(AcquireDaemonTest, TheControlSocketStillAnswersAfterGarbage) {
   TempFolder temp("acquire");
   const int control_port = FreePort();
   const fs::path config =
