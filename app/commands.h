@@ -21,5 +21,6 @@ CommandRunner AddSimCommand(CLI::App& app);
 CommandRunner AddScanCommand(CLI::App& app);
 CommandRunner AddAcquireCommand(CLI::App& app);
 CommandRunner AddRecordCommand(CLI::App& app);
+CommandRunner AddTrackCommand(CLI::App& app);
 
 }  // namespace scanimate::app

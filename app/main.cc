@@ -33,6 +33,7 @@ int main(int argc, char** argv) {
   runners["scan"] = AddScanCommand(app);
   runners["acquire"] = AddAcquireCommand(app);
   runners["record"] = AddRecordCommand(app);
+  runners["track"] = AddTrackCommand(app);
 
   // CLI11 reports a misspelt subcommand, or an unknown option before it, as
   // "A subcommand is required"; name what is wrong instead.

@@ -16,7 +16,7 @@ add_custom_command(
 add_custom_target(wire_schema DEPENDS ${SCANIMATE_WIRE_GENERATED_DIR}/messages_generated.h)
 
 scanimate_add_library(net
-  SOURCES src/wire.cc src/mask_codec.cc src/wire_socket.cc src/secure_socket.cc
+  SOURCES src/wire.cc src/mask_codec.cc src/wire_socket.cc src/secure_socket.cc src/daemon_sockets.cc
     ${SCANIMATE_WIRE_GENERATED_DIR}/messages_generated.h
   PUBLIC_DEPS scanimate::core Eigen3::Eigen opencv_core scanimate::zmq
   PRIVATE_DEPS opencv_imgcodecs opencv_imgproc flatbuffers::flatbuffers)

@@ -12,6 +12,7 @@
 #include "scanimate/core/mesh_io.h"
 #include "scanimate/core/pc2.h"
 #include "scanimate/core/progress.h"
+#include "scanimate/tracking/pose_tables.h"
 #include "scanimate/tracking/template_body.h"
 
 namespace scanimate::sim {
@@ -32,43 +33,6 @@ using tracking::WriteTemplateLabels;
 
 namespace fs = std::filesystem;
 namespace {
-
-// The leaf bones whose far ends are written to joints.csv after the joints.
-constexpr std::array<std::pair<Bone, const char*>, 5> kEndSites = {{
-    {Bone::kHead, "head_top"},
-    {Bone::kLeftHand, "left_hand_tip"},
-    {Bone::kRightHand, "right_hand_tip"},
-    {Bone::kLeftFoot, "left_toe"},
-    {Bone::kRightFoot, "right_toe"},
-}};
-
-std::vector<std::string> PoseColumns() {
-  std::vector<std::string> columns = {"frame_index"};
-  for (const DofInfo& dof : Dofs()) columns.emplace_back(dof.name);
-  return columns;
-}
-
-std::vector<std::string> JointColumns() {
-  std::vector<std::string> columns = {"frame_index"};
-  auto add = [&columns](std::string_view name) {
-    for (const char* axis : {"_x", "_y", "_z"}) columns.push_back(std::string(name) + axis);
-  };
-  for (int bone = 0; bone < kNumBones; ++bone) add(JointName(bone));
-  for (const auto& [bone, name] : kEndSites) add(name);
-  return columns;
-}
-
-std::vector<double> JointRow(std::int64_t frame, const Skeleton& skeleton, const PoseVector& pose) {
-  std::vector<double> row = {static_cast<double>(frame)};
-  for (const Eigen::Vector3d& joint : skeleton.JointPositions(pose))
-    row.insert(row.end(), {joint.x(), joint.y(), joint.z()});
-  const auto ends = skeleton.EndPositions(pose);
-  for (const auto& [bone, name] : kEndSites) {
-    const Eigen::Vector3d& end = ends[static_cast<int>(bone)];
-    row.insert(row.end(), {end.x(), end.y(), end.z()});
-  }
-  return row;
-}
 
 nlohmann::json ShapeJson(const BodyShape& s) {
   return {{"hip_half_width", s.hip_half_width},
@@ -308,8 +272,8 @@ SimulationSummary WriteSimulatedSession(StudioSimulation& simulation, const fs::
                             static_cast<int>(performer.rest_mesh.V.rows()), 0.0f,
                             static_cast<float>(simulation.fps()));
   }
-  writer.StartGroundTruthTable("poses", PoseColumns());
-  writer.StartGroundTruthTable("joints", JointColumns());
+  writer.StartGroundTruthTable("poses", tracking::PoseTableColumns());
+  writer.StartGroundTruthTable("joints", tracking::JointTableColumns());
 
   SimulationSummary summary;
   summary.renderer = simulation.RendererDescription();
@@ -327,10 +291,8 @@ SimulationSummary WriteSimulatedSession(StudioSimulation& simulation, const fs::
       writer.WriteGroundTruthMask(c, k, camera.silhouette);
       ++summary.camera_frames;
     }
-    std::vector<double> pose_row = {static_cast<double>(k)};
-    pose_row.insert(pose_row.end(), set.pose.data(), set.pose.data() + kNumDofs);
-    writer.AppendGroundTruthRow("poses", pose_row);
-    writer.AppendGroundTruthRow("joints", JointRow(k, skeleton, set.pose));
+    writer.AppendGroundTruthRow("poses", tracking::PoseTableRow(k, set.pose));
+    writer.AppendGroundTruthRow("joints", tracking::JointTableRow(k, skeleton, set.pose));
     if (template_poses) template_poses->Append(template_body.Pose(set.pose));
     if (performer_poses) performer_poses->Append(PosePerson(performer, set.pose));
     ++summary.frame_sets;
