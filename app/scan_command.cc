@@ -43,11 +43,22 @@ int RunScan(const ScanCommandOptions& o) {
   std::vector<int> labels;
   std::filesystem::path reference_file, labels_file;
   if (!o.template_session.empty()) {
-    // The session's ground-truth template, in its performer's rest pose, with
-    // its segment labels.
-    session.emplace(o.template_session);
-    reference_file = session->GroundTruthPath("template_reference.obj");
-    labels_file = session->GroundTruthPath("template_labels.json");
+    // The template in its performer's rest pose, with its segment labels:
+    // a session's ground truth, or what `scanimate track` wrote (the same
+    // two files at the top of its output folder).
+    if (std::filesystem::exists(o.template_session / "session.yaml")) {
+      session.emplace(o.template_session);
+      reference_file = session->GroundTruthPath("template_reference.obj");
+      labels_file = session->GroundTruthPath("template_labels.json");
+    } else {
+      reference_file = o.template_session / "template_reference.obj";
+      labels_file = o.template_session / "template_labels.json";
+      if (!std::filesystem::exists(reference_file)) {
+        throw InputError("--template: '" + o.template_session.string() +
+                         "' is neither a session (no session.yaml) nor the output of "
+                         "scanimate track (no template_reference.obj)");
+      }
+    }
     reference = ReadMesh(reference_file);
     labels = ReadTemplateLabels(labels_file);
   }
@@ -55,7 +66,7 @@ int RunScan(const ScanCommandOptions& o) {
   const std::filesystem::path scan_file = o.output_folder / "scan.ply";
   const std::filesystem::path correspondences_file = o.output_folder / "correspondences.json";
   std::optional<retarget::Correspondences> correspondences;
-  if (session) {
+  if (!reference_file.empty()) {
     const std::vector<int> scan_labels = sim::TriangleBones(scan);
     // Size checked by SuggestLabelledCorrespondences before the markers are
     // picked from the labels.
@@ -93,7 +104,8 @@ CommandRunner AddScanCommand(CLI::App& app) {
       ->required();
   AddPerformerOptions(sub, &o->performer);
   sub->add_option("--template", o->template_session,
-                  "A simulated session: suggest correspondences from its template onto the scan");
+                  "A simulated session, or the output folder of scanimate track: suggest "
+                  "correspondences from its template onto the scan");
   sub->add_option("--markers-per-segment", o->markers_per_segment,
                   "Marker triangles per template segment")
       ->check(BoundedCount(1, kMaxMarkersPerSegment))

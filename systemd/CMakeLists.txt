@@ -11,29 +11,35 @@ set(SCANIMATE_SYSUSERS_DIR "lib/sysusers.d" CACHE PATH
 # The installed unit runs the installed program.
 set(SCANIMATE_UNIT_PROGRAM "${CMAKE_INSTALL_FULL_BINDIR}/scanimate")
 configure_file(scanimate-acquire.service.in scanimate-acquire.service @ONLY)
-install(FILES ${CMAKE_CURRENT_BINARY_DIR}/scanimate-acquire.service scanimate.target
+configure_file(scanimate-track.service.in scanimate-track.service @ONLY)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/scanimate-acquire.service
+              ${CMAKE_CURRENT_BINARY_DIR}/scanimate-track.service scanimate.target
         DESTINATION ${SCANIMATE_SYSTEMD_UNIT_DIR})
 install(FILES sysusers.d/scanimate.conf DESTINATION ${SCANIMATE_SYSUSERS_DIR})
 # A config the operator has edited is never overwritten by a reinstall.
-install(CODE "
-  set(config \"\$ENV{DESTDIR}${SCANIMATE_CONFIG_DIR}/acquire.yaml\")
-  if(EXISTS \"\${config}\")
-    message(STATUS \"Kept: \${config}\")
-  else()
-    file(INSTALL \"${CMAKE_CURRENT_SOURCE_DIR}/etc/scanimate/acquire.yaml\"
-         DESTINATION \"${SCANIMATE_CONFIG_DIR}\")
-  endif()")
+foreach(config_name acquire.yaml track.yaml)
+  install(CODE "
+    set(config \"\$ENV{DESTDIR}${SCANIMATE_CONFIG_DIR}/${config_name}\")
+    if(EXISTS \"\${config}\")
+      message(STATUS \"Kept: \${config}\")
+    else()
+      file(INSTALL \"${CMAKE_CURRENT_SOURCE_DIR}/etc/scanimate/${config_name}\"
+           DESTINATION \"${SCANIMATE_CONFIG_DIR}\")
+    endif()")
+endforeach()
 
 if(SCANIMATE_BUILD_TESTS)
   # The same unit running the program of this build, for systemd-analyze
   # verify (which needs ExecStart's program to exist).
   set(SCANIMATE_UNIT_PROGRAM "$<TARGET_FILE:scanimate>")
-  configure_file(scanimate-acquire.service.in check/scanimate-acquire.service.in @ONLY)
-  file(GENERATE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/check/scanimate-acquire.service
-       INPUT ${CMAKE_CURRENT_BINARY_DIR}/check/scanimate-acquire.service.in)
   configure_file(scanimate.target check/scanimate.target COPYONLY)
-  add_test(NAME systemd_units
-           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_units.sh
-                   ${CMAKE_CURRENT_BINARY_DIR}/check/scanimate-acquire.service)
+  set(checked_units "")
+  foreach(daemon acquire track)
+    configure_file(scanimate-${daemon}.service.in check/scanimate-${daemon}.service.in @ONLY)
+    file(GENERATE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/check/scanimate-${daemon}.service
+         INPUT ${CMAKE_CURRENT_BINARY_DIR}/check/scanimate-${daemon}.service.in)
+    list(APPEND checked_units ${CMAKE_CURRENT_BINARY_DIR}/check/scanimate-${daemon}.service)
+  endforeach()
+  add_test(NAME systemd_units COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_units.sh ${checked_units})
   set_tests_properties(systemd_units PROPERTIES LABELS systemd SKIP_RETURN_CODE 77 TIMEOUT 60)
 endif()

@@ -52,15 +52,6 @@ std::string ReadBindEndpoint(const ConfigNode& root, const std::string& key,
   return root.Has(key) ? ReadEndpoint(root[key], true) : fallback;
 }
 
-// A file the config names, which must exist.
-fs::path ReadExistingFile(const ConfigNode& root, const std::string& key) {
-  const fs::path path = root.Path(key);
-  std::error_code error;
-  if (!path.empty() && !fs::is_regular_file(path, error))
-    root[key].Fail("'" + path.string() + "' is not a readable file");
-  return path;
-}
-
 }  // namespace
 
 std::string JoinEndpoints(const std::vector<std::string>& endpoints) {
@@ -128,8 +119,9 @@ TrackDaemonConfig ReadTrackDaemonConfig(const fs::path& file) {
   }
 
   if (!root.Has("calibration")) root.FailKey("calibration", "missing (the rig's calibration.yaml)");
-  config.calibration = ReadExistingFile(root, "calibration");
-  config.shape = ReadExistingFile(root, "shape");
+  // Read (and checked) when the daemon starts.
+  config.calibration = root.Path("calibration");
+  config.shape = root.Path("shape");
   config.shape_frames =
       static_cast<int>(root.Integer("shape_frames", config.shape_frames, 1, 10000));
   config.send_vertices = root.Bool("send_vertices", config.send_vertices);
