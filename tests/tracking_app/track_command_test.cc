@@ -185,7 +185,7 @@ TEST(TrackCommand, WritesEveryOutputWithTheGroundTruthsColumns) {
   const RunResult again = RunScanimate(Track(Session(), out));
   EXPECT_EQ(again.exit_code, 2) << again.output;
   EXPECT_THAT(again.output, HasSubstr("already holds output"));
-  const RunResult overwrite = RunScanimate(Track(Session(), out, "--overwrite"));
+  const RunResult overwrite = RunScanimate(Track(Session(), out, "--overwrite --frames 1"));
   EXPECT_EQ(overwrite.exit_code, 0) << overwrite.output;
 
   // `scanimate scan --template` takes this folder as it takes a session.

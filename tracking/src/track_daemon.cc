@@ -1,6 +1,7 @@
 #include "scanimate/tracking/track_daemon.h"
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <deque>
@@ -438,7 +439,12 @@ void TrackDaemon::Run(const std::atomic<bool>& stop, const std::function<void()>
     return request == "status" ? StatusJson() : net::UnknownRequestReply(request);
   };
   while (!stop.load()) {
-    zmq::poll(items, std::chrono::milliseconds(5));
+    try {
+      zmq::poll(items, std::chrono::milliseconds(5));
+    } catch (const zmq::error_t& e) {
+      if (e.num() != EINTR) throw;
+      continue;  // a signal (SIGTERM sets `stop`)
+    }
     for (zmq::socket_t& socket : impl.subscribers) impl.Receive(socket);
     std::vector<sync::FrameSet> sets = impl.assembler->Poll(impl.HostNow());
     // Never fall behind the rig: when several sets are ready, the newest is
