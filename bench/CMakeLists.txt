@@ -77,3 +77,15 @@ if(SCANIMATE_BUILD_TESTS)
   set_tests_properties(bench_silhouettes_quick PROPERTIES TIMEOUT 300 LABELS gl
     PASS_REGULAR_EXPRESSION "\\{\"views\": [0-9]+, \"width\": [0-9]+, \"height\": [0-9]+, \"mpix_per_s\": [0-9.]+, \"cores_at_25fps_vga\": [0-9.]+, \"iou_mean\": [0-9.]+, \"iou_min\": [0-9.]+(, \"cores_at_30fps_1280x1024\": [0-9.]+)?\\}")
 endif()
+
+# scripts/bench track: simulated sessions (cached) tracked by the offline
+# tracker and scored against their ground truth (issue 11's figures).
+add_executable(bench_track track_bench.cc)
+target_link_libraries(bench_track PRIVATE bench_cli scanimate::track_session scanimate::tracking
+  scanimate::sim scanimate::core opencv_imgproc)
+target_compile_definitions(bench_track PRIVATE SCANIMATE_SHARED_DATA="${SCANIMATE_SHARED_DATA}")
+if(SCANIMATE_BUILD_TESTS)
+  add_test(NAME bench_track_quick COMMAND bench_track --quick --cache ${CMAKE_CURRENT_BINARY_DIR}/track_cache)
+  set_tests_properties(bench_track_quick PROPERTIES TIMEOUT 600 LABELS gl
+    PASS_REGULAR_EXPRESSION "\\{\"clips\": \\[\"walk\"\\], .*\"one_view_off_mpjpe_mm\": \\[[0-9.null]+\\]\\}")
+endif()
