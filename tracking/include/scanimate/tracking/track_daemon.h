@@ -58,7 +58,7 @@ TrackDaemonConfig ReadTrackDaemonConfig(const std::filesystem::path& file);
 std::string JoinEndpoints(const std::vector<std::string>& endpoints);
 
 struct TrackDaemonStatus {
-  std::string state = "starting";  // "waiting" (no frame set yet), "fitting_shape", "tracking"
+  std::string state = "waiting";  // "waiting" (Run not started), "fitting_shape", "tracking"
   double fps = 0;                  // poses published per second, recent
   double latency_ms = 0;           // host time from the set's newest silhouette to its pose, recent
   double mean_iou = 0;             // of the used views, the last frame
