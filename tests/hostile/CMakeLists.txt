@@ -3,7 +3,8 @@
 # the row (`Retarget/HostileTest.Run/ThreadsHuge`). Registered by hand rather
 # than by scanimate_add_test for NO_PRETTY_VALUES: without it ctest appends a
 # byte dump of each row to its name.
-add_executable(hostile_tests hostile.cc hostile_commands_test.cc hostile_acquire_test.cc)
+add_executable(hostile_tests hostile.cc hostile_commands_test.cc hostile_acquire_test.cc
+  hostile_track_test.cc)
 target_link_libraries(hostile_tests PRIVATE scanimate::core opencv_imgcodecs
   GTest::gtest GTest::gtest_main GTest::gmock)
 target_compile_definitions(hostile_tests PRIVATE
