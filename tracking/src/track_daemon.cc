@@ -455,7 +455,18 @@ void TrackDaemon::Run(const std::atomic<bool>& stop, const std::function<void()>
       impl.status.skipped_sets += static_cast<std::int64_t>(sets.size() - 1);
       impl.status.frame_sets += static_cast<std::int64_t>(sets.size() - 1);
     }
-    if (!sets.empty()) impl.Process(sets.back());
+    if (!sets.empty()) {
+      try {
+        impl.Process(sets.back());
+      } catch (const std::exception& e) {
+        // Whatever else one frame set breaks (encoding its pose, say)
+        // costs that frame, never the daemon.
+        std::lock_guard lock(impl.mutex);
+        ++impl.status.lost_frames;
+        impl.status.last_error =
+            std::string("frame set ") + std::to_string(sets.back().sequence) + ": " + e.what();
+      }
+    }
     impl.ExpirePending();
     net::AnswerControlRequests(impl.control, answer);
     if (on_alive && Clock::now() - last_alive > alive_interval) {
