@@ -59,12 +59,12 @@ std::string JoinEndpoints(const std::vector<std::string>& endpoints);
 
 struct TrackDaemonStatus {
   std::string state = "waiting";  // "waiting" (Run not started), "fitting_shape", "tracking"
-  double fps = 0;                  // poses published per second, recent
-  double latency_ms = 0;           // host time from the set's newest silhouette to its pose, recent
-  double mean_iou = 0;             // of the used views, the last frame
-  double min_iou = 0;              // lowest used view, the last frame
-  int views_used = 0;              // the last frame
-  std::int64_t messages = 0;       // `sil` messages decoded
+  double fps = 0;                 // poses published per second, recent
+  double latency_ms = 0;          // host time from the set's newest silhouette to its pose, recent
+  double mean_iou = 0;            // of the used views, the last frame
+  double min_iou = 0;             // lowest used view, the last frame
+  int views_used = 0;             // the last frame
+  std::int64_t messages = 0;      // `sil` messages decoded
   std::int64_t dropped_messages = 0;  // not decodable, unknown camera, wrong mask size
   std::int64_t frame_sets = 0;        // emitted by the assembler
   std::int64_t incomplete_sets = 0;   // of them, missing a camera
