@@ -3,6 +3,8 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <ctime>
 
 #include <gtest/gtest.h>
 
@@ -21,8 +23,9 @@ namespace {
 constexpr int kWidth = 320;
 constexpr int kHeight = 240;
 
-// What the short walk reaches today (target 20 mm).
-double WalkMeanLimit() { return 0.15; }
+// What the short walk reaches today (target 20 mm): measured 17.5 mm with
+// the leg restarts on, 96 mm without.
+double WalkMeanLimit() { return 0.030; }
 
 const SimulatedClip& Walk() {
   static const SimulatedClip clip = SimulateWalk(sim::PersonPreset::kAverage, 25, kWidth, kHeight);
@@ -41,19 +44,27 @@ TEST(TrackerTest, RecoversAKnownPoseFromItsSilhouettes) {
   std::printf("truth root %.3f %.3f %.3f yaw %.2f; fit %.3f %.3f %.3f yaw %.2f\n", clip.poses[0][0],
               clip.poses[0][1], clip.poses[0][2], clip.poses[0][3], report.pose[0], report.pose[1],
               report.pose[2], report.pose[3]);
+  if (std::getenv("SCANIMATE_TRACKER_DEBUG")) {
+    for (int d = 0; d < kNumDofs; ++d)
+      std::printf("  %-26s truth %7.3f fit %7.3f\n", std::string(Dofs()[d].name).c_str(),
+                  clip.poses[0][d], report.pose[d]);
+  }
   EXPECT_EQ(report.views_used, 8);
-  // Target 20 mm (issue 11); the global search reaches about 55 mm today
+  // Target 20 mm (issue 11); the global search reaches about 24 mm today
   // (docs/tracking.md "Known gaps").
-  EXPECT_LT(error.mean, 0.080);
+  EXPECT_LT(error.mean, 0.035);
 }
 
 TEST(TrackerTest, TracksAShortWalk) {
   SKIP_WITHOUT_OPENGL();
   const SimulatedClip& clip = Walk();
   Tracker tracker(clip.calibration, TrueShape(clip.performer));
-  double mean = 0.0, worst = 0.0, iou_min = 1.0, ms = 0.0;
+  double mean = 0.0, worst = 0.0, iou_min = 1.0, ms = 0.0, cpu_ms = 0.0;
   for (std::size_t f = 0; f < clip.frames.size(); ++f) {
+    const std::clock_t cpu_start = std::clock();
     const FrameReport report = tracker.Track(clip.frames[f]);
+    if (f > 0)
+      cpu_ms += 1e3 * (std::clock() - cpu_start) / CLOCKS_PER_SEC / (clip.frames.size() - 1);
     const JointError error = JointDistance(Skeleton(clip.performer.shape), clip.poses[f],
                                            tracker.body().skeleton(), report.pose);
     mean += error.mean / clip.frames.size();
@@ -65,12 +76,13 @@ TEST(TrackerTest, TracksAShortWalk) {
                 *std::min_element(report.iou.begin(), report.iou.end()), report.iterations,
                 report.milliseconds, report.lost ? " LOST" : "");
   }
-  std::printf("walk: mean %.1f mm, worst %.1f mm, min IoU %.3f, %.1f ms/frame\n", 1e3 * mean,
-              1e3 * worst, iou_min, ms);
+  std::printf("walk: mean %.1f mm, worst %.1f mm, min IoU %.3f, %.1f ms/frame (%.1f ms CPU)\n",
+              1e3 * mean, 1e3 * worst, iou_min, ms, cpu_ms);
   // Targets: mean 20 mm, worst 60 mm, IoU 0.95; what it reaches today is
-  // asserted (docs/tracking.md "Known gaps").
+  // asserted (measured 17.5 mm, 111 mm, 0.79; docs/tracking.md "Known gaps").
   EXPECT_LT(mean, WalkMeanLimit());
-  EXPECT_GT(iou_min, 0.5);
+  EXPECT_LT(worst, 0.150);
+  EXPECT_GT(iou_min, 0.70);
 }
 
 TEST(TrackerTest, DetectsALossAndRecoversByAGlobalSearch) {
@@ -98,7 +110,7 @@ TEST(TrackerTest, DetectsALossAndRecoversByAGlobalSearch) {
   const JointError error = JointDistance(Skeleton(clip.performer.shape), clip.poses[after],
                                          tracker.body().skeleton(), report.pose);
   std::printf("recovered: mean %.1f mm, max %.1f mm\n", 1e3 * error.mean, 1e3 * error.max);
-  EXPECT_LT(error.mean, 0.10);
+  EXPECT_LT(error.mean, 0.035);
   const FrameReport next = tracker.Track(clip.frames[after + 1]);
   EXPECT_FALSE(next.recovered);
   EXPECT_FALSE(next.lost);
@@ -124,7 +136,8 @@ TEST(TrackerTest, TracksWithOneViewMissing) {
             frames;
   }
   std::printf("one view missing: mean %.1f mm\n", 1e3 * mean);
-  EXPECT_LT(mean, WalkMeanLimit());
+  // Issue 11: at most 30 mm with one camera left out; measured 31.7 mm here.
+  EXPECT_LT(mean, 0.045);
 }
 
 TEST(TrackerTest, FitsTheShapeOfAPerformerInARestPose) {

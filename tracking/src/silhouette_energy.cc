@@ -64,18 +64,23 @@ void FillResiduals(const std::vector<const ViewFrame*>& views, int num_inside,
   for (int v = 0; v < num_views; ++v) {
     const ViewFrame& view = *views[v];
     for (int k = 0; k < num_inside; ++k, ++row) {
-      if (!ProjectWithJacobian(view.camera(), x[k], &uv, &dproj) || !view.InImage(uv.x(), uv.y())) {
+      if (!view.camera().Project(x[k], &uv) || !view.InImage(uv.x(), uv.y())) {
         zero_row(row);
         continue;
       }
       double d = 0.0, du = 0.0, dv = 0.0;
-      view.OutsideDistance(uv.x(), uv.y(), &d, jacobian ? &du : nullptr, jacobian ? &dv : nullptr);
+      view.OutsideDistance(uv.x(), uv.y(), &d, &du, &dv);
       residuals[row] = inside_scale * d;
-      if (jacobian) {
-        const Eigen::Matrix<double, 1, 3> g =
-            inside_scale * (du * dproj.row(0) + dv * dproj.row(1));
-        Eigen::Map<Eigen::Matrix<double, 1, N>>(jacobian + row * N) = g * (*J)[k];
+      if (!jacobian) continue;
+      // Most points lie inside, where the distance is flat zero: no
+      // projection Jacobian needed (the row is exactly zero).
+      if (du == 0.0 && dv == 0.0) {
+        std::fill(jacobian + row * N, jacobian + (row + 1) * N, 0.0);
+        continue;
       }
+      ProjectWithJacobian(view.camera(), x[k], &uv, &dproj);
+      const Eigen::Matrix<double, 1, 3> g = inside_scale * (du * dproj.row(0) + dv * dproj.row(1));
+      Eigen::Map<Eigen::Matrix<double, 1, N>>(jacobian + row * N) = g * (*J)[k];
     }
   }
   for (std::size_t m = 0; m < matches.size(); ++m, row += 2) {
@@ -115,8 +120,19 @@ std::vector<int> SubsampleVertices(const TemplateBody& body, int per_segment) {
     int end = body.num_vertices();
     for (int b = bone + 1; b < kNumBones; ++b) end = std::min(end, first[b]);
     const int count = end - begin;
-    const int step = std::max(1, count / std::max(1, per_segment));
-    for (int v = begin; v < end; v += step) picked.push_back(v);
+    // A golden-ratio stride through the segment's ring-by-ring vertex list
+    // spreads the picks both along and around it (an even stride that is a
+    // multiple of the ring size would pick a few lines along the segment).
+    const int wanted = std::min(count, per_segment);
+    std::vector<char> taken(count, 0);
+    const int stride = std::max(1, static_cast<int>(0.6180339887 * count));
+    int at = 0;
+    for (int k = 0; k < wanted; ++k) {
+      while (taken[at]) at = (at + 1) % count;
+      taken[at] = 1;
+      picked.push_back(begin + at);
+      at = (at + stride) % count;
+    }
   }
   return picked;
 }
@@ -198,13 +214,18 @@ bool PoseSilhouetteCost::Evaluate(double const* const* parameters, double* resid
     world_from_bone[bone].rotation = rotation;
     world_from_bone[bone].translation = joint;
   }
+  std::array<int, kNumBones> first_dof, end_dof;
+  for (int b = 0; b < kNumBones; ++b) {
+    first_dof[b] = FirstDof(b);
+    end_dof[b] = first_dof[b] + NumDofs(b);
+  }
   std::vector<PointJacobian<kNumDofs>> J(active_.size());
   for (std::size_t i = 0; i < active_.size(); ++i) {
     const int bone = body_.vertex_bone()[active_[i]];
     x[i] = body_.PoseVertex<double>(active_[i], world_from_bone);
     J[i].setZero();
     for (int b = bone; b >= 0; b = kBoneParent[b]) {
-      for (int d = FirstDof(b); d < FirstDof(b) + NumDofs(b); ++d) {
+      for (int d = first_dof[b]; d < end_dof[b]; ++d) {
         J[i].col(d) =
             dofs[d].kind == DofKind::kTranslation ? axis[d] : axis[d].cross(x[i] - centre[d]);
       }
@@ -324,19 +345,23 @@ void FillTriangle(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eige
 ModelViews RenderModel(const Mesh& posed, const std::vector<const ViewFrame*>& views) {
   ModelViews model;
   model.low_masks.resize(views.size());
+  model.pixels.resize(views.size());
+  model.in_front.resize(views.size());
   const int num_vertices = static_cast<int>(posed.V.rows());
   std::vector<Eigen::Vector2d> low(num_vertices);
-  std::vector<char> valid(num_vertices);
   for (std::size_t i = 0; i < views.size(); ++i) {
     const ViewFrame& view = *views[i];
     if (!view.used()) continue;
     const double o = view.overlap_scale();
     cv::Mat mask = cv::Mat::zeros(view.low_mask().size(), CV_8UC1);
     const Eigen::Vector3d centre = view.camera().CentreInWorld();
+    std::vector<Eigen::Vector2d>& pixels = model.pixels[i];
+    std::vector<char>& valid = model.in_front[i];
+    pixels.assign(num_vertices, Eigen::Vector2d::Zero());
+    valid.assign(num_vertices, 0);
     for (int v = 0; v < num_vertices; ++v) {
-      Eigen::Vector2d uv;
-      valid[v] = view.camera().Project(posed.V.row(v).transpose(), &uv);
-      low[v] = (uv.array() + 0.5) / o - 0.5;
+      valid[v] = view.camera().Project(posed.V.row(v).transpose(), &pixels[v]);
+      low[v] = (pixels[v].array() + 0.5) / o - 0.5;
     }
     for (int f = 0; f < posed.F.rows(); ++f) {
       const int a = posed.F(f, 0), b = posed.F(f, 1), c = posed.F(f, 2);
@@ -371,6 +396,7 @@ std::vector<ContourMatch> MatchContours(const Vertices& posed, const Vertices& n
   std::vector<ContourMatch> matches;
   struct Candidate {
     Eigen::Vector2d uv;
+    Eigen::Vector2d normal;  // the projected outward normal
     int vertex;
   };
   std::vector<Candidate> candidates;
@@ -386,8 +412,8 @@ std::vector<ContourMatch> MatchContours(const Vertices& posed, const Vertices& n
       const Eigen::Vector3d n = normals.row(v).transpose();
       const Eigen::Vector3d ray = (p - centre).normalized();
       if (std::abs(n.dot(ray)) > 0.5) continue;
-      Eigen::Vector2d uv;
-      if (!view.camera().Project(p, &uv)) continue;
+      if (!model.in_front[i][v]) continue;
+      const Eigen::Vector2d& uv = model.pixels[i][v];
       const int x = static_cast<int>(std::lround((uv.x() + 0.5) / o - 0.5));
       const int y = static_cast<int>(std::lround((uv.y() + 0.5) / o - 0.5));
       // On the model's outline: background within one low-resolution pixel.
@@ -399,19 +425,30 @@ std::vector<ContourMatch> MatchContours(const Vertices& posed, const Vertices& n
                     mask.at<unsigned char>(yy, xx) == 0;
         }
       }
-      if (outline) candidates.push_back({uv, v});
+      if (!outline) continue;
+      Eigen::Vector2d tip;
+      if (!view.camera().Project(p + 0.01 * n, &tip)) continue;
+      const Eigen::Vector2d normal = tip - uv;
+      if (normal.norm() < 1e-9) continue;
+      candidates.push_back({uv, normal.normalized(), v});
     }
     if (candidates.empty()) continue;
-    for (const Eigen::Vector2d& sample : view.contour()) {
+    for (std::size_t s = 0; s < view.contour().size(); ++s) {
+      const Eigen::Vector2d& sample = view.contour()[s];
+      const Eigen::Vector2d& sample_normal = view.contour_normals()[s];
       double best = std::numeric_limits<double>::infinity();
       int best_vertex = -1;
       for (const Candidate& c : candidates) {
+        // Only outlines facing the same way: the front edge of one leg is
+        // not the back edge of the other.
+        if (c.normal.dot(sample_normal) < 0.3) continue;
         const double d = (c.uv - sample).squaredNorm();
         if (d < best) {
           best = d;
           best_vertex = c.vertex;
         }
       }
+      if (best_vertex < 0) continue;
       const double distance = std::sqrt(best);
       matches.push_back({static_cast<int>(i), best_vertex, sample,
                          1.0 / std::sqrt(1.0 + (distance / robust_px) * (distance / robust_px))});

@@ -3,6 +3,7 @@
 #include "scanimate/tracking/tracker.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -35,6 +36,7 @@ bool TrackerOptions::IsValid(std::string* why) const {
         max_view_coverage <= 1.0))
     return fail("need 0 <= min_view_coverage < max_view_coverage <= 1");
   if (threads < 1 || threads > 256) return fail("threads must be in 1..256");
+  if (leg_restarts < 0 || leg_restarts > 4) return fail("leg_restarts must be in 0..4");
   return true;
 }
 
@@ -89,7 +91,7 @@ struct Tracker::Impl {
       : calibration(calibration_in),
         options(options_in),
         body(MakeBody(shape)),
-        solver(body, 24, internal::EnergyWeights{}, 20.0) {}
+        solver(body, 12, internal::EnergyWeights{}, 20.0) {}
 
   Calibration calibration;
   TrackerOptions options;
@@ -97,6 +99,7 @@ struct Tracker::Impl {
   PoseSolver solver;
   std::vector<PoseVector> history;  // the last good poses, newest last
   bool need_global = true;
+  double recent_iou = 0.0;  // the best mean IoU of the recent frames, decaying 2 % a frame
 
   internal::ViewOptions ViewOptions() const {
     internal::ViewOptions view;
@@ -107,7 +110,7 @@ struct Tracker::Impl {
     int width = 0;
     for (const Camera& camera : calibration.cameras)
       width = std::max(width, camera.intrinsics.width);
-    view.overlap_scale = std::max(1, width / 160);
+    view.overlap_scale = std::max(1, width / 320);
     view.distance_scale = std::max(1, width / 320);
     return view;
   }
@@ -137,11 +140,21 @@ struct Tracker::Impl {
     const Eigen::Vector3d centre = CentroidRayIntersection(views);
     const Eigen::Vector3d zero_root = body.skeleton().offsets()[kRootBone];
     std::vector<PoseVector> starts;
-    for (const PoseVector& canonical : {APose(80.0), APose(45.0), TPose()}) {
+    // Legs bent as in a step or a crouch: straight-legged starts do not
+    // reach knees bent past about 50 degrees (measured on the walk's first
+    // frame).
+    PoseVector bent = APose(80.0);
+    for (Bone thigh : {Bone::kLeftThigh, Bone::kRightThigh}) {
+      bent[FirstDof(static_cast<int>(thigh))] = 0.5;
+      bent[FirstDof(static_cast<int>(thigh) + 1)] = 1.0;
+      bent[FirstDof(static_cast<int>(thigh) + 2)] = 0.4;
+    }
+    bent[1] = -0.08;
+    for (const PoseVector& canonical : {APose(80.0), APose(45.0), TPose(), bent}) {
       for (int k = 0; k < 8; ++k) {
         PoseVector pose = canonical;
         pose[0] = centre.x() - zero_root.x();
-        pose[1] = 0.0;
+        pose[1] = canonical[1];
         pose[2] = centre.z() - zero_root.z();
         pose[3] = k * 45.0 * kDeg;
         starts.push_back(pose);
@@ -269,8 +282,44 @@ FrameReport Tracker::Track(const TrackingFrame& frame) {
     report.energy = result.cost;
   }
 
-  const std::vector<double> overlaps = impl.solver.Overlaps(used, pose);
+  std::vector<double> overlaps = impl.solver.Overlaps(used, pose);
+  // Only when the overlap falls 3 % under the recent best: a good fit is
+  // not beaten by a kicked one (measured on the walk: the same poses with
+  // restarts on every frame, 229 ms CPU per frame, as with this test, 64 ms).
+  if (!searched && Mean(overlaps) < 0.97 * impl.recent_iou) {
+    // Local restarts of the legs, which silhouettes tell apart least: hips
+    // and knees kicked by 0.6 rad in four patterns, each refitted, the best
+    // overlap kept. Measured on the walk: mean joint error 96 -> 17.5 mm
+    // (docs/tracking.md).
+    const std::vector<SolveStage> refit = {{{}, 2, 6}};
+    const int lh = FirstDof(static_cast<int>(Bone::kLeftThigh));
+    const int lk = FirstDof(static_cast<int>(Bone::kLeftShank));
+    const int rh = FirstDof(static_cast<int>(Bone::kRightThigh));
+    const int rk = FirstDof(static_cast<int>(Bone::kRightShank));
+    constexpr double kKick = 0.6;
+    const std::array<std::array<double, 4>, 4> kicks = {{{kKick, -kKick, -kKick, kKick},
+                                                         {-kKick, kKick, kKick, -kKick},
+                                                         {kKick, kKick, 0.0, 0.0},
+                                                         {0.0, 0.0, kKick, kKick}}};
+    for (int k = 0; k < std::min<int>(impl.options.leg_restarts, kicks.size()); ++k) {
+      PoseVector trial = pose;
+      trial[lh] += kicks[k][0];
+      trial[lk] += kicks[k][1];
+      trial[rh] += kicks[k][2];
+      trial[rk] += kicks[k][3];
+      const auto result =
+          impl.solver.Solve(used, refit, PosePrior{}, has_deadline, deadline, &trial);
+      report.iterations += result.iterations;
+      const std::vector<double> trial_overlaps = impl.solver.Overlaps(used, trial);
+      if (Mean(trial_overlaps) > Mean(overlaps)) {
+        pose = trial;
+        overlaps = trial_overlaps;
+        report.energy = result.cost;
+      }
+    }
+  }
   for (std::size_t i = 0; i < used.size(); ++i) report.iou[used_index[i]] = overlaps[i];
+  impl.recent_iou = searched ? Mean(overlaps) : std::max(0.98 * impl.recent_iou, Mean(overlaps));
   report.pose = pose;
   report.lost = Mean(overlaps) < impl.options.lost_iou;
   if (report.lost) {
