@@ -16,6 +16,7 @@ void AddCommands(CLI::App& app, CommandLineOptions* options) {
   AddScanOptions(app, &options->scan);
   AddAcquireOptions(app, &options->acquire);
   AddRecordOptions(app, &options->record);
+  AddTrackOptions(app, &options->track);
 }
 
 void ParseCommandLine(CLI::App& app, int argc, const char* const* argv) {

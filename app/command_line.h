@@ -26,6 +26,7 @@
 #include "scanimate/sim/faults.h"
 #include "scanimate/sim/performer_spec.h"
 #include "scanimate/sim/studio.h"
+#include "scanimate/tracking/track_session.h"
 
 namespace scanimate::app {
 
@@ -97,6 +98,17 @@ struct RecordCommandOptions {
 void AddRecordOptions(CLI::App& app, RecordCommandOptions* o);
 int RunRecord(const RecordCommandOptions& o);
 
+// `scanimate track`: a session tracked offline, or the tracker daemon.
+enum class RestPoseChoice { kA, kT };
+struct TrackCommandOptions {
+  std::filesystem::path config;   // track.yaml: run the daemon
+  tracking::TrackSessionJob job;  // SESSION --out DIR: track offline
+  RestPoseChoice rest_pose = RestPoseChoice::kA;
+  bool quiet = false;
+};
+void AddTrackOptions(CLI::App& app, TrackCommandOptions* o);
+int RunTrack(const TrackCommandOptions& o);
+
 // What a parse fills in: the options before the subcommand, and every
 // subcommand's (only the chosen one's are used).
 struct CommandLineOptions {
@@ -107,6 +119,7 @@ struct CommandLineOptions {
   ScanCommandOptions scan;
   AcquireCommandOptions acquire;
   RecordCommandOptions record;
+  TrackCommandOptions track;
 };
 
 // Adds every subcommand to `app` (which requires exactly one), writing into

@@ -45,6 +45,7 @@ int main(int argc, char** argv) {
       {"scan", [&] { return RunScan(options.scan); }},
       {"acquire", [&] { return RunAcquire(options.acquire); }},
       {"record", [&] { return RunRecord(options.record); }},
+      {"track", [&] { return RunTrack(options.track); }},
   };
   if (options.verbose) spdlog::set_level(spdlog::level::debug);
   for (const CLI::App* sub : app.get_subcommands()) {

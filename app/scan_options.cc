@@ -18,7 +18,8 @@ void AddScanOptions(CLI::App& app, ScanCommandOptions* o) {
       ->required();
   AddPerformerOptions(sub, &o->performer);
   sub->add_option("--template", o->template_session,
-                  "A simulated session: suggest correspondences from its template onto the scan");
+                  "A simulated session, or the output folder of scanimate track: suggest "
+                  "correspondences from its template onto the scan");
   sub->add_option("--markers-per-segment", o->markers_per_segment,
                   "Marker triangles per template segment")
       ->check(BoundedCount(1, kMaxMarkersPerSegment))
