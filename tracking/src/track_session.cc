@@ -266,7 +266,7 @@ bool TrackSessionJob::IsValid(std::string* why) const {
   if (shape_frames < 1 || shape_frames > 100000)
     return fail("shape_frames must be in 1..100000, not " + std::to_string(shape_frames));
   if (max_frames < 0) return fail("max_frames must not be negative");
-  if (!rest_pose.allFinite()) return fail("rest_pose is not finite");
+  if (rest_pose && !rest_pose->allFinite()) return fail("rest_pose is not finite");
   return tracker.IsValid(why);
 }
 
@@ -400,7 +400,8 @@ TrackSessionResult RunTrackSession(const TrackSessionJob& job) {
   WriteTable(s / "poses.csv", PoseTableColumns(), pose_rows);
   WriteTable(s / "joints.csv", JointTableColumns(), joint_rows);
   WriteReport(s / "report.csv", frames.calibration(), result.reports);
-  WriteMesh(s / "template_reference.obj", body.ReferenceMesh(job.rest_pose), MeshFormat::kObj);
+  WriteMesh(s / "template_reference.obj", body.ReferenceMesh(job.rest_pose.value_or(APose(45.0))),
+            MeshFormat::kObj);
   WriteTemplateLabels(s / "template_labels.json", body);
   {
     Pc2Writer poses(s / "template_poses.pc2", body.num_vertices(),

@@ -76,8 +76,10 @@ struct TrackSessionJob {
   std::vector<std::string> cameras;  // empty: every camera of the session
   TrackerOptions tracker;
   // The pose template_reference.obj stands in (the scan's rest pose, for
-  // `scanimate retarget`): APose(45) or TPose().
-  PoseVector rest_pose = APose(45.0);
+  // `scanimate retarget`), e.g. TPose(); empty: APose(45), the scans'
+  // default. (Optional so that a default job calls no library code: the
+  // command line builds one without linking the tracker.)
+  std::optional<PoseVector> rest_pose;
   // Frame sets (from the start) the shape is fitted on when there is no
   // shape file: about 3 s at 25 fps.
   int shape_frames = 75;
