@@ -467,11 +467,7 @@ class AravisCamera final : public HardwareCameraSource {
     }
     // Frame indices keep increasing across reconnections (the camera's
     // counter restarts) and 16-bit GigE Vision wrap-arounds.
-    if (!have_last_id_) {
-      index_base_ = next_index_ - static_cast<std::int64_t>(id);
-    } else if (id <= last_id_) {
-      index_base_ = next_index_ - static_cast<std::int64_t>(id);
-    }
+    if (!have_last_id_ || id <= last_id_) index_base_ = next_index_ - static_cast<std::int64_t>(id);
     have_last_id_ = true;
     last_id_ = id;
     frame->camera = camera_index();

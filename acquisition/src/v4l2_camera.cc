@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <mutex>
@@ -218,7 +219,8 @@ class V4l2Camera final : public HardwareCameraSource {
       v4l2_streamparm parameters{};
       parameters.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
       parameters.parm.capture.timeperframe.numerator = 1000;
-      parameters.parm.capture.timeperframe.denominator = static_cast<unsigned>(rate * 1000 + 0.5);
+      parameters.parm.capture.timeperframe.denominator =
+          static_cast<unsigned>(std::lround(rate * 1000));
       if (Ioctl(fd_, VIDIOC_S_PARM, &parameters) == 0 &&
           parameters.parm.capture.timeperframe.numerator > 0) {
         applied_.frame_rate =

@@ -16,7 +16,7 @@ bool LoadFunctions(std::string* missing) {
   std::call_once(once, [] {
 #define SCANIMATE_GL_LOAD(type, name)                      \
   name = reinterpret_cast<type>(eglGetProcAddress(#name)); \
-  if (name == nullptr && first_missing.empty()) first_missing = #name;
+  if ((name) == nullptr && first_missing.empty()) first_missing = #name;
     SCANIMATE_GL_FUNCTIONS(SCANIMATE_GL_LOAD)
 #undef SCANIMATE_GL_LOAD
   });
