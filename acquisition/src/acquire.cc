@@ -12,6 +12,7 @@
 #include <zmq.hpp>
 
 #include "scanimate/core/error.h"
+#include "scanimate/net/daemon_sockets.h"
 #include "scanimate/net/wire_socket.h"
 
 namespace scanimate::acquisition {
@@ -198,44 +199,11 @@ struct AcquireDaemon::Impl {
   }
 
   // Answers the control requests waiting now (a bounded number per turn, so
-  // publishing never waits behind a flood). A request is a REQ client's
-  // message: [identity, "", body]; the reply goes back under its envelope.
+  // publishing never waits behind a flood).
   void AnswerControlRequests() {
-    for (int answered = 0; answered < 16; ++answered) {
-      std::vector<zmq::message_t> frames;
-      zmq::message_t part;
-      if (!control.recv(part, zmq::recv_flags::dontwait)) return;
-      frames.push_back(std::move(part));
-      while (frames.back().more()) {
-        if (!control.recv(part, zmq::recv_flags::none)) return;
-        frames.push_back(std::move(part));
-      }
-      std::size_t body = 1;  // after the identity, and the delimiter when there is one
-      while (body < frames.size() && frames[body].size() > 0) ++body;
-      if (body < frames.size()) {
-        ++body;
-      } else {
-        body = 1;  // a DEALER without the empty delimiter
-      }
-      if (body >= frames.size()) continue;  // no body: nothing to answer
-      const std::string text = frames[body].to_string();
-      std::string reply;
-      if (text == "status") {
-        reply = self->StatusJson();
-      } else {
-        std::string shown = text.substr(0, 40);
-        for (char& c : shown) {
-          if (c < 32 || c > 126) c = '?';
-        }
-        reply = nlohmann::json{{"error", "unknown request '" + shown +
-                                             (text.size() > 40 ? "...'" : "'") +
-                                             " (the request is: status)"}}
-                    .dump();
-      }
-      for (std::size_t i = 0; i < body; ++i)
-        control.send(std::move(frames[i]), zmq::send_flags::sndmore | zmq::send_flags::dontwait);
-      control.send(zmq::buffer(reply), zmq::send_flags::dontwait);
-    }
+    net::AnswerControlRequests(control, [this](const std::string& request) {
+      return request == "status" ? self->StatusJson() : net::UnknownRequestReply(request);
+    });
   }
 
   void Publish(Outgoing&& outgoing) {

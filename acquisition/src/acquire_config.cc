@@ -3,90 +3,26 @@
 // drive it alone.
 #include "scanimate/acquisition/acquire_config.h"
 
-#include <charconv>
-#include <cstring>
 #include <set>
 #include <string_view>
 
 #include "scanimate/core/config.h"
 #include "scanimate/core/error.h"
+#include "scanimate/net/daemon_sockets.h"
 
 namespace scanimate::acquisition {
 namespace fs = std::filesystem;
 namespace {
 
-// A value from a fixed list of names.
-template <typename Enum>
-Enum ParseChoice(const ConfigNode& node, const std::vector<std::pair<std::string, Enum>>& choices) {
-  const std::string text = node.AsString();
-  std::string names;
-  for (const auto& [name, value] : choices) {
-    if (name == text) return value;
-    names += (names.empty() ? "" : ", ") + name;
-  }
-  node.Fail("'" + text + "' is not one of " + names);
-}
-
-bool IsIpv4(std::string_view host) {
-  int parts = 0;
-  while (true) {
-    std::size_t digits = 0;
-    int value = 0;
-    while (digits < host.size() && host[digits] >= '0' && host[digits] <= '9' && digits < 4)
-      value = value * 10 + (host[digits++] - '0');
-    if (digits == 0 || digits > 3 || value > 255) return false;
-    ++parts;
-    host.remove_prefix(digits);
-    if (host.empty()) return parts == 4;
-    if (host.front() != '.') return false;
-    host.remove_prefix(1);
-  }
-}
-
-// A bind endpoint as ZeroMQ takes it, checked here because ZeroMQ itself
-// takes port 99999 modulo 65536, port 0 or -1 as "any", and a host name as a
-// network interface ("No such device"). Accepts tcp://IP:PORT (IP: IPv4,
-// [IPv6] or *; PORT 1..65535 or * for a system-chosen one), ipc://PATH and
-// inproc://NAME.
+// A bind endpoint, checked by the rule every daemon follows
+// (net::IsValidEndpoint).
 std::string ReadEndpoint(const ConfigNode& root, const std::string& key,
                          const std::string& fallback) {
   const std::string endpoint = root.String(key, fallback);
-  const ConfigNode node = root[key];
-  auto fail = [&](const std::string& what) {
-    if (node.defined()) node.Fail(what);
-    throw InputError(root.file().string() + ": " + key + ": " + what);
-  };
-  for (const char* scheme : {"ipc://", "inproc://"}) {
-    if (endpoint.starts_with(scheme)) {
-      if (endpoint.size() == std::strlen(scheme)) fail("'" + endpoint + "' names no address");
-      return endpoint;
-    }
-  }
-  constexpr std::string_view kTcp = "tcp://";
-  if (!endpoint.starts_with(kTcp)) {
-    fail("'" + endpoint +
-         "' is not an endpoint (expected tcp://IP:PORT, ipc://PATH or inproc://NAME)");
-  }
-  const std::string_view address = std::string_view(endpoint).substr(kTcp.size());
-  const std::size_t colon = address.rfind(':');
-  const std::string_view host =
-      colon == std::string_view::npos ? address : address.substr(0, colon);
-  if (host.empty()) fail("'" + endpoint + "' names no host (tcp://IP:PORT)");
-  const bool ipv6 = host.size() > 2 && host.front() == '[' && host.back() == ']';
-  if (host != "*" && !ipv6 && !IsIpv4(host)) {
-    fail("'" + endpoint + "': the host '" + std::string(host) +
-         "' must be an IP address (127.0.0.1 for loopback) or * (every interface)");
-  }
-  if (colon == std::string_view::npos) fail("'" + endpoint + "' names no port (tcp://IP:PORT)");
-  const std::string_view port = address.substr(colon + 1);
-  if (port == "*") return endpoint;
-  int value = 0;
-  const auto [end, ec] = std::from_chars(port.data(), port.data() + port.size(), value);
-  if (ec != std::errc() || end != port.data() + port.size() || value < 1 || value > 65535) {
-    fail("'" + endpoint + "': the port must be in 1..65535 (or * for one the system picks), not '" +
-         std::string(port) + "'");
-  }
-  return endpoint;
+  std::string why;
+  if (net::IsValidEndpoint(endpoint, /*bind=*/true, &why)) return endpoint;
+  if (root[key].defined()) root[key].Fail(why);
+  throw InputError(root.file().string() + ": " + key + ": " + why);
 }
 
 AcquireCameraConfig ReadCamera(const ConfigNode& node, int index) {

@@ -17,6 +17,7 @@
 #include "scanimate/core/output_location.h"
 #include "scanimate/core/pc2.h"
 #include "scanimate/core/progress.h"
+#include "scanimate/core/staging_folder.h"
 #include "scanimate/retarget/correspondences.h"
 
 namespace scanimate::retarget {
@@ -53,62 +54,6 @@ std::vector<fs::path> ExistingOutputs(const fs::path& folder) {
   std::sort(found.begin(), found.end());
   return found;
 }
-
-constexpr std::string_view kStagingPrefix = ".scanimate-partial-";
-
-// Removes the staging folders of earlier runs whose process is gone (killed
-// with SIGKILL, or the machine lost power): their PID no longer exists.
-void RemoveAbandonedStaging(const fs::path& output_folder) {
-  std::error_code error;
-  if (!fs::is_directory(output_folder, error)) return;
-  for (const auto& entry : fs::directory_iterator(output_folder, error)) {
-    const std::string name = entry.path().filename().string();
-    if (name.rfind(kStagingPrefix, 0) != 0) continue;
-    const std::string digits = name.substr(kStagingPrefix.size());
-    if (digits.empty() || digits.find_first_not_of("0123456789") != std::string::npos) continue;
-    const long pid = std::strtol(digits.c_str(), nullptr, 10);
-    // Our own PID cannot be a live run (ours is not created yet): a leftover
-    // from a process that had it before.
-    const bool gone =
-        pid == ::getpid() || (::kill(static_cast<pid_t>(pid), 0) == -1 && errno == ESRCH);
-    if (gone) fs::remove_all(entry.path(), error);
-  }
-}
-
-class StagingFolder {
- public:
-  explicit StagingFolder(const fs::path& output_folder)
-      : path_(output_folder / (std::string(kStagingPrefix) + std::to_string(::getpid()))) {
-    fs::create_directories(path_);
-  }
-  ~StagingFolder() {
-    std::error_code ignored;
-    fs::remove_all(path_, ignored);
-  }
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
-};
-
-// Removes the output folder again, if this run created it and it is still
-// empty when the run fails: a failed run leaves nothing behind.
-class CreatedFolder {
- public:
-  explicit CreatedFolder(const fs::path& path) : path_(path), created_(!fs::exists(path)) {
-    fs::create_directories(path_);
-  }
-  ~CreatedFolder() {
-    std::error_code ignored;
-    if (created_ && !kept_ && fs::is_empty(path_, ignored)) fs::remove(path_, ignored);
-  }
-  void Keep() { kept_ = true; }
-
- private:
-  fs::path path_;
-  bool created_;
-  bool kept_ = false;
-};
 
 }  // namespace
 

@@ -61,6 +61,7 @@ add_library(acquire_config_fuzz_lib STATIC
   ${SCANIMATE_SOURCE_DIR}/acquisition/src/camera.cc
   ${SCANIMATE_SOURCE_DIR}/acquisition/src/negotiation.cc
   ${SCANIMATE_SOURCE_DIR}/acquisition/src/silhouette.cc
+  ${SCANIMATE_SOURCE_DIR}/net/src/daemon_sockets.cc
   ${SCANIMATE_SOURCE_DIR}/net/src/secure_socket.cc
   no_camera_backends.cc)
 target_include_directories(acquire_config_fuzz_lib PUBLIC ${SCANIMATE_SOURCE_DIR}/acquisition/include

@@ -29,17 +29,6 @@ std::int64_t SteadyNs() {
       .count();
 }
 
-template <typename Enum>
-Enum ParseChoice(const ConfigNode& node, const std::vector<std::pair<std::string, Enum>>& choices) {
-  const std::string text = node.AsString();
-  std::string names;
-  for (const auto& [name, value] : choices) {
-    if (name == text) return value;
-    names += (names.empty() ? "" : ", ") + name;
-  }
-  node.Fail("'" + text + "' is not one of " + names);
-}
-
 std::string ReadEndpoint(const ConfigNode& node, bool bind) {
   const std::string endpoint = node.AsString();
   std::string why;

@@ -20,6 +20,7 @@
 #include "scanimate/core/output_location.h"
 #include "scanimate/core/pc2.h"
 #include "scanimate/core/progress.h"
+#include "scanimate/core/staging_folder.h"
 #include "scanimate/tracking/bvh.h"
 #include "scanimate/tracking/motion_clip.h"
 #include "scanimate/tracking/pose_tables.h"
@@ -92,59 +93,6 @@ void WriteReport(const fs::path& path, const Calibration& calibration,
   out.close();
   if (!out) throw InputError(path.string() + ": cannot write");
 }
-
-constexpr std::string_view kStagingPrefix = ".scanimate-partial-";
-
-// Staging folders of earlier runs whose process is gone (SIGKILL, power
-// loss) are removed; the same scheme as retarget's (retarget/offline.h).
-void RemoveAbandonedStaging(const fs::path& output_folder) {
-  std::error_code error;
-  if (!fs::is_directory(output_folder, error)) return;
-  for (const auto& entry : fs::directory_iterator(output_folder, error)) {
-    const std::string name = entry.path().filename().string();
-    if (name.rfind(kStagingPrefix, 0) != 0) continue;
-    const std::string digits = name.substr(kStagingPrefix.size());
-    if (digits.empty() || digits.find_first_not_of("0123456789") != std::string::npos) continue;
-    const long pid = std::strtol(digits.c_str(), nullptr, 10);
-    const bool gone =
-        pid == ::getpid() || (::kill(static_cast<pid_t>(pid), 0) == -1 && errno == ESRCH);
-    if (gone) fs::remove_all(entry.path(), error);
-  }
-}
-
-class StagingFolder {
- public:
-  explicit StagingFolder(const fs::path& output_folder)
-      : path_(output_folder / (std::string(kStagingPrefix) + std::to_string(::getpid()))) {
-    fs::create_directories(path_);
-  }
-  ~StagingFolder() {
-    std::error_code ignored;
-    fs::remove_all(path_, ignored);
-  }
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
-};
-
-// The output folder, removed again when this run created it and fails.
-class CreatedFolder {
- public:
-  explicit CreatedFolder(const fs::path& path) : path_(path), created_(!fs::exists(path)) {
-    fs::create_directories(path_);
-  }
-  ~CreatedFolder() {
-    std::error_code ignored;
-    if (created_ && !kept_ && fs::is_empty(path_, ignored)) fs::remove(path_, ignored);
-  }
-  void Keep() { kept_ = true; }
-
- private:
-  fs::path path_;
-  bool created_;
-  bool kept_ = false;
-};
 
 }  // namespace
 

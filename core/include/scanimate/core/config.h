@@ -23,6 +23,7 @@
 #include <set>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 namespace YAML {
@@ -92,6 +93,18 @@ class ConfigNode {
   std::string path_;
   int line_ = 1;
 };
+
+// A value from a fixed list of names: "'x' is not one of a, b" otherwise.
+template <typename Enum>
+Enum ParseChoice(const ConfigNode& node, const std::vector<std::pair<std::string, Enum>>& choices) {
+  const std::string text = node.AsString();
+  std::string names;
+  for (const auto& [name, value] : choices) {
+    if (name == text) return value;
+    names += (names.empty() ? "" : ", ") + name;
+  }
+  node.Fail("'" + text + "' is not one of " + names);
+}
 
 // Loads a YAML config. Throws InputError "FILE: missing or unreadable",
 // "FILE:LINE: <the parser's message>", a repeated key or an unterminated
