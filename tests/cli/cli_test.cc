@@ -263,14 +263,17 @@ class RetargetSignalTest : public ::testing::Test {
     delete input_;
   }
   // Starts the retarget (exec'd by the shell, so the PID is scanimate's) and
-  // waits, bounded, until its staging folder exists.
+  // waits, bounded, until its staging folder exists. It writes 1000 OBJ
+  // files on one thread, seconds of work on any machine, so it is still
+  // running when the test looks (a PC2 of the same take once finished too
+  // soon on a fast machine); the test stops it long before it ends.
   pid_t StartAndWaitForStaging(const fs::path& out, const fs::path& log) {
     const std::string command =
         "exec " + std::string(SCANIMATE_EXE) + " retarget --quiet --template-ref " +
         Quote(*input_ / "template_reference.obj") + " --template-poses " +
         Quote(*input_ / "template_poses.pc2") + " --target " + Quote(*input_ / "target.ply") +
         " --correspondences " + Quote(*input_ / "correspondences.json") + " --out " + Quote(out) +
-        " --format pc2 > " + Quote(log) + " 2>&1";
+        " --format obj --threads 1 > " + Quote(log) + " 2>&1";
     const pid_t child = fork();
     if (child == 0) {
       execl("/bin/sh", "sh", "-c", command.c_str(), nullptr);
@@ -452,7 +455,8 @@ TEST(ScanCommand, WritesAScanAndValidCorrespondencesFromASessionTemplate) {
 }
 
 // scripts/demo on its small case, as CI runs it, against this build: a
-// simulated session, a scan and the template motion retargeted onto it.
+// simulated session, the template tracked in it, a scan and the tracked
+// motion retargeted onto it.
 TEST(Demo, SmallCaseSimulatesAStudioAndRetargetsOntoAScan) {
   const test_support::TempFolder folder("demo");
   const fs::path out = folder.path();
@@ -461,8 +465,11 @@ TEST(Demo, SmallCaseSimulatesAStudioAndRetargetsOntoAScan) {
                  std::string(SCANIMATE_SOURCE_DIR) + "/scripts/demo' --small --out " + Quote(out));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_THAT(r.output, AllOf(HasSubstr("demo output:"), HasSubstr("12 frame sets x 8 cameras"),
-                              HasSubstr("12 frames"), HasSubstr("ms per frame")));
+                              HasSubstr("12 frames"), HasSubstr("ms per frame"),
+                              HasSubstr("joint error against the ground truth")));
   EXPECT_TRUE(fs::exists(out / "session" / "cam7" / "frames" / "000011.png"));
+  EXPECT_TRUE(fs::exists(out / "tracked" / "template_poses.pc2"));
+  EXPECT_EQ(ReadPc2(out / "tracked" / "template_poses.pc2").frames.size(), 12u);
   const PointCache cache = ReadPc2(out / "retargeted" / "animation.pc2");
   const Mesh scan = ReadMesh(out / "scan" / "scan.ply");
   ASSERT_EQ(cache.frames.size(), 12u);
