@@ -1,4 +1,5 @@
 // scanimate: one program, one subcommand per job. See README.md.
+#include <cstdio>
 #include <exception>
 #include <functional>
 #include <map>
@@ -13,7 +14,9 @@
 #include "scanimate/core/error.h"
 #include "scanimate/sim/sim_camera.h"
 
-int main(int argc, char** argv) {
+namespace {
+
+int Main(int argc, char** argv) {
   using namespace scanimate::app;
   auto logger = spdlog::stderr_color_mt("scanimate");
   spdlog::set_default_logger(logger);
@@ -60,4 +63,18 @@ int main(int argc, char** argv) {
     }
   }
   return kExitFailure;
+}
+
+}  // namespace
+
+// What escapes Main (the logger's own set-up, say) is reported, not an abort.
+int main(int argc, char** argv) {
+  try {
+    return Main(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+  } catch (...) {
+    std::fprintf(stderr, "error: unexpected failure\n");
+  }
+  return scanimate::app::kExitFailure;
 }
