@@ -100,7 +100,18 @@ PoseVector Perturbed(const PoseVector& truth) {
   return ClampToLimits(pose);
 }
 
-TEST(PoseSolverTest, PoseCostJacobianMatchesNumericDifferences) {
+// ceres::GradientChecker's Ridders differences start at 1 % of each
+// parameter by default: steps that large carry model points across the
+// silhouette outline, where the outside distance bends from flat zero to a
+// slope (over one interpolation cell), and the extrapolation then disagrees
+// with the exact Jacobian. Small initial steps see the smooth function.
+ceres::NumericDiffOptions SmallSteps() {
+  ceres::NumericDiffOptions numeric;
+  numeric.ridders_relative_initial_step_size = 1e-6;
+  return numeric;
+}
+
+TEST(PoseSolverTest, PoseCostPassesTheGradientChecker) {
   std::string why;
   if (OpenGlMissing(&why)) GTEST_SKIP() << why;
   const SimulatedClip& clip = Clip();
@@ -113,55 +124,22 @@ TEST(PoseSolverTest, PoseCostJacobianMatchesNumericDifferences) {
   std::vector<ContourMatch> matches = MatchContours(
       posed.V, solver.PosedNormals(pose), RenderModel(posed, views.used), views.used, 20.0);
   ASSERT_GT(matches.size(), 100u);
-  // The contour term through ceres::GradientChecker.
-  {
-    const PoseSilhouetteCost cost(body, views.used, SubsampleVertices(body, 24), matches,
-                                  EnergyWeights{0.0, 1.0});
-    ceres::NumericDiffOptions numeric;
-    numeric.relative_step_size = 1e-7;
-    ceres::GradientChecker checker(&cost, kNoManifolds, numeric);
-    const double* parameters[] = {pose.data()};
-    ceres::GradientChecker::ProbeResults results;
-    EXPECT_TRUE(checker.Probe(parameters, 5e-3, &results)) << results.error_log.substr(0, 2000);
-  }
-  // The inside term: GradientChecker's numeric Jacobian disagrees with
-  // central differences of the same Evaluate on these rows (docs/tracking.md
-  // "Known gaps"), so it is compared with central differences here.
   const std::vector<int> inside = SubsampleVertices(body, 24);
-  // Weight #points: residuals in pixels.
-  const PoseSilhouetteCost cost(body, views.used, inside, {},
-                                EnergyWeights{static_cast<double>(inside.size()), 0.0});
-  std::vector<double> residuals(cost.num_residuals());
-  std::vector<double> jacobian(cost.num_residuals() * kNumDofs);
+  // Both terms, the inside one weighted #points: residuals in pixels.
+  const PoseSilhouetteCost cost(
+      body, {views.used, inside, matches, EnergyWeights{static_cast<double>(inside.size()), 1.0}});
   const double* parameters[] = {pose.data()};
-  double* jacobians[] = {jacobian.data()};
-  ASSERT_TRUE(cost.Evaluate(parameters, residuals.data(), jacobians));
-  int outside = 0, checked = 0;
-  for (double r : residuals) outside += r > 0.5;
+  std::vector<double> residuals(cost.num_residuals());
+  ASSERT_TRUE(cost.Evaluate(parameters, residuals.data(), nullptr));
+  int outside = 0;
+  for (std::size_t r = 0; r < views.used.size() * inside.size(); ++r) outside += residuals[r] > 0.5;
   EXPECT_GT(outside, 10) << "the probe should see model points outside the silhouettes";
-  const double h = 1e-6;
-  for (int d = 0; d < kNumDofs; ++d) {
-    PoseVector plus = pose, minus = pose;
-    plus[d] += h;
-    minus[d] -= h;
-    std::vector<double> rp(cost.num_residuals()), rm(cost.num_residuals());
-    const double* p_plus[] = {plus.data()};
-    const double* p_minus[] = {minus.data()};
-    cost.Evaluate(p_plus, rp.data(), nullptr);
-    cost.Evaluate(p_minus, rm.data(), nullptr);
-    for (int r = 0; r < cost.num_residuals(); ++r) {
-      if (residuals[r] < 0.5) continue;  // away from the outline's interpolation
-      const double numeric = (rp[r] - rm[r]) / (2 * h);
-      const double analytic = jacobian[r * kNumDofs + d];
-      EXPECT_NEAR(analytic, numeric, 1e-4 * std::max(1.0, std::abs(numeric)))
-          << "residual " << r << " dof " << d;
-      ++checked;
-    }
-  }
-  EXPECT_GT(checked, 100);
+  const ceres::GradientChecker checker(&cost, kNoManifolds, SmallSteps());
+  ceres::GradientChecker::ProbeResults results;
+  EXPECT_TRUE(checker.Probe(parameters, 5e-3, &results)) << results.error_log.substr(0, 3000);
 }
 
-TEST(PoseSolverTest, ShapeCostJacobianMatchesNumericDifferences) {
+TEST(PoseSolverTest, ShapeCostPassesTheGradientChecker) {
   std::string why;
   if (OpenGlMissing(&why)) GTEST_SKIP() << why;
   const SimulatedClip& clip = Clip();
@@ -172,17 +150,15 @@ TEST(PoseSolverTest, ShapeCostJacobianMatchesNumericDifferences) {
   const Mesh posed = solver.PosedMesh(pose);
   std::vector<ContourMatch> matches = MatchContours(
       posed.V, solver.PosedNormals(pose), RenderModel(posed, views.used), views.used, 20.0);
-  // The contour term (the inside term: as above, see docs/tracking.md).
-  const ShapeSilhouetteCost cost(body, views.used, SubsampleVertices(body, 12), matches,
-                                 EnergyWeights{0.0, 1.0});
+  const std::vector<int> inside = SubsampleVertices(body, 12);
+  const ShapeSilhouetteCost cost(
+      body, {views.used, inside, matches, EnergyWeights{static_cast<double>(inside.size()), 1.0}});
   std::array<double, kNumShapeParameters> shape;
   for (int s = 0; s < kNumShapeParameters; ++s) shape[s] = 1.0 + 0.01 * (s % 5);
-  ceres::NumericDiffOptions numeric;
-  numeric.relative_step_size = 1e-5;
-  ceres::GradientChecker checker(&cost, kNoManifolds, numeric);
+  const ceres::GradientChecker checker(&cost, kNoManifolds, SmallSteps());
   const double* parameters[] = {pose.data(), shape.data()};
   ceres::GradientChecker::ProbeResults results;
-  EXPECT_TRUE(checker.Probe(parameters, 5e-3, &results)) << results.error_log.substr(0, 6000);
+  EXPECT_TRUE(checker.Probe(parameters, 5e-3, &results)) << results.error_log.substr(0, 3000);
 }
 
 }  // namespace

@@ -105,7 +105,7 @@ SolveResult PoseSolver::Solve(const std::vector<const ViewFrame*>& views,
       ceres::Problem::Options problem_options;
       ceres::Problem problem(problem_options);
       problem.AddResidualBlock(
-          new PoseSilhouetteCost(body_, views, inside_, std::move(matches), weights_), nullptr,
+          new PoseSilhouetteCost(body_, {views, inside_, std::move(matches), weights_}), nullptr,
           pose->data());
       if (prior.active) {
         const Eigen::MatrixXd A = prior.inverse_sigma.asDiagonal();

@@ -133,8 +133,8 @@ PerformerShape FitPerformerShape(const Calibration& calibration,
       std::vector<internal::ContourMatch> matches =
           internal::MatchContours(posed.V, helper.PosedNormals(pose), model, used[k], 20.0);
       problem.AddResidualBlock(
-          new internal::ShapeSilhouetteCost(body, used[k], inside, std::move(matches),
-                                            internal::EnergyWeights{}),
+          new internal::ShapeSilhouetteCost(
+              body, {used[k], inside, std::move(matches), internal::EnergyWeights{}}),
           nullptr, pose.data(), scale.data());
       for (int d = 0; d < kNumDofs; ++d) {
         if (std::isfinite(dofs[d].lower))

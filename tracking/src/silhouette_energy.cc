@@ -155,34 +155,29 @@ int NumSilhouetteResiduals(int views, int inside_points, int matches) {
   return views * inside_points + 2 * matches;
 }
 
-PoseSilhouetteCost::PoseSilhouetteCost(const TemplateBody& body,
-                                       std::vector<const ViewFrame*> views,
-                                       std::vector<int> inside_vertices,
-                                       std::vector<ContourMatch> matches,
-                                       const EnergyWeights& weights)
+SilhouetteCostBase::SilhouetteCostBase(const TemplateBody& body, SilhouetteTerms terms,
+                                       const std::vector<int>& parameter_block_sizes)
     : body_(body),
-      views_(std::move(views)),
-      inside_vertices_(std::move(inside_vertices)),
-      matches_(std::move(matches)),
-      weights_(weights),
-      active_(ActiveVertices(inside_vertices_, matches_)) {
-  set_num_residuals(NumSilhouetteResiduals(static_cast<int>(views_.size()),
-                                           static_cast<int>(inside_vertices_.size()),
-                                           static_cast<int>(matches_.size())));
-  mutable_parameter_block_sizes()->push_back(kNumDofs);
+      terms_(std::move(terms)),
+      active_(ActiveVertices(terms_.inside_vertices, terms_.matches)) {
+  set_num_residuals(NumSilhouetteResiduals(static_cast<int>(terms_.views.size()),
+                                           static_cast<int>(terms_.inside_vertices.size()),
+                                           static_cast<int>(terms_.matches.size())));
+  for (int size : parameter_block_sizes) mutable_parameter_block_sizes()->push_back(size);
 }
 
 bool PoseSilhouetteCost::Evaluate(double const* const* parameters, double* residuals,
                                   double** jacobians) const {
   const double* pose = parameters[0];
-  const int num_inside = static_cast<int>(inside_vertices_.size());
+  const int num_inside = static_cast<int>(terms_.inside_vertices.size());
   std::vector<Eigen::Vector3d> x(active_.size());
   if (jacobians == nullptr || jacobians[0] == nullptr) {
     std::array<RigidTransform<double>, kNumBones> world_from_bone;
     ComputeWorldFromBone<double>(body_.skeleton().offsets(), pose, &world_from_bone);
     for (std::size_t i = 0; i < active_.size(); ++i)
       x[i] = body_.PoseVertex<double>(active_[i], world_from_bone);
-    FillResiduals<kNumDofs>(views_, num_inside, matches_, weights_, x, nullptr, residuals, nullptr);
+    FillResiduals<kNumDofs>(terms_.views, num_inside, terms_.matches, terms_.weights, x, nullptr,
+                            residuals, nullptr);
     return true;
   }
   // A rotation degree of freedom turns every point x of its bone and the
@@ -231,7 +226,8 @@ bool PoseSilhouetteCost::Evaluate(double const* const* parameters, double* resid
       }
     }
   }
-  FillResiduals<kNumDofs>(views_, num_inside, matches_, weights_, x, &J, residuals, jacobians[0]);
+  FillResiduals<kNumDofs>(terms_.views, num_inside, terms_.matches, terms_.weights, x, &J,
+                          residuals, jacobians[0]);
   return true;
 }
 
@@ -246,24 +242,6 @@ void ExpandShapeScales(const double* shape, double* length_scale, double* girth_
     length_scale[b] = shape[ShapeBoneOf(b)];
     girth_scale[b] = shape[kNumShapeBones + ShapeBoneOf(b)];
   }
-}
-
-ShapeSilhouetteCost::ShapeSilhouetteCost(const TemplateBody& body,
-                                         std::vector<const ViewFrame*> views,
-                                         std::vector<int> inside_vertices,
-                                         std::vector<ContourMatch> matches,
-                                         const EnergyWeights& weights)
-    : body_(body),
-      views_(std::move(views)),
-      inside_vertices_(std::move(inside_vertices)),
-      matches_(std::move(matches)),
-      weights_(weights),
-      active_(ActiveVertices(inside_vertices_, matches_)) {
-  set_num_residuals(NumSilhouetteResiduals(static_cast<int>(views_.size()),
-                                           static_cast<int>(inside_vertices_.size()),
-                                           static_cast<int>(matches_.size())));
-  mutable_parameter_block_sizes()->push_back(kNumDofs);
-  mutable_parameter_block_sizes()->push_back(kNumShapeParameters);
 }
 
 bool ShapeSilhouetteCost::Evaluate(double const* const* parameters, double* residuals,
@@ -284,7 +262,7 @@ bool ShapeSilhouetteCost::Evaluate(double const* const* parameters, double* resi
   std::array<RigidTransform<Jet>, kNumBones> world_from_bone;
   ComputeWorldFromBone<Jet>(body_.ScaledBoneOffsets<Jet>(length.data(), girth.data()),
                             pose_jets.data(), &world_from_bone);
-  const int num_inside = static_cast<int>(inside_vertices_.size());
+  const int num_inside = static_cast<int>(terms_.inside_vertices.size());
   std::vector<Eigen::Vector3d> x(active_.size());
   std::vector<PointJacobian<N>> J(active_.size());
   for (std::size_t i = 0; i < active_.size(); ++i) {
@@ -299,11 +277,13 @@ bool ShapeSilhouetteCost::Evaluate(double const* const* parameters, double* resi
   }
   const bool want = jacobians != nullptr && (jacobians[0] != nullptr || jacobians[1] != nullptr);
   if (!want) {
-    FillResiduals<N>(views_, num_inside, matches_, weights_, x, nullptr, residuals, nullptr);
+    FillResiduals<N>(terms_.views, num_inside, terms_.matches, terms_.weights, x, nullptr,
+                     residuals, nullptr);
     return true;
   }
   std::vector<double> full(static_cast<std::size_t>(num_residuals()) * N);
-  FillResiduals<N>(views_, num_inside, matches_, weights_, x, &J, residuals, full.data());
+  FillResiduals<N>(terms_.views, num_inside, terms_.matches, terms_.weights, x, &J, residuals,
+                   full.data());
   for (int r = 0; r < num_residuals(); ++r) {
     const double* row = full.data() + static_cast<std::size_t>(r) * N;
     if (jacobians[0]) std::copy(row, row + kNumDofs, jacobians[0] + r * kNumDofs);

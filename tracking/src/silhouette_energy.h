@@ -7,8 +7,10 @@
 //  - contour: each contour sample of a silhouette is explained by the
 //    nearest point of the model's projected outline (a rim vertex that is on
 //    the boundary of the model's own silhouette), matched once per round.
-// Residuals are in full-resolution pixels; the Jacobians are exact (forward
-// kinematics on Jets, projection on Jets), so ceres::GradientChecker agrees.
+// Residuals are in full-resolution pixels; the Jacobians are exact (the
+// pose's by hand, the shape's through Jets) and pass ceres::GradientChecker
+// (tests/tracking/pose_solver_test.cc).
+#include <utility>
 #include <vector>
 
 #include <ceres/cost_function.h>
@@ -43,22 +45,33 @@ Vertices BoneFrameNormals(const TemplateBody& body);
 // view, two per contour match.
 int NumSilhouetteResiduals(int views, int inside_points, int matches);
 
+// One frame's terms: the used views, the model points that must project
+// inside them, the contour matches of this round, the weights.
+struct SilhouetteTerms {
+  std::vector<const ViewFrame*> views;
+  std::vector<int> inside_vertices;
+  std::vector<ContourMatch> matches;
+  EnergyWeights weights;
+};
+
+// What the pose and the shape costs share: the terms and the residual count.
+class SilhouetteCostBase : public ceres::CostFunction {
+ protected:
+  SilhouetteCostBase(const TemplateBody& body, SilhouetteTerms terms,
+                     const std::vector<int>& parameter_block_sizes);
+
+  const TemplateBody& body_;
+  SilhouetteTerms terms_;
+  std::vector<int> active_;  // inside vertices, then the matched vertices
+};
+
 // The energy of one frame as a function of the 39 pose parameters.
-class PoseSilhouetteCost : public ceres::CostFunction {
+class PoseSilhouetteCost : public SilhouetteCostBase {
  public:
-  PoseSilhouetteCost(const TemplateBody& body, std::vector<const ViewFrame*> views,
-                     std::vector<int> inside_vertices, std::vector<ContourMatch> matches,
-                     const EnergyWeights& weights);
+  PoseSilhouetteCost(const TemplateBody& body, SilhouetteTerms terms)
+      : SilhouetteCostBase(body, std::move(terms), {kNumDofs}) {}
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
-
- private:
-  const TemplateBody& body_;
-  std::vector<const ViewFrame*> views_;
-  std::vector<int> inside_vertices_;
-  std::vector<ContourMatch> matches_;
-  EnergyWeights weights_;
-  std::vector<int> active_;  // inside vertices, then the matched vertices
 };
 
 // Shape parameters: a length and a girth scale per bone, left and right
@@ -71,21 +84,12 @@ int ShapeBoneOf(int bone);
 
 // The energy of one frame as a function of its pose (39) and the shared
 // shape scales (kNumShapeParameters, relative to the body's built shape).
-class ShapeSilhouetteCost : public ceres::CostFunction {
+class ShapeSilhouetteCost : public SilhouetteCostBase {
  public:
-  ShapeSilhouetteCost(const TemplateBody& body, std::vector<const ViewFrame*> views,
-                      std::vector<int> inside_vertices, std::vector<ContourMatch> matches,
-                      const EnergyWeights& weights);
+  ShapeSilhouetteCost(const TemplateBody& body, SilhouetteTerms terms)
+      : SilhouetteCostBase(body, std::move(terms), {kNumDofs, kNumShapeParameters}) {}
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
-
- private:
-  const TemplateBody& body_;
-  std::vector<const ViewFrame*> views_;
-  std::vector<int> inside_vertices_;
-  std::vector<ContourMatch> matches_;
-  EnergyWeights weights_;
-  std::vector<int> active_;
 };
 
 // Per-bone scale arrays (kNumBones) from the shared shape parameters.
