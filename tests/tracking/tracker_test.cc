@@ -1,10 +1,12 @@
 // The tracker on simulated silhouettes (tracker.h, docs/tracking.md).
 #include "scanimate/tracking/tracker.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <ctime>
+#include <utility>
 
 #include <gtest/gtest.h>
 
@@ -140,6 +142,43 @@ TEST(TrackerTest, TracksWithOneViewMissing) {
   EXPECT_LT(mean, 0.045);
 }
 
+// The bone lengths the shape fit is judged on, and the worst error of a
+// fitted skeleton against the truth (metres), printed.
+double WorstBoneError(const BodyShape& truth, const BodyShape& initial, const BodyShape& fitted) {
+  const std::pair<const char*, double BodyShape::*> bones[] = {
+      {"upper_arm", &BodyShape::upper_arm_length},
+      {"forearm", &BodyShape::forearm_length},
+      {"thigh", &BodyShape::thigh_length},
+      {"shank", &BodyShape::shank_length},
+      {"abdomen", &BodyShape::abdomen_length},
+      {"chest", &BodyShape::chest_length},
+      {"pelvis", &BodyShape::pelvis_length},
+      {"hip_drop", &BodyShape::hip_drop},
+      {"hip_half_width", &BodyShape::hip_half_width},
+      {"shoulder_half_width", &BodyShape::shoulder_half_width}};
+  double worst = 0.0;
+  for (const auto& [name, field] : bones) {
+    std::printf("%s: truth %.3f initial %.3f fitted %.3f\n", name, truth.*field, initial.*field,
+                fitted.*field);
+    worst = std::max(worst, std::abs(fitted.*field - truth.*field));
+  }
+  std::printf("height: truth %.3f fitted %.3f; worst bone error %.1f mm\n", truth.Height(),
+              fitted.Height(), 1e3 * worst);
+  return worst;
+}
+
+// Issue 11: a generated performer's bone lengths within 1 cm, from a few
+// frames of motion (the knees and elbows bend: where the joints are shows).
+TEST(TrackerTest, FitsTheBoneLengthsOfAWalkingPerformerWithinOneCentimetre) {
+  SKIP_WITHOUT_OPENGL();
+  const SimulatedClip clip = SimulateWalk(sim::PersonPreset::kTallSlim, 12, kWidth, kHeight);
+  const PerformerShape initial;
+  const PerformerShape fitted = FitPerformerShape(clip.calibration, clip.frames, initial);
+  EXPECT_LT(WorstBoneError(clip.performer.shape, initial.skeleton, fitted.skeleton), 0.010);
+}
+
+// From two frames of a rest pose the split of a straight limb is not seen as
+// well: measured 21 mm worst (the legs short), 46 mm before fitting.
 TEST(TrackerTest, FitsTheShapeOfAPerformerInARestPose) {
   SKIP_WITHOUT_OPENGL();
   const sim::PersonPreset preset = sim::PersonPreset::kTallSlim;
@@ -148,24 +187,10 @@ TEST(TrackerTest, FitsTheShapeOfAPerformerInARestPose) {
   person.target_triangles = 20000;
   const PoseVector rest = sim::GeneratePerson(person).rest_pose;
   const SimulatedClip clip = SimulatePoses(preset, {rest, rest}, kWidth, kHeight);
-  PerformerShape initial;
+  const PerformerShape initial;
   const PerformerShape fitted = FitPerformerShape(clip.calibration, clip.frames, initial);
   const BodyShape& truth = clip.performer.shape;
-  const std::pair<const char*, double BodyShape::*> bones[] = {
-      {"upper_arm", &BodyShape::upper_arm_length}, {"forearm", &BodyShape::forearm_length},
-      {"thigh", &BodyShape::thigh_length},         {"shank", &BodyShape::shank_length},
-      {"abdomen", &BodyShape::abdomen_length},     {"chest", &BodyShape::chest_length}};
-  double initial_error = 0.0, fitted_error = 0.0;
-  for (const auto& [name, field] : bones) {
-    std::printf("%s: truth %.3f initial %.3f fitted %.3f\n", name, truth.*field,
-                initial.skeleton.*field, fitted.skeleton.*field);
-    initial_error = std::max(initial_error, std::abs(initial.skeleton.*field - truth.*field));
-    fitted_error = std::max(fitted_error, std::abs(fitted.skeleton.*field - truth.*field));
-  }
-  std::printf("height: truth %.3f fitted %.3f; worst bone error %.1f mm (initial %.1f mm)\n",
-              truth.Height(), fitted.skeleton.Height(), 1e3 * fitted_error, 1e3 * initial_error);
-  // Target 10 mm per bone (issue 11), not reached yet (docs/tracking.md
-  // "Known gaps"); asserted: the fitted stature is closer than the initial one.
+  EXPECT_LT(WorstBoneError(truth, initial.skeleton, fitted.skeleton), 0.030);
   EXPECT_LT(std::abs(fitted.skeleton.Height() - truth.Height()),
             std::abs(initial.skeleton.Height() - truth.Height()));
 }

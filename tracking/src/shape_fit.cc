@@ -38,6 +38,27 @@ bool IsRestPose(const PoseVector& pose) {
          pose[left_knee] < 15 * kDeg && pose[right_knee] < 15 * kDeg;
 }
 
+// Silhouettes barely show where a straight limb's joint is along it (a
+// longer thigh with a shorter shank draws the same outline), so neighbouring
+// bones' length scales are held together (sigma 0.02): people's proportions
+// vary far less than their statures. Measured on tall_slim: without it the
+// stature comes out right (1.889 of 1.900 m) but thigh and shank 30 mm
+// either way, abdomen and chest 60 mm.
+Eigen::MatrixXd ProportionPrior() {
+  constexpr int kPelvis = 0, kAbdomen = 1, kChest = 2, kHead = 3, kUpperArm = 4, kForearm = 5,
+                kHand = 6, kThigh = 7, kShank = 8, kFoot = 9;
+  const std::pair<int, int> pairs[] = {{kThigh, kShank},   {kUpperArm, kForearm}, {kForearm, kHand},
+                                       {kAbdomen, kChest}, {kPelvis, kAbdomen},   {kChest, kHead},
+                                       {kShank, kFoot}};
+  constexpr double kSigma = 0.02;
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(std::size(pairs), kNumShapeParameters);
+  for (std::size_t k = 0; k < std::size(pairs); ++k) {
+    A(k, pairs[k].first) = 1.0 / kSigma;
+    A(k, pairs[k].second) = -1.0 / kSigma;
+  }
+  return A;
+}
+
 PerformerShape ShapeFromScales(const PerformerShape& initial, const double* scale) {
   auto length = [&](Bone b) { return scale[internal::ShapeBoneOf(static_cast<int>(b))]; };
   auto girth = [&](Bone b) {
@@ -121,7 +142,7 @@ PerformerShape FitPerformerShape(const Calibration& calibration,
   std::array<double, kNumShapeParameters> scale;
   scale.fill(1.0);
   const auto& dofs = Dofs();
-  for (int round = 0; round < 4; ++round) {
+  for (int round = 0; round < 10; ++round) {
     ceres::Problem problem;
     std::array<double, kNumBones> length, girth;
     internal::ExpandShapeScales(scale.data(), length.data(), girth.data());
@@ -148,13 +169,14 @@ PerformerShape FitPerformerShape(const Calibration& calibration,
         Eigen::MatrixXd::Identity(kNumShapeParameters, kNumShapeParameters) * 0.5;
     const Eigen::VectorXd b = Eigen::VectorXd::Ones(kNumShapeParameters);
     problem.AddResidualBlock(new ceres::NormalPrior(A, b), nullptr, scale.data());
+    problem.AddResidualBlock(new ceres::NormalPrior(ProportionPrior(), b), nullptr, scale.data());
     for (int s = 0; s < kNumShapeParameters; ++s) {
       problem.SetParameterLowerBound(scale.data(), s, 0.6);
       problem.SetParameterUpperBound(scale.data(), s, 1.6);
     }
     ceres::Solver::Options options;
     options.linear_solver_type = ceres::DENSE_SCHUR;
-    options.max_num_iterations = 10;
+    options.max_num_iterations = 20;
     options.logging_type = ceres::SILENT;
     ceres::Solver::Summary summary;
     ceres::Solve(options, &problem, &summary);
