@@ -82,10 +82,10 @@ endif()
 # tracker and scored against their ground truth (issue 11's figures).
 add_executable(bench_track track_bench.cc)
 target_link_libraries(bench_track PRIVATE bench_cli scanimate::track_session scanimate::tracking
-  scanimate::sim scanimate::core opencv_imgproc)
+  scanimate::sim scanimate::core opencv_imgproc opencv_imgcodecs)
 target_compile_definitions(bench_track PRIVATE SCANIMATE_SHARED_DATA="${SCANIMATE_SHARED_DATA}")
 if(SCANIMATE_BUILD_TESTS)
   add_test(NAME bench_track_quick COMMAND bench_track --quick --cache ${CMAKE_CURRENT_BINARY_DIR}/track_cache)
   set_tests_properties(bench_track_quick PROPERTIES TIMEOUT 600 LABELS gl
-    PASS_REGULAR_EXPRESSION "\\{\"clips\": \\[\"walk\"\\], .*\"one_view_off_mpjpe_mm\": \\[[0-9.null]+\\]\\}")
+    PASS_REGULAR_EXPRESSION "\\{\"clips\": \\[\"walk\"\\], .*\"one_view_off_mpjpe_mm\": \\[[0-9.null]+\\], \"lost\": \\[[0-9]+\\]\\}")
 endif()

@@ -11,12 +11,15 @@
 //   fps                    frames per second inside the tracker (wall time)
 //   cores_at_25fps         the tracker's CPU time per frame x 25
 //   one_view_off_mpjpe_mm  mean error with cam0 left out for the whole clip
+//   lost                   frames the tracker marked lost (the fault case:
+//                          --drop-rate 0.01 --jitter-ms 3, none allowed)
 // Clip i goes with performer i (modulo the list). Prints figures and, as the
 // last line, one JSON object of arrays, one entry per case. Never fails on
 // time.
 //
 //   bench_track [--quick] [--clips LIST] [--performers LIST] [--seconds S]
 //               [--cache DIR] [--width W --height H] [--cameras N] [--no-one-view-off]
+//               [--drop-rate P --jitter-ms MS] [--overlays DIR]
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -25,12 +28,14 @@
 #include <string>
 #include <vector>
 
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "bench_cli.h"
 #include "scanimate/core/error.h"
 #include "scanimate/core/output_location.h"
 #include "scanimate/core/progress.h"
+#include "scanimate/sim/faults.h"
 #include "scanimate/sim/motion.h"
 #include "scanimate/sim/performer_spec.h"
 #include "scanimate/sim/studio.h"
@@ -58,6 +63,9 @@ struct BenchOptions {
   int triangles = 50000;
   bool one_view_off = true;
   fs::path cache;
+  fs::path overlays;       // empty: none written
+  double drop_rate = 0.0;  // the sessions' faults (issue 11: 0.01 and 3 ms)
+  double jitter_ms = 0.0;
 };
 
 struct CaseResult {
@@ -92,6 +100,11 @@ std::string CaseName(const BenchOptions& o, const std::string& clip, const std::
   std::string name =
       clip + "_" + performer + "_" + std::to_string(static_cast<int>(o.seconds * 1000)) + "ms_" +
       std::to_string(o.cameras) + "x" + std::to_string(o.width) + "x" + std::to_string(o.height);
+  if (o.drop_rate > 0.0 || o.jitter_ms > 0.0) {
+    char faults[64];
+    std::snprintf(faults, sizeof faults, "_drop%g_jitter%gms", o.drop_rate, o.jitter_ms);
+    name += faults;
+  }
   std::replace(name.begin(), name.end(), ':', '-');
   return name;
 }
@@ -117,6 +130,10 @@ fs::path EnsureSession(const BenchOptions& o, const std::string& clip,
   options.rig.num_cameras = o.cameras;
   options.rig.width = o.width;
   options.rig.height = o.height;
+  sim::FaultSpec faults;
+  faults.drop_rate = o.drop_rate;
+  faults.jitter_ms = o.jitter_ms;
+  options.faults = sim::MakeFaultOptions(faults, o.cameras, 1);
   options.num_frames = std::min<std::int64_t>(
       static_cast<std::int64_t>(std::llround(o.seconds * options.rig.fps)),
       static_cast<std::int64_t>(std::floor(motion.Duration() * options.rig.fps)) + 1);
@@ -181,6 +198,34 @@ double TemplateIouMin(const SessionReader& session, const TemplateBody& body,
   return worst;
 }
 
+// Looking at the fit: for the first, middle and last frame, in cam0 and
+// cam2, the true silhouette in grey and the fitted template's in red (both:
+// pink; template only: red; silhouette only: grey) as
+// DIR/CLIP_PERFORMER_camC_fF.png.
+void WriteOverlays(const fs::path& folder, const std::string& name, const SessionReader& session,
+                   const TemplateBody& body, const std::vector<FrameReport>& reports) {
+  if (reports.empty()) return;
+  fs::create_directories(folder);
+  const Calibration calibration = ReadCalibration(session.calibration_file());
+  for (std::size_t k : {std::size_t{0}, reports.size() / 2, reports.size() - 1}) {
+    const Vertices posed = body.Pose(reports[k].pose);
+    for (int c : {0, 2}) {
+      if (c >= static_cast<int>(calibration.cameras.size())) continue;
+      if (session.FindFrame(c, reports[k].frame_index) < 0) continue;
+      const cv::Mat truth = session.ReadGroundTruthMask(c, reports[k].frame_index);
+      const cv::Mat fitted =
+          RasteriseTemplate(calibration.cameras[c], body.zero_pose_mesh(), posed);
+      cv::Mat image(truth.size(), CV_8UC3, cv::Scalar(0, 0, 0));
+      image.setTo(cv::Scalar(110, 110, 110), truth);
+      image.setTo(cv::Scalar(60, 60, 255), fitted & ~truth);
+      image.setTo(cv::Scalar(170, 140, 255), fitted & truth);
+      const fs::path file = folder / (name + "_cam" + std::to_string(c) + "_f" +
+                                      std::to_string(reports[k].frame_index) + ".png");
+      cv::imwrite(file.string(), image);
+    }
+  }
+}
+
 TrackSessionResult TrackCase(const fs::path& session, const fs::path& out,
                              const std::vector<std::string>& cameras) {
   TrackSessionJob job;
@@ -211,6 +256,8 @@ CaseResult RunCase(const BenchOptions& o, const std::string& clip, const std::st
   const TemplateBody body(tracked.shape.skeleton, tracked.shape.girths);
   const SessionReader reader(session);
   r.iou_min = TemplateIouMin(reader, body, tracked.reports);
+  if (!o.overlays.empty())
+    WriteOverlays(o.overlays, CaseName(o, clip, performer), reader, body, tracked.reports);
   std::printf(
       "  %lld frames, %lld lost: MPJPE %.1f mm, worst frame %.1f mm, worst joint %.1f mm; "
       "template IoU (worst view) %.3f; %.2f frames/s, %.2f cores at 25 fps\n",
@@ -245,6 +292,7 @@ std::string JsonArray(const std::vector<CaseResult>& results, Field field) {
 
 int Run(const BenchOptions& o) {
   CheckOutputLocation(o.cache, "--cache");
+  if (!o.overlays.empty()) CheckOutputLocation(o.overlays, "--overlays");
   if (o.clips.empty() || o.performers.empty()) throw InputError("--clips/--performers: empty");
   for (const std::string& clip : o.clips) {
     if (clip != "walk" && !fs::exists(MocapFile(clip))) {
@@ -258,7 +306,7 @@ int Run(const BenchOptions& o) {
   auto quoted = [](const std::string& text) { return "\"" + text + "\""; };
   std::printf(
       "{\"clips\": %s, \"performers\": %s, \"mpjpe_mm\": %s, \"max_mm\": %s, \"iou_min\": %s, "
-      "\"fps\": %s, \"cores_at_25fps\": %s, \"one_view_off_mpjpe_mm\": %s}\n",
+      "\"fps\": %s, \"cores_at_25fps\": %s, \"one_view_off_mpjpe_mm\": %s, \"lost\": %s}\n",
       JsonArray(results, [&](const CaseResult& r) { return quoted(r.clip); }).c_str(),
       JsonArray(results, [&](const CaseResult& r) { return quoted(r.performer); }).c_str(),
       JsonArray(results, [](const CaseResult& r) { return Number(r.mpjpe_mm, "%.1f"); }).c_str(),
@@ -266,9 +314,9 @@ int Run(const BenchOptions& o) {
       JsonArray(results, [](const CaseResult& r) { return Number(r.iou_min, "%.4f"); }).c_str(),
       JsonArray(results, [](const CaseResult& r) { return Number(r.fps, "%.2f"); }).c_str(),
       JsonArray(results, [](const CaseResult& r) { return Number(r.cores, "%.3f"); }).c_str(),
-      JsonArray(results, [](const CaseResult& r) {
-        return Number(r.one_view_off_mm, "%.1f");
-      }).c_str());
+      JsonArray(results, [](const CaseResult& r) { return Number(r.one_view_off_mm, "%.1f"); })
+          .c_str(),
+      JsonArray(results, [](const CaseResult& r) { return std::to_string(r.lost); }).c_str());
   return 0;
 }
 
@@ -304,6 +352,14 @@ int main(int argc, char** argv) {
       ->check(BoundedCount(20000, 500000));
   cli.add_option("--cache", o.cache, "Folder of the rendered sessions (reused)")
       ->capture_default_str();
+  cli.add_option("--drop-rate", o.drop_rate,
+                 "Fault: chance each camera frame is lost (issue 11's fault case: 0.01)")
+      ->check(FiniteNumber(0.0, 0.5));
+  cli.add_option("--jitter-ms", o.jitter_ms,
+                 "Fault: host timestamp jitter, +- ms (issue 11's fault case: 3)")
+      ->check(FiniteNumber(0.0, 20.0));
+  cli.add_option("--overlays", o.overlays,
+                 "Write the fitted template over the true silhouettes (PNG) into this folder");
   bool no_one_view_off = false;
   cli.add_flag("--no-one-view-off", no_one_view_off, "Skip the run with cam0 left out");
   return ParseAndRun(cli, argc, argv, [&] {

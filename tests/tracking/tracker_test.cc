@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <numbers>
 #include <ctime>
 #include <utility>
 
@@ -54,6 +55,23 @@ TEST(TrackerTest, RecoversAKnownPoseFromItsSilhouettes) {
   EXPECT_EQ(report.views_used, 8);
   // Target 20 mm (issue 11); the global search reaches about 24 mm today
   // (docs/tracking.md "Known gaps").
+  EXPECT_LT(error.mean, 0.035);
+}
+
+// The global search tries headings 45 degrees apart: a performer facing
+// half-way between two of them is found too.
+TEST(TrackerTest, FindsAHeadingBetweenTheSearchedOnes) {
+  SKIP_WITHOUT_OPENGL();
+  PoseVector pose = Walk().poses[0];
+  pose[3] = 22.5 * std::numbers::pi / 180.0 + 1.0;
+  const SimulatedClip clip = SimulatePoses(sim::PersonPreset::kAverage, {pose}, kWidth, kHeight);
+  Tracker tracker(clip.calibration, TrueShape(clip.performer));
+  const FrameReport report = tracker.Track(clip.frames[0]);
+  const JointError error = JointDistance(Skeleton(clip.performer.shape), clip.poses[0],
+                                         tracker.body().skeleton(), report.pose);
+  std::printf("heading %.3f rad: fit %.3f rad, mean %.1f mm, max %.1f mm\n", clip.poses[0][3],
+              report.pose[3], 1e3 * error.mean, 1e3 * error.max);
+  EXPECT_NEAR(report.pose[3], clip.poses[0][3], 5.0 * std::numbers::pi / 180.0);
   EXPECT_LT(error.mean, 0.035);
 }
 

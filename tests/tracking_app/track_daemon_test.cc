@@ -276,6 +276,81 @@ TEST(TrackDaemonTest, TracksSilMessagesIntoPoseMessagesOnLoopback) {
     EXPECT_TRUE(status.contains(field)) << field;
 }
 
+// Without `shape:` the daemon fits the performer's shape on its first
+// `shape_frames` sets (state fitting_shape, no poses), then tracks with it:
+// the posed template in the pose messages has the performer's stature.
+TEST(TrackDaemonTest, FitsTheShapeWhenTrackYamlNamesNone) {
+  TempFolder temp("track_daemon_shape");
+  const int sil_port = FreePort();
+  WriteCalibration(temp / "calibration.yaml", SmallRig());
+  const std::string text =
+      "calibration: " + (temp / "calibration.yaml").string() +
+      "\nshape_frames: 2\nsubscribe: tcp://127.0.0.1:" + std::to_string(sil_port) +
+      "\npublish: tcp://127.0.0.1:*\ncontrol: tcp://127.0.0.1:*\n"
+      "tracker:\n  frame_budget_ms: 2000\n";
+  const TrackDaemonConfig config = ReadTrackDaemonConfig(WriteFile(temp / "track.yaml", text));
+  ASSERT_TRUE(config.shape.empty());
+  zmq::context_t context;
+  SilPublisher publisher(context, sil_port);
+  TrackDaemon daemon(config);
+  zmq::socket_t poses(context, zmq::socket_type::sub);
+  poses.set(zmq::sockopt::rcvtimeo, 100);
+  poses.set(zmq::sockopt::linger, 0);
+  poses.set(zmq::sockopt::subscribe, "pose");
+  poses.connect(daemon.publish_endpoint());
+  std::atomic<bool> stop{false};
+  std::thread runner([&] { daemon.Run(stop, [] {}); });
+  struct StopOnExit {
+    std::atomic<bool>& stop;
+    std::thread& runner;
+    ~StopOnExit() {
+      stop = true;
+      if (runner.joinable()) runner.join();
+    }
+  } stop_on_exit{stop, runner};
+
+  // A performer 12 % taller than the template, in an A-pose.
+  PerformerShape performer;
+  performer.skeleton = BodyShape().ScaledToHeight(1.12 * BodyShape().Height());
+  performer.girths = SegmentGirths().ScaledGirths(1.12);
+  const TemplateBody body(performer.skeleton, performer.girths);
+  const std::vector<cv::Mat> masks = RenderSilhouettes(SmallRig(), body, APose(45));
+  std::optional<net::PoseMessage> received;
+  bool saw_fitting = false;
+  const auto deadline = Clock::now() + std::chrono::seconds(90);
+  auto last_send = Clock::now() - std::chrono::seconds(1);
+  while (!received && Clock::now() < deadline) {
+    if (Clock::now() - last_send > std::chrono::milliseconds(40)) {
+      publisher.SendFrameSet(masks);
+      last_send = Clock::now();
+      if (!saw_fitting) {
+        const nlohmann::json status = QueryStatus(context, daemon.control_endpoint());
+        saw_fitting = !status.is_null() && status["state"] == "fitting_shape";
+      }
+    }
+    net::WireMessage message;
+    if (!net::ReceiveMessage(poses, &message)) continue;
+    net::DecodeError error;
+    received = net::DecodePose(net::View(message), &error);
+    ASSERT_TRUE(received) << error.message;
+  }
+  ASSERT_TRUE(received) << "no pose message within 90 s";
+  EXPECT_TRUE(saw_fitting);
+  const nlohmann::json status = QueryStatus(context, daemon.control_endpoint());
+  EXPECT_EQ(status["state"], "tracking") << status.dump();
+  // The stature of the posed template in the message: the fitted one's is
+  // the performer's, not the built template's (12 % shorter).
+  auto stature = [](const auto& vertices) {
+    return static_cast<double>(vertices.col(1).maxCoeff() - vertices.col(1).minCoeff());
+  };
+  const double fitted = stature(received->vertices);
+  const double truth = stature(body.Pose(APose(45)));
+  const double built = stature(TemplateBody().Pose(APose(45)));
+  std::printf("stature in the A-pose: performer %.3f m, template %.3f m, fitted %.3f m\n", truth,
+              built, fitted);
+  EXPECT_LT(std::abs(fitted - truth), 0.3 * std::abs(built - truth));
+}
+
 pid_t SpawnLogged(const std::vector<std::string>& arguments, const fs::path& log) {
   const pid_t pid = fork();
   if (pid == 0) {
