@@ -3,7 +3,7 @@ scanimate_add_library(tracking
           src/performer_shape.cc src/silhouette_views.cc src/silhouette_energy.cc
           src/pose_solver.cc src/tracker.cc src/shape_fit.cc
   PUBLIC_DEPS scanimate::core Eigen3::Eigen opencv_core
-  PRIVATE_DEPS nlohmann_json::nlohmann_json Ceres::ceres opencv_imgproc)
+  PRIVATE_DEPS nlohmann_json::nlohmann_json Ceres::ceres opencv_imgproc OpenMP::OpenMP_CXX)
 
 # Offline tracking of a recorded session (`scanimate track SESSION`): sessions
 # and the acquire daemon's silhouette extractor around the pure tracker.

@@ -100,6 +100,28 @@ PoseVector Perturbed(const PoseVector& truth) {
   return ClampToLimits(pose);
 }
 
+// The views' work on several threads changes nothing but the time: every
+// residual is computed alone, so the fitted pose is the same to the bit.
+TEST(PoseSolverTest, ThreadsGiveTheSamePose) {
+  std::string why;
+  if (OpenGlMissing(&why)) GTEST_SKIP() << why;
+  const SimulatedClip& clip = Clip();
+  const PerformerShape shape = TrueShape(clip.performer);
+  TemplateBody body(shape.skeleton, shape.girths);
+  const Views views = MakeViews(clip);
+  std::vector<PoseVector> poses;
+  for (int threads : {1, 2}) {
+    PoseSolver solver(body, 12, EnergyWeights{}, 20.0);
+    solver.set_threads(threads);
+    PoseVector pose = Perturbed(clip.poses[0]);
+    solver.Solve(views.used, {{{}, 2, 5}}, PosePrior{}, false, {}, &pose);
+    poses.push_back(pose);
+    EXPECT_EQ(solver.Overlaps(views.used, pose),
+              PoseSolver(body, 12, EnergyWeights{}, 20.0).Overlaps(views.used, pose));
+  }
+  EXPECT_EQ(poses[0], poses[1]);
+}
+
 // ceres::GradientChecker's Ridders differences start at 1 % of each
 // parameter by default: steps that large carry model points across the
 // silhouette outline, where the outside distance bends from flat zero to a

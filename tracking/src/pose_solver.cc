@@ -66,7 +66,7 @@ Vertices PoseSolver::PosedNormals(const PoseVector& pose) const {
 
 std::vector<double> PoseSolver::Overlaps(const std::vector<const ViewFrame*>& views,
                                          const PoseVector& pose) const {
-  const ModelViews model = RenderModel(PosedMesh(pose), views);
+  const ModelViews model = RenderModel(PosedMesh(pose), views, threads_);
   std::vector<double> overlaps(views.size(), 0.0);
   for (std::size_t i = 0; i < views.size(); ++i) {
     if (views[i]->used()) overlaps[i] = MaskOverlap(model.low_masks[i], views[i]->low_mask());
@@ -98,15 +98,15 @@ SolveResult PoseSolver::Solve(const std::vector<const ViewFrame*>& views,
         return result;
       }
       const Mesh posed = PosedMesh(*pose);
-      const ModelViews model = RenderModel(posed, views);
+      const ModelViews model = RenderModel(posed, views, threads_);
       std::vector<ContourMatch> matches =
-          MatchContours(posed.V, PosedNormals(*pose), model, views, robust_px_);
+          MatchContours(posed.V, PosedNormals(*pose), model, views, robust_px_, threads_);
 
       ceres::Problem::Options problem_options;
       ceres::Problem problem(problem_options);
       problem.AddResidualBlock(
-          new PoseSilhouetteCost(body_, {views, inside_, std::move(matches), weights_}), nullptr,
-          pose->data());
+          new PoseSilhouetteCost(body_, {views, inside_, std::move(matches), weights_, threads_}),
+          nullptr, pose->data());
       if (prior.active) {
         const Eigen::MatrixXd A = prior.inverse_sigma.asDiagonal();
         const Eigen::VectorXd b = prior.mean;

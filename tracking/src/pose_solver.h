@@ -37,6 +37,9 @@ class PoseSolver {
   // Weight of the neutral-angle prior on poorly observed degrees of freedom
   // (0: off).
   void set_rest_prior_weight(double weight) { rest_prior_weight_ = weight; }
+  // Threads for the per-view work (model rasterisation, contour matching,
+  // residuals).
+  void set_threads(int threads) { threads_ = threads; }
 
   // Refines *pose (within the joint limits) on the views, stage by stage.
   // Stops early past `deadline` (when has_deadline).
@@ -60,6 +63,7 @@ class PoseSolver {
   double robust_px_;
   PoseVector rest_inverse_sigma_;
   double rest_prior_weight_ = 1.0;
+  int threads_ = 1;
 };
 
 }  // namespace scanimate::tracking::internal

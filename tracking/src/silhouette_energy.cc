@@ -48,22 +48,25 @@ bool ProjectWithJacobian(const Camera& camera, const Eigen::Vector3d& x, Eigen::
 template <int N>
 void FillResiduals(const std::vector<const ViewFrame*>& views, int num_inside,
                    const std::vector<ContourMatch>& matches, const EnergyWeights& weights,
-                   const std::vector<Eigen::Vector3d>& x, const std::vector<PointJacobian<N>>* J,
-                   double* residuals, double* jacobian) {
+                   int threads, const std::vector<Eigen::Vector3d>& x,
+                   const std::vector<PointJacobian<N>>* J, double* residuals, double* jacobian) {
   const int num_views = static_cast<int>(views.size());
   std::vector<int> matches_per_view(num_views, 0);
   for (const ContourMatch& m : matches) ++matches_per_view[m.view];
   const double inside_scale = std::sqrt(weights.inside / std::max(1, num_inside));
-  int row = 0;
   auto zero_row = [&](int r) {
     residuals[r] = 0.0;
     if (jacobian) std::fill(jacobian + r * N, jacobian + (r + 1) * N, 0.0);
   };
-  Eigen::Vector2d uv;
-  Eigen::Matrix<double, 2, 3> dproj;
+  // Rows of view v's inside points: v * num_inside + k; the views are
+  // independent, so they are filled in parallel.
+#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1)
   for (int v = 0; v < num_views; ++v) {
     const ViewFrame& view = *views[v];
-    for (int k = 0; k < num_inside; ++k, ++row) {
+    Eigen::Vector2d uv;
+    Eigen::Matrix<double, 2, 3> dproj;
+    for (int k = 0; k < num_inside; ++k) {
+      const int row = v * num_inside + k;
       if (!view.camera().Project(x[k], &uv) || !view.InImage(uv.x(), uv.y())) {
         zero_row(row);
         continue;
@@ -83,11 +86,17 @@ void FillResiduals(const std::vector<const ViewFrame*>& views, int num_inside,
       Eigen::Map<Eigen::Matrix<double, 1, N>>(jacobian + row * N) = g * (*J)[k];
     }
   }
-  for (std::size_t m = 0; m < matches.size(); ++m, row += 2) {
+  const int first_contour_row = num_views * num_inside;
+  const int num_matches = static_cast<int>(matches.size());
+#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1)
+  for (int m = 0; m < num_matches; ++m) {
+    const int row = first_contour_row + 2 * m;
     const ContourMatch& match = matches[m];
-    const int slot = num_inside + static_cast<int>(m);
+    const int slot = num_inside + m;
     const double scale =
         match.weight * std::sqrt(weights.contour / std::max(1, matches_per_view[match.view]));
+    Eigen::Vector2d uv;
+    Eigen::Matrix<double, 2, 3> dproj;
     if (!ProjectWithJacobian(views[match.view]->camera(), x[slot], &uv, &dproj)) {
       zero_row(row);
       zero_row(row + 1);
@@ -176,8 +185,8 @@ bool PoseSilhouetteCost::Evaluate(double const* const* parameters, double* resid
     ComputeWorldFromBone<double>(body_.skeleton().offsets(), pose, &world_from_bone);
     for (std::size_t i = 0; i < active_.size(); ++i)
       x[i] = body_.PoseVertex<double>(active_[i], world_from_bone);
-    FillResiduals<kNumDofs>(terms_.views, num_inside, terms_.matches, terms_.weights, x, nullptr,
-                            residuals, nullptr);
+    FillResiduals<kNumDofs>(terms_.views, num_inside, terms_.matches, terms_.weights,
+                            terms_.threads, x, nullptr, residuals, nullptr);
     return true;
   }
   // A rotation degree of freedom turns every point x of its bone and the
@@ -226,8 +235,8 @@ bool PoseSilhouetteCost::Evaluate(double const* const* parameters, double* resid
       }
     }
   }
-  FillResiduals<kNumDofs>(terms_.views, num_inside, terms_.matches, terms_.weights, x, &J,
-                          residuals, jacobians[0]);
+  FillResiduals<kNumDofs>(terms_.views, num_inside, terms_.matches, terms_.weights, terms_.threads,
+                          x, &J, residuals, jacobians[0]);
   return true;
 }
 
@@ -277,13 +286,13 @@ bool ShapeSilhouetteCost::Evaluate(double const* const* parameters, double* resi
   }
   const bool want = jacobians != nullptr && (jacobians[0] != nullptr || jacobians[1] != nullptr);
   if (!want) {
-    FillResiduals<N>(terms_.views, num_inside, terms_.matches, terms_.weights, x, nullptr,
-                     residuals, nullptr);
+    FillResiduals<N>(terms_.views, num_inside, terms_.matches, terms_.weights, terms_.threads, x,
+                     nullptr, residuals, nullptr);
     return true;
   }
   std::vector<double> full(static_cast<std::size_t>(num_residuals()) * N);
-  FillResiduals<N>(terms_.views, num_inside, terms_.matches, terms_.weights, x, &J, residuals,
-                   full.data());
+  FillResiduals<N>(terms_.views, num_inside, terms_.matches, terms_.weights, terms_.threads, x, &J,
+                   residuals, full.data());
   for (int r = 0; r < num_residuals(); ++r) {
     const double* row = full.data() + static_cast<std::size_t>(r) * N;
     if (jacobians[0]) std::copy(row, row + kNumDofs, jacobians[0] + r * kNumDofs);
@@ -322,14 +331,15 @@ void FillTriangle(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eige
 
 }  // namespace
 
-ModelViews RenderModel(const Mesh& posed, const std::vector<const ViewFrame*>& views) {
+ModelViews RenderModel(const Mesh& posed, const std::vector<const ViewFrame*>& views, int threads) {
   ModelViews model;
   model.low_masks.resize(views.size());
   model.pixels.resize(views.size());
   model.in_front.resize(views.size());
   const int num_vertices = static_cast<int>(posed.V.rows());
-  std::vector<Eigen::Vector2d> low(num_vertices);
-  for (std::size_t i = 0; i < views.size(); ++i) {
+  const int num_views = static_cast<int>(views.size());
+#pragma omp parallel for num_threads(threads) schedule(dynamic) if (threads > 1)
+  for (int i = 0; i < num_views; ++i) {
     const ViewFrame& view = *views[i];
     if (!view.used()) continue;
     const double o = view.overlap_scale();
@@ -337,6 +347,7 @@ ModelViews RenderModel(const Mesh& posed, const std::vector<const ViewFrame*>& v
     const Eigen::Vector3d centre = view.camera().CentreInWorld();
     std::vector<Eigen::Vector2d>& pixels = model.pixels[i];
     std::vector<char>& valid = model.in_front[i];
+    std::vector<Eigen::Vector2d> low(num_vertices);
     pixels.assign(num_vertices, Eigen::Vector2d::Zero());
     valid.assign(num_vertices, 0);
     for (int v = 0; v < num_vertices; ++v) {
@@ -372,21 +383,23 @@ double MaskOverlap(const cv::Mat& model, const cv::Mat& silhouette) {
 std::vector<ContourMatch> MatchContours(const Vertices& posed, const Vertices& normals,
                                         const ModelViews& model,
                                         const std::vector<const ViewFrame*>& views,
-                                        double robust_px) {
-  std::vector<ContourMatch> matches;
+                                        double robust_px, int threads) {
   struct Candidate {
     Eigen::Vector2d uv;
     Eigen::Vector2d normal;  // the projected outward normal
     int vertex;
   };
-  std::vector<Candidate> candidates;
-  for (std::size_t i = 0; i < views.size(); ++i) {
+  const int num_views = static_cast<int>(views.size());
+  std::vector<std::vector<ContourMatch>> per_view(num_views);
+#pragma omp parallel for num_threads(threads) schedule(dynamic) if (threads > 1)
+  for (int i = 0; i < num_views; ++i) {
     const ViewFrame& view = *views[i];
     if (!view.used() || view.contour().empty()) continue;
+    std::vector<ContourMatch>& matches = per_view[i];
+    std::vector<Candidate> candidates;
     const cv::Mat& mask = model.low_masks[i];
     const double o = view.overlap_scale();
     const Eigen::Vector3d centre = view.camera().CentreInWorld();
-    candidates.clear();
     for (int v = 0; v < posed.rows(); ++v) {
       const Eigen::Vector3d p = posed.row(v).transpose();
       const Eigen::Vector3d n = normals.row(v).transpose();
@@ -430,10 +443,13 @@ std::vector<ContourMatch> MatchContours(const Vertices& posed, const Vertices& n
       }
       if (best_vertex < 0) continue;
       const double distance = std::sqrt(best);
-      matches.push_back({static_cast<int>(i), best_vertex, sample,
+      matches.push_back({i, best_vertex, sample,
                          1.0 / std::sqrt(1.0 + (distance / robust_px) * (distance / robust_px))});
     }
   }
+  std::vector<ContourMatch> matches;
+  for (const auto& view_matches : per_view)
+    matches.insert(matches.end(), view_matches.begin(), view_matches.end());
   return matches;
 }
 

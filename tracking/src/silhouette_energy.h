@@ -52,6 +52,7 @@ struct SilhouetteTerms {
   std::vector<int> inside_vertices;
   std::vector<ContourMatch> matches;
   EnergyWeights weights;
+  int threads = 1;  // the residuals of the views are filled in parallel
 };
 
 // What the pose and the shape costs share: the terms and the residual count.
@@ -105,8 +106,9 @@ struct ModelViews {
 };
 
 // Rasterises the posed template (V #V by 3) into every used view at its
-// overlap scale.
-ModelViews RenderModel(const Mesh& posed, const std::vector<const ViewFrame*>& views);
+// overlap scale, the views on `threads` threads.
+ModelViews RenderModel(const Mesh& posed, const std::vector<const ViewFrame*>& views,
+                       int threads = 1);
 
 // Intersection over union of the model's and the view's low-resolution masks.
 double MaskOverlap(const cv::Mat& model, const cv::Mat& silhouette);
@@ -116,6 +118,6 @@ double MaskOverlap(const cv::Mat& model, const cv::Mat& silhouette);
 std::vector<ContourMatch> MatchContours(const Vertices& posed, const Vertices& normals,
                                         const ModelViews& model,
                                         const std::vector<const ViewFrame*>& views,
-                                        double robust_px);
+                                        double robust_px, int threads = 1);
 
 }  // namespace scanimate::tracking::internal

@@ -91,7 +91,9 @@ struct Tracker::Impl {
       : calibration(calibration_in),
         options(options_in),
         body(MakeBody(shape)),
-        solver(body, 12, internal::EnergyWeights{}, 20.0) {}
+        solver(body, 12, internal::EnergyWeights{}, 20.0) {
+    solver.set_threads(options.threads);
+  }
 
   Calibration calibration;
   TrackerOptions options;

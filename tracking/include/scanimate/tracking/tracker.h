@@ -59,6 +59,8 @@ struct TrackerOptions {
   // min_view_coverage or more than max_view_coverage of the image.
   double min_view_coverage = 0.0005;
   double max_view_coverage = 0.6;
+  // Threads for the per-view work inside Track (OpenMP: rasterising the
+  // model, matching contours, filling the residuals of the views).
   int threads = 1;
   // Tracking: when a frame's overlap falls 3 % under the recent best, this
   // many restarts of the legs from kicked hips and knees (0..4), the best
