@@ -66,6 +66,7 @@ struct BenchOptions {
   fs::path overlays;       // empty: none written
   double drop_rate = 0.0;  // the sessions' faults (issue 11: 0.01 and 3 ms)
   double jitter_ms = 0.0;
+  int threads = 1;  // the tracker's (TrackerOptions::threads)
 };
 
 struct CaseResult {
@@ -226,9 +227,10 @@ void WriteOverlays(const fs::path& folder, const std::string& name, const Sessio
   }
 }
 
-TrackSessionResult TrackCase(const fs::path& session, const fs::path& out,
+TrackSessionResult TrackCase(const BenchOptions& o, const fs::path& session, const fs::path& out,
                              const std::vector<std::string>& cameras) {
   TrackSessionJob job;
+  job.tracker.threads = o.threads;
   job.session = session;
   job.output_folder = out;
   job.cameras = cameras;
@@ -244,7 +246,7 @@ CaseResult RunCase(const BenchOptions& o, const std::string& clip, const std::st
   r.clip = clip;
   r.performer = performer;
   const fs::path session = EnsureSession(o, clip, performer);
-  const TrackSessionResult tracked = TrackCase(session, session.parent_path() / "track", {});
+  const TrackSessionResult tracked = TrackCase(o, session, session.parent_path() / "track", {});
   r.frames = tracked.frames;
   r.lost = tracked.lost;
   if (tracked.joint_error) {
@@ -267,7 +269,7 @@ CaseResult RunCase(const BenchOptions& o, const std::string& clip, const std::st
     std::vector<std::string> others;
     for (int c = 1; c < o.cameras; ++c) others.push_back("cam" + std::to_string(c));
     const TrackSessionResult off =
-        TrackCase(session, session.parent_path() / "track_no_cam0", others);
+        TrackCase(o, session, session.parent_path() / "track_no_cam0", others);
     if (off.joint_error) r.one_view_off_mm = off.joint_error->mean_mm;
     std::printf("  cam0 left out: MPJPE %.1f mm, worst frame %.1f mm\n", r.one_view_off_mm,
                 off.joint_error ? off.joint_error->worst_frame_mm : NAN);
@@ -358,6 +360,9 @@ int main(int argc, char** argv) {
   cli.add_option("--jitter-ms", o.jitter_ms,
                  "Fault: host timestamp jitter, +- ms (issue 11's fault case: 3)")
       ->check(FiniteNumber(0.0, 20.0));
+  cli.add_option("--threads", o.threads, "The tracker's threads")
+      ->check(BoundedCount(1, scanimate::app::kMaxThreads))
+      ->capture_default_str();
   cli.add_option("--overlays", o.overlays,
                  "Write the fitted template over the true silhouettes (PNG) into this folder");
   bool no_one_view_off = false;

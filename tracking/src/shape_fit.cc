@@ -2,7 +2,14 @@
 // poses of a few frames (docs/tracking.md "Performer shape").
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <numbers>
+#include <optional>
+#include <vector>
+
+#include <Eigen/Cholesky>
+#include <opencv2/imgproc.hpp>
 
 #include <ceres/normal_prior.h>
 #include <ceres/problem.h>
@@ -59,6 +66,67 @@ Eigen::MatrixXd ProportionPrior() {
   return A;
 }
 
+// The stature (metres) the silhouettes of one frame show: the highest
+// silhouette pixel of each view back-projected onto the vertical line
+// through the performer (the silhouettes' centroid rays' meeting point),
+// the median over the views; nullopt with fewer than 3 usable views.
+std::optional<double> SilhouetteStature(const Calibration& calibration,
+                                        const TrackingFrame& frame) {
+  struct Top {
+    Eigen::Vector3d centre, centroid_ray, top_ray;
+  };
+  std::vector<Top> views;
+  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d b = Eigen::Vector3d::Zero();
+  for (std::size_t i = 0; i < calibration.cameras.size() && i < frame.masks.size(); ++i) {
+    const cv::Mat& mask = frame.masks[i];
+    if (mask.empty()) continue;
+    const double coverage = static_cast<double>(cv::countNonZero(mask)) / mask.total();
+    if (coverage < 0.0005 || coverage > 0.6) continue;
+    int top = -1;
+    for (int y = 0; y < mask.rows && top < 0; ++y) {
+      if (cv::countNonZero(mask.row(y)) > 0) top = y;
+    }
+    // A silhouette cut off by the image's top edge shows no head top.
+    if (top <= 0) continue;
+    // The top row's silhouette pixels' mean column.
+    double column = 0.0;
+    int count = 0;
+    for (int x = 0; x < mask.cols; ++x) {
+      if (mask.at<unsigned char>(top, x) != 0) {
+        column += x;
+        ++count;
+      }
+    }
+    const Camera& camera = calibration.cameras[i];
+    const cv::Moments moments = cv::moments(mask, true);
+    const Eigen::Vector2d centroid(moments.m10 / moments.m00, moments.m01 / moments.m00);
+    Top view{camera.CentreInWorld(), internal::PixelRay(camera, centroid),
+             internal::PixelRay(camera, Eigen::Vector2d(column / count, top - 0.5))};
+    const Eigen::Matrix3d P =
+        Eigen::Matrix3d::Identity() - view.centroid_ray * view.centroid_ray.transpose();
+    A += P;
+    b += P * view.centre;
+    views.push_back(view);
+  }
+  if (views.size() < 3) return std::nullopt;
+  const Eigen::Vector3d performer = A.ldlt().solve(b);
+  std::vector<double> heights;
+  for (const Top& view : views) {
+    // The point of the top ray at the performer's horizontal distance (y up).
+    const Eigen::Vector2d d(view.top_ray.x(), view.top_ray.z());
+    const Eigen::Vector2d c(view.centre.x() - performer.x(), view.centre.z() - performer.z());
+    if (d.squaredNorm() < 1e-12) continue;
+    const double t = -c.dot(d) / d.squaredNorm();
+    heights.push_back(view.centre.y() + t * view.top_ray.y());
+  }
+  if (heights.empty()) return std::nullopt;
+  std::nth_element(heights.begin(), heights.begin() + heights.size() / 2, heights.end());
+  if (std::getenv("SCANIMATE_SHAPE_DEBUG"))
+    std::fprintf(stderr, "stature from the silhouettes: %.3f m\n", heights[heights.size() / 2]);
+  return heights[heights.size() / 2];
+}
+
 PerformerShape ShapeFromScales(const PerformerShape& initial, const double* scale) {
   auto length = [&](Bone b) { return scale[internal::ShapeBoneOf(static_cast<int>(b))]; };
   auto girth = [&](Bone b) {
@@ -99,8 +167,20 @@ PerformerShape FitPerformerShape(const Calibration& calibration,
                                  const std::vector<TrackingFrame>& frames,
                                  const PerformerShape& initial) {
   if (frames.empty()) throw InputError("shape fit: no frames");
-  // Poses of the initial shape first.
-  Tracker tracker(calibration, initial);
+  // The initial shape scaled to the stature the silhouettes show: tracked
+  // with the template's 1.75 m, a child's or a short performer's poses come
+  // out wrong and the joint fit starts from them (measured: hips 12 cm high).
+  PerformerShape start = initial;
+  for (const TrackingFrame& frame : frames) {
+    const std::optional<double> stature = SilhouetteStature(calibration, frame);
+    if (!stature) continue;
+    const double s = std::clamp(*stature / initial.skeleton.Height(), 0.6, 1.4);
+    start.skeleton = initial.skeleton.ScaledToHeight(s * initial.skeleton.Height());
+    start.girths = initial.girths.ScaledGirths(s);
+    break;
+  }
+  // Poses of the starting shape first.
+  Tracker tracker(calibration, start);
   std::vector<PoseVector> poses;
   std::vector<int> good;
   for (std::size_t f = 0; f < frames.size(); ++f) {
@@ -181,7 +261,7 @@ PerformerShape FitPerformerShape(const Calibration& calibration,
     ceres::Solver::Summary summary;
     ceres::Solve(options, &problem, &summary);
   }
-  return ShapeFromScales(initial, scale.data());
+  return ShapeFromScales(start, scale.data());
 }
 
 }  // namespace scanimate::tracking
