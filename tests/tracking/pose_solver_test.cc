@@ -133,28 +133,40 @@ ceres::NumericDiffOptions SmallSteps() {
   return numeric;
 }
 
+// The terms of the clip's first frame at a pose off the truth, for `body`:
+// both terms, the inside one weighted #points (residuals in pixels).
+struct Probe {
+  Views views;
+  PoseVector pose;
+  SilhouetteTerms terms;
+};
+Probe MakeProbe(const TemplateBody& body, int points_per_segment) {
+  const SimulatedClip& clip = Clip();
+  Probe probe{MakeViews(clip), Perturbed(clip.poses[0]), {}};
+  const PoseSolver solver(body, points_per_segment, EnergyWeights{}, 20.0);
+  const Mesh posed = solver.PosedMesh(probe.pose);
+  probe.terms.views = probe.views.used;
+  probe.terms.inside_vertices = SubsampleVertices(body, points_per_segment);
+  probe.terms.matches = MatchContours(posed.V, solver.PosedNormals(probe.pose),
+                                      RenderModel(posed, probe.views.used), probe.views.used, 20.0);
+  probe.terms.weights = {static_cast<double>(probe.terms.inside_vertices.size()), 1.0};
+  return probe;
+}
+
 TEST(PoseSolverTest, PoseCostPassesTheGradientChecker) {
   std::string why;
   if (OpenGlMissing(&why)) GTEST_SKIP() << why;
-  const SimulatedClip& clip = Clip();
-  const PerformerShape shape = TrueShape(clip.performer);
+  const PerformerShape shape = TrueShape(Clip().performer);
   TemplateBody body(shape.skeleton, shape.girths);
-  const Views views = MakeViews(clip);
-  const PoseVector pose = Perturbed(clip.poses[0]);
-  PoseSolver solver(body, 24, EnergyWeights{}, 20.0);
-  const Mesh posed = solver.PosedMesh(pose);
-  std::vector<ContourMatch> matches = MatchContours(
-      posed.V, solver.PosedNormals(pose), RenderModel(posed, views.used), views.used, 20.0);
-  ASSERT_GT(matches.size(), 100u);
-  const std::vector<int> inside = SubsampleVertices(body, 24);
-  // Both terms, the inside one weighted #points: residuals in pixels.
-  const PoseSilhouetteCost cost(
-      body, {views.used, inside, matches, EnergyWeights{static_cast<double>(inside.size()), 1.0}});
-  const double* parameters[] = {pose.data()};
+  const Probe probe = MakeProbe(body, 24);
+  ASSERT_GT(probe.terms.matches.size(), 100u);
+  const PoseSilhouetteCost cost(body, probe.terms);
+  const double* parameters[] = {probe.pose.data()};
   std::vector<double> residuals(cost.num_residuals());
   ASSERT_TRUE(cost.Evaluate(parameters, residuals.data(), nullptr));
   int outside = 0;
-  for (std::size_t r = 0; r < views.used.size() * inside.size(); ++r) outside += residuals[r] > 0.5;
+  for (std::size_t r = 0; r < probe.views.used.size() * probe.terms.inside_vertices.size(); ++r)
+    outside += residuals[r] > 0.5;
   EXPECT_GT(outside, 10) << "the probe should see model points outside the silhouettes";
   const ceres::GradientChecker checker(&cost, kNoManifolds, SmallSteps());
   ceres::GradientChecker::ProbeResults results;
@@ -164,21 +176,13 @@ TEST(PoseSolverTest, PoseCostPassesTheGradientChecker) {
 TEST(PoseSolverTest, ShapeCostPassesTheGradientChecker) {
   std::string why;
   if (OpenGlMissing(&why)) GTEST_SKIP() << why;
-  const SimulatedClip& clip = Clip();
   TemplateBody body;
-  const Views views = MakeViews(clip);
-  const PoseVector pose = Perturbed(clip.poses[0]);
-  PoseSolver solver(body, 24, EnergyWeights{}, 20.0);
-  const Mesh posed = solver.PosedMesh(pose);
-  std::vector<ContourMatch> matches = MatchContours(
-      posed.V, solver.PosedNormals(pose), RenderModel(posed, views.used), views.used, 20.0);
-  const std::vector<int> inside = SubsampleVertices(body, 12);
-  const ShapeSilhouetteCost cost(
-      body, {views.used, inside, matches, EnergyWeights{static_cast<double>(inside.size()), 1.0}});
+  const Probe probe = MakeProbe(body, 12);
+  const ShapeSilhouetteCost cost(body, probe.terms);
   std::array<double, kNumShapeParameters> shape;
   for (int s = 0; s < kNumShapeParameters; ++s) shape[s] = 1.0 + 0.01 * (s % 5);
   const ceres::GradientChecker checker(&cost, kNoManifolds, SmallSteps());
-  const double* parameters[] = {pose.data(), shape.data()};
+  const double* parameters[] = {probe.pose.data(), shape.data()};
   ceres::GradientChecker::ProbeResults results;
   EXPECT_TRUE(checker.Probe(parameters, 5e-3, &results)) << results.error_log.substr(0, 3000);
 }

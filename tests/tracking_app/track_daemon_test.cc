@@ -190,6 +190,34 @@ class SilPublisher {
   std::int64_t frame_ = 0;
 };
 
+// The daemon running on its own thread, with a subscriber to its pose
+// messages; stopped and joined however the test leaves.
+class DaemonOnThread {
+ public:
+  DaemonOnThread(zmq::context_t& context, const TrackDaemonConfig& config)
+      : daemon_(config), poses_(context, zmq::socket_type::sub) {
+    poses_.set(zmq::sockopt::rcvtimeo, 100);
+    poses_.set(zmq::sockopt::linger, 0);
+    poses_.set(zmq::sockopt::subscribe, "pose");
+    poses_.connect(daemon_.publish_endpoint());
+    runner_ = std::thread([this] { daemon_.Run(stop_, [this] { ready_ = true; }); });
+  }
+  ~DaemonOnThread() {
+    stop_ = true;
+    runner_.join();
+  }
+  TrackDaemon& daemon() { return daemon_; }
+  zmq::socket_t& poses() { return poses_; }
+  bool ready() const { return ready_; }
+
+ private:
+  TrackDaemon daemon_;
+  zmq::socket_t poses_;
+  std::atomic<bool> stop_{false};
+  std::atomic<bool> ready_{false};
+  std::thread runner_;
+};
+
 // The daemon on its own thread, fed rendered silhouettes over TCP on
 // loopback: pose messages come out with the 39 parameters and the posed
 // template; bad messages are counted and dropped, never fatal.
@@ -203,24 +231,9 @@ TEST(TrackDaemonTest, TracksSilMessagesIntoPoseMessagesOnLoopback) {
   const TrackDaemonConfig config = ReadTrackDaemonConfig(WriteFile(temp / "track.yaml", text));
   zmq::context_t context;
   SilPublisher publisher(context, sil_port);
-  TrackDaemon daemon(config);
-  zmq::socket_t poses(context, zmq::socket_type::sub);
-  poses.set(zmq::sockopt::rcvtimeo, 100);
-  poses.set(zmq::sockopt::linger, 0);
-  poses.set(zmq::sockopt::subscribe, "pose");
-  poses.connect(daemon.publish_endpoint());
-  std::atomic<bool> stop{false};
-  std::atomic<bool> ready{false};
-  std::thread runner([&] { daemon.Run(stop, [&] { ready = true; }); });
-  // Stops and joins the daemon's thread however the test leaves.
-  struct StopOnExit {
-    std::atomic<bool>& stop;
-    std::thread& runner;
-    ~StopOnExit() {
-      stop = true;
-      if (runner.joinable()) runner.join();
-    }
-  } stop_on_exit{stop, runner};
+  DaemonOnThread running(context, config);
+  TrackDaemon& daemon = running.daemon();
+  zmq::socket_t& poses = running.poses();
 
   const Calibration calibration = SmallRig();
   const TemplateBody body;
@@ -253,7 +266,7 @@ TEST(TrackDaemonTest, TracksSilMessagesIntoPoseMessagesOnLoopback) {
       publisher.SendRaw(net::EncodeSilhouette(odd));
     }
   }
-  ASSERT_TRUE(ready.load());
+  ASSERT_TRUE(running.ready());
   ASSERT_EQ(received.size(), 3u) << "no pose messages within 60 s";
   for (const net::PoseMessage& pose : received) {
     EXPECT_EQ(pose.envelope.sender, "tracker");
@@ -292,22 +305,9 @@ TEST(TrackDaemonTest, FitsTheShapeWhenTrackYamlNamesNone) {
   ASSERT_TRUE(config.shape.empty());
   zmq::context_t context;
   SilPublisher publisher(context, sil_port);
-  TrackDaemon daemon(config);
-  zmq::socket_t poses(context, zmq::socket_type::sub);
-  poses.set(zmq::sockopt::rcvtimeo, 100);
-  poses.set(zmq::sockopt::linger, 0);
-  poses.set(zmq::sockopt::subscribe, "pose");
-  poses.connect(daemon.publish_endpoint());
-  std::atomic<bool> stop{false};
-  std::thread runner([&] { daemon.Run(stop, [] {}); });
-  struct StopOnExit {
-    std::atomic<bool>& stop;
-    std::thread& runner;
-    ~StopOnExit() {
-      stop = true;
-      if (runner.joinable()) runner.join();
-    }
-  } stop_on_exit{stop, runner};
+  DaemonOnThread running(context, config);
+  TrackDaemon& daemon = running.daemon();
+  zmq::socket_t& poses = running.poses();
 
   // A performer 12 % taller than the template, in an A-pose.
   PerformerShape performer;
