@@ -100,89 +100,91 @@ PoseVector Perturbed(const PoseVector& truth) {
   return ClampToLimits(pose);
 }
 
-TEST(PoseSolverTest, PoseCostJacobianMatchesNumericDifferences) {
+// The views' work on several threads changes nothing but the time: every
+// residual is computed alone, so the fitted pose is the same to the bit.
+TEST(PoseSolverTest, ThreadsGiveTheSamePose) {
   std::string why;
   if (OpenGlMissing(&why)) GTEST_SKIP() << why;
   const SimulatedClip& clip = Clip();
   const PerformerShape shape = TrueShape(clip.performer);
   TemplateBody body(shape.skeleton, shape.girths);
   const Views views = MakeViews(clip);
-  const PoseVector pose = Perturbed(clip.poses[0]);
-  PoseSolver solver(body, 24, EnergyWeights{}, 20.0);
-  const Mesh posed = solver.PosedMesh(pose);
-  std::vector<ContourMatch> matches = MatchContours(
-      posed.V, solver.PosedNormals(pose), RenderModel(posed, views.used), views.used, 20.0);
-  ASSERT_GT(matches.size(), 100u);
-  // The contour term through ceres::GradientChecker.
-  {
-    const PoseSilhouetteCost cost(body, views.used, SubsampleVertices(body, 24), matches,
-                                  EnergyWeights{0.0, 1.0});
-    ceres::NumericDiffOptions numeric;
-    numeric.relative_step_size = 1e-7;
-    ceres::GradientChecker checker(&cost, kNoManifolds, numeric);
-    const double* parameters[] = {pose.data()};
-    ceres::GradientChecker::ProbeResults results;
-    EXPECT_TRUE(checker.Probe(parameters, 5e-3, &results)) << results.error_log.substr(0, 2000);
+  std::vector<PoseVector> poses;
+  for (int threads : {1, 2}) {
+    PoseSolver solver(body, 12, EnergyWeights{}, 20.0);
+    solver.set_threads(threads);
+    PoseVector pose = Perturbed(clip.poses[0]);
+    solver.Solve(views.used, {{{}, 2, 5}}, PosePrior{}, false, {}, &pose);
+    poses.push_back(pose);
+    EXPECT_EQ(solver.Overlaps(views.used, pose),
+              PoseSolver(body, 12, EnergyWeights{}, 20.0).Overlaps(views.used, pose));
   }
-  // The inside term: GradientChecker's numeric Jacobian disagrees with
-  // central differences of the same Evaluate on these rows (docs/tracking.md
-  // "Known gaps"), so it is compared with central differences here.
-  const std::vector<int> inside = SubsampleVertices(body, 24);
-  // Weight #points: residuals in pixels.
-  const PoseSilhouetteCost cost(body, views.used, inside, {},
-                                EnergyWeights{static_cast<double>(inside.size()), 0.0});
-  std::vector<double> residuals(cost.num_residuals());
-  std::vector<double> jacobian(cost.num_residuals() * kNumDofs);
-  const double* parameters[] = {pose.data()};
-  double* jacobians[] = {jacobian.data()};
-  ASSERT_TRUE(cost.Evaluate(parameters, residuals.data(), jacobians));
-  int outside = 0, checked = 0;
-  for (double r : residuals) outside += r > 0.5;
-  EXPECT_GT(outside, 10) << "the probe should see model points outside the silhouettes";
-  const double h = 1e-6;
-  for (int d = 0; d < kNumDofs; ++d) {
-    PoseVector plus = pose, minus = pose;
-    plus[d] += h;
-    minus[d] -= h;
-    std::vector<double> rp(cost.num_residuals()), rm(cost.num_residuals());
-    const double* p_plus[] = {plus.data()};
-    const double* p_minus[] = {minus.data()};
-    cost.Evaluate(p_plus, rp.data(), nullptr);
-    cost.Evaluate(p_minus, rm.data(), nullptr);
-    for (int r = 0; r < cost.num_residuals(); ++r) {
-      if (residuals[r] < 0.5) continue;  // away from the outline's interpolation
-      const double numeric = (rp[r] - rm[r]) / (2 * h);
-      const double analytic = jacobian[r * kNumDofs + d];
-      EXPECT_NEAR(analytic, numeric, 1e-4 * std::max(1.0, std::abs(numeric)))
-          << "residual " << r << " dof " << d;
-      ++checked;
-    }
-  }
-  EXPECT_GT(checked, 100);
+  EXPECT_EQ(poses[0], poses[1]);
 }
 
-TEST(PoseSolverTest, ShapeCostJacobianMatchesNumericDifferences) {
+// ceres::GradientChecker's Ridders differences start at 1 % of each
+// parameter by default: steps that large carry model points across the
+// silhouette outline, where the outside distance bends from flat zero to a
+// slope (over one interpolation cell), and the extrapolation then disagrees
+// with the exact Jacobian. Small initial steps see the smooth function.
+ceres::NumericDiffOptions SmallSteps() {
+  ceres::NumericDiffOptions numeric;
+  numeric.ridders_relative_initial_step_size = 1e-6;
+  return numeric;
+}
+
+// The terms of the clip's first frame at a pose off the truth, for `body`:
+// both terms, the inside one weighted #points (residuals in pixels).
+struct Probe {
+  Views views;
+  PoseVector pose;
+  SilhouetteTerms terms;
+};
+Probe MakeProbe(const TemplateBody& body, int points_per_segment) {
+  const SimulatedClip& clip = Clip();
+  Probe probe{MakeViews(clip), Perturbed(clip.poses[0]), {}};
+  const PoseSolver solver(body, points_per_segment, EnergyWeights{}, 20.0);
+  const Mesh posed = solver.PosedMesh(probe.pose);
+  probe.terms.views = probe.views.used;
+  probe.terms.inside_vertices = SubsampleVertices(body, points_per_segment);
+  probe.terms.matches = MatchContours(posed.V, solver.PosedNormals(probe.pose),
+                                      RenderModel(posed, probe.views.used), probe.views.used, 20.0);
+  probe.terms.weights = {static_cast<double>(probe.terms.inside_vertices.size()), 1.0};
+  return probe;
+}
+
+TEST(PoseSolverTest, PoseCostPassesTheGradientChecker) {
   std::string why;
   if (OpenGlMissing(&why)) GTEST_SKIP() << why;
-  const SimulatedClip& clip = Clip();
+  const PerformerShape shape = TrueShape(Clip().performer);
+  TemplateBody body(shape.skeleton, shape.girths);
+  const Probe probe = MakeProbe(body, 24);
+  ASSERT_GT(probe.terms.matches.size(), 100u);
+  const PoseSilhouetteCost cost(body, probe.terms);
+  const double* parameters[] = {probe.pose.data()};
+  std::vector<double> residuals(cost.num_residuals());
+  ASSERT_TRUE(cost.Evaluate(parameters, residuals.data(), nullptr));
+  int outside = 0;
+  for (std::size_t r = 0; r < probe.views.used.size() * probe.terms.inside_vertices.size(); ++r)
+    outside += residuals[r] > 0.5;
+  EXPECT_GT(outside, 10) << "the probe should see model points outside the silhouettes";
+  const ceres::GradientChecker checker(&cost, kNoManifolds, SmallSteps());
+  ceres::GradientChecker::ProbeResults results;
+  EXPECT_TRUE(checker.Probe(parameters, 5e-3, &results)) << results.error_log.substr(0, 3000);
+}
+
+TEST(PoseSolverTest, ShapeCostPassesTheGradientChecker) {
+  std::string why;
+  if (OpenGlMissing(&why)) GTEST_SKIP() << why;
   TemplateBody body;
-  const Views views = MakeViews(clip);
-  const PoseVector pose = Perturbed(clip.poses[0]);
-  PoseSolver solver(body, 24, EnergyWeights{}, 20.0);
-  const Mesh posed = solver.PosedMesh(pose);
-  std::vector<ContourMatch> matches = MatchContours(
-      posed.V, solver.PosedNormals(pose), RenderModel(posed, views.used), views.used, 20.0);
-  // The contour term (the inside term: as above, see docs/tracking.md).
-  const ShapeSilhouetteCost cost(body, views.used, SubsampleVertices(body, 12), matches,
-                                 EnergyWeights{0.0, 1.0});
+  const Probe probe = MakeProbe(body, 12);
+  const ShapeSilhouetteCost cost(body, probe.terms);
   std::array<double, kNumShapeParameters> shape;
   for (int s = 0; s < kNumShapeParameters; ++s) shape[s] = 1.0 + 0.01 * (s % 5);
-  ceres::NumericDiffOptions numeric;
-  numeric.relative_step_size = 1e-5;
-  ceres::GradientChecker checker(&cost, kNoManifolds, numeric);
-  const double* parameters[] = {pose.data(), shape.data()};
+  const ceres::GradientChecker checker(&cost, kNoManifolds, SmallSteps());
+  const double* parameters[] = {probe.pose.data(), shape.data()};
   ceres::GradientChecker::ProbeResults results;
-  EXPECT_TRUE(checker.Probe(parameters, 5e-3, &results)) << results.error_log.substr(0, 6000);
+  EXPECT_TRUE(checker.Probe(parameters, 5e-3, &results)) << results.error_log.substr(0, 3000);
 }
 
 }  // namespace

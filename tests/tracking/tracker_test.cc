@@ -1,10 +1,14 @@
 // The tracker on simulated silhouettes (tracker.h, docs/tracking.md).
 #include "scanimate/tracking/tracker.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <ctime>
+#include <numbers>
+#include <utility>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -52,6 +56,23 @@ TEST(TrackerTest, RecoversAKnownPoseFromItsSilhouettes) {
   EXPECT_EQ(report.views_used, 8);
   // Target 20 mm (issue 11); the global search reaches about 24 mm today
   // (docs/tracking.md "Known gaps").
+  EXPECT_LT(error.mean, 0.035);
+}
+
+// The global search tries headings 45 degrees apart: a performer facing
+// half-way between two of them is found too.
+TEST(TrackerTest, FindsAHeadingBetweenTheSearchedOnes) {
+  SKIP_WITHOUT_OPENGL();
+  PoseVector pose = Walk().poses[0];
+  pose[3] = 22.5 * std::numbers::pi / 180.0 + 1.0;
+  const SimulatedClip clip = SimulatePoses(sim::PersonPreset::kAverage, {pose}, kWidth, kHeight);
+  Tracker tracker(clip.calibration, TrueShape(clip.performer));
+  const FrameReport report = tracker.Track(clip.frames[0]);
+  const JointError error = JointDistance(Skeleton(clip.performer.shape), clip.poses[0],
+                                         tracker.body().skeleton(), report.pose);
+  std::printf("heading %.3f rad: fit %.3f rad, mean %.1f mm, max %.1f mm\n", clip.poses[0][3],
+              report.pose[3], 1e3 * error.mean, 1e3 * error.max);
+  EXPECT_NEAR(report.pose[3], clip.poses[0][3], 8.0 * std::numbers::pi / 180.0);  // measured 5
   EXPECT_LT(error.mean, 0.035);
 }
 
@@ -140,6 +161,44 @@ TEST(TrackerTest, TracksWithOneViewMissing) {
   EXPECT_LT(mean, 0.045);
 }
 
+// The worst error (metres) of a fitted skeleton's bone lengths, or of its
+// hip and shoulder half-widths (`widths`), against the truth; printed.
+double WorstBoneError(const BodyShape& truth, const BodyShape& initial, const BodyShape& fitted,
+                      bool widths = false) {
+  using Field = std::pair<const char*, double BodyShape::*>;
+  const std::vector<Field> lengths = {
+      {"upper_arm", &BodyShape::upper_arm_length}, {"forearm", &BodyShape::forearm_length},
+      {"thigh", &BodyShape::thigh_length},         {"shank", &BodyShape::shank_length},
+      {"abdomen", &BodyShape::abdomen_length},     {"chest", &BodyShape::chest_length},
+      {"pelvis", &BodyShape::pelvis_length},       {"hip_drop", &BodyShape::hip_drop}};
+  const std::vector<Field> half_widths = {{"hip_half_width", &BodyShape::hip_half_width},
+                                          {"shoulder_half_width", &BodyShape::shoulder_half_width}};
+  double worst = 0.0;
+  for (const auto& [name, field] : widths ? half_widths : lengths) {
+    std::printf("%s: truth %.3f initial %.3f fitted %.3f\n", name, truth.*field, initial.*field,
+                fitted.*field);
+    worst = std::max(worst, std::abs(fitted.*field - truth.*field));
+  }
+  std::printf("height: truth %.3f fitted %.3f; worst %s error %.1f mm\n", truth.Height(),
+              fitted.Height(), widths ? "width" : "bone", 1e3 * worst);
+  return worst;
+}
+
+// Issue 11: a generated performer's bone lengths within 1 cm, from a few
+// frames of motion (the knees and elbows bend: where the joints are shows).
+TEST(TrackerTest, FitsTheBoneLengthsOfAWalkingPerformerWithinOneCentimetre) {
+  SKIP_WITHOUT_OPENGL();
+  const SimulatedClip clip = SimulateWalk(sim::PersonPreset::kTallSlim, 12, kWidth, kHeight);
+  const PerformerShape initial;
+  const PerformerShape fitted = FitPerformerShape(clip.calibration, clip.frames, initial);
+  EXPECT_LT(WorstBoneError(clip.performer.shape, initial.skeleton, fitted.skeleton), 0.010);
+  // The hips' and shoulders' spacing follows the pelvis' and chest's girth
+  // scales: measured 11 and 3 mm off.
+  EXPECT_LT(WorstBoneError(clip.performer.shape, initial.skeleton, fitted.skeleton, true), 0.015);
+}
+
+// From two frames of a rest pose: measured 8.8 mm worst (46 mm before
+// fitting); a straight limb's split is seen less well than in motion.
 TEST(TrackerTest, FitsTheShapeOfAPerformerInARestPose) {
   SKIP_WITHOUT_OPENGL();
   const sim::PersonPreset preset = sim::PersonPreset::kTallSlim;
@@ -148,24 +207,10 @@ TEST(TrackerTest, FitsTheShapeOfAPerformerInARestPose) {
   person.target_triangles = 20000;
   const PoseVector rest = sim::GeneratePerson(person).rest_pose;
   const SimulatedClip clip = SimulatePoses(preset, {rest, rest}, kWidth, kHeight);
-  PerformerShape initial;
+  const PerformerShape initial;
   const PerformerShape fitted = FitPerformerShape(clip.calibration, clip.frames, initial);
   const BodyShape& truth = clip.performer.shape;
-  const std::pair<const char*, double BodyShape::*> bones[] = {
-      {"upper_arm", &BodyShape::upper_arm_length}, {"forearm", &BodyShape::forearm_length},
-      {"thigh", &BodyShape::thigh_length},         {"shank", &BodyShape::shank_length},
-      {"abdomen", &BodyShape::abdomen_length},     {"chest", &BodyShape::chest_length}};
-  double initial_error = 0.0, fitted_error = 0.0;
-  for (const auto& [name, field] : bones) {
-    std::printf("%s: truth %.3f initial %.3f fitted %.3f\n", name, truth.*field,
-                initial.skeleton.*field, fitted.skeleton.*field);
-    initial_error = std::max(initial_error, std::abs(initial.skeleton.*field - truth.*field));
-    fitted_error = std::max(fitted_error, std::abs(fitted.skeleton.*field - truth.*field));
-  }
-  std::printf("height: truth %.3f fitted %.3f; worst bone error %.1f mm (initial %.1f mm)\n",
-              truth.Height(), fitted.skeleton.Height(), 1e3 * fitted_error, 1e3 * initial_error);
-  // Target 10 mm per bone (issue 11), not reached yet (docs/tracking.md
-  // "Known gaps"); asserted: the fitted stature is closer than the initial one.
+  EXPECT_LT(WorstBoneError(truth, initial.skeleton, fitted.skeleton), 0.015);
   EXPECT_LT(std::abs(fitted.skeleton.Height() - truth.Height()),
             std::abs(initial.skeleton.Height() - truth.Height()));
 }

@@ -2,7 +2,14 @@
 // poses of a few frames (docs/tracking.md "Performer shape").
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <numbers>
+#include <optional>
+#include <vector>
+
+#include <Eigen/Cholesky>
+#include <opencv2/imgproc.hpp>
 
 #include <ceres/normal_prior.h>
 #include <ceres/problem.h>
@@ -36,6 +43,88 @@ bool IsRestPose(const PoseVector& pose) {
                     (near(pose[left], 0) && near(pose[right], 0));
   return arms && pose[left_elbow] < 20 * kDeg && pose[right_elbow] < 20 * kDeg &&
          pose[left_knee] < 15 * kDeg && pose[right_knee] < 15 * kDeg;
+}
+
+// Silhouettes barely show where a straight limb's joint is along it (a
+// longer thigh with a shorter shank draws the same outline), so neighbouring
+// bones' length scales are held together (sigma 0.02): people's proportions
+// vary far less than their statures. Measured on tall_slim: without it the
+// stature comes out right (1.889 of 1.900 m) but thigh and shank 30 mm
+// either way, abdomen and chest 60 mm.
+Eigen::MatrixXd ProportionPrior() {
+  constexpr int kPelvis = 0, kAbdomen = 1, kChest = 2, kHead = 3, kUpperArm = 4, kForearm = 5,
+                kHand = 6, kThigh = 7, kShank = 8, kFoot = 9;
+  const std::pair<int, int> pairs[] = {{kThigh, kShank},   {kUpperArm, kForearm}, {kForearm, kHand},
+                                       {kAbdomen, kChest}, {kPelvis, kAbdomen},   {kChest, kHead},
+                                       {kShank, kFoot}};
+  constexpr double kSigma = 0.02;
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(std::size(pairs), kNumShapeParameters);
+  for (std::size_t k = 0; k < std::size(pairs); ++k) {
+    A(k, pairs[k].first) = 1.0 / kSigma;
+    A(k, pairs[k].second) = -1.0 / kSigma;
+  }
+  return A;
+}
+
+// The stature (metres) the silhouettes of one frame show: the highest
+// silhouette pixel of each view back-projected onto the vertical line
+// through the performer (the silhouettes' centroid rays' meeting point),
+// the median over the views; nullopt with fewer than 3 usable views.
+std::optional<double> SilhouetteStature(const Calibration& calibration,
+                                        const TrackingFrame& frame) {
+  struct Top {
+    Eigen::Vector3d centre, centroid_ray, top_ray;
+  };
+  std::vector<Top> views;
+  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d b = Eigen::Vector3d::Zero();
+  for (std::size_t i = 0; i < calibration.cameras.size() && i < frame.masks.size(); ++i) {
+    const cv::Mat& mask = frame.masks[i];
+    if (mask.empty()) continue;
+    const double coverage = static_cast<double>(cv::countNonZero(mask)) / mask.total();
+    if (coverage < 0.0005 || coverage > 0.6) continue;
+    int top = -1;
+    for (int y = 0; y < mask.rows && top < 0; ++y) {
+      if (cv::countNonZero(mask.row(y)) > 0) top = y;
+    }
+    // A silhouette cut off by the image's top edge shows no head top.
+    if (top <= 0) continue;
+    // The top row's silhouette pixels' mean column.
+    double column = 0.0;
+    int count = 0;
+    for (int x = 0; x < mask.cols; ++x) {
+      if (mask.at<unsigned char>(top, x) != 0) {
+        column += x;
+        ++count;
+      }
+    }
+    const Camera& camera = calibration.cameras[i];
+    const cv::Moments moments = cv::moments(mask, true);
+    const Eigen::Vector2d centroid(moments.m10 / moments.m00, moments.m01 / moments.m00);
+    Top view{camera.CentreInWorld(), internal::PixelRay(camera, centroid),
+             internal::PixelRay(camera, Eigen::Vector2d(column / count, top - 0.5))};
+    const Eigen::Matrix3d P =
+        Eigen::Matrix3d::Identity() - view.centroid_ray * view.centroid_ray.transpose();
+    A += P;
+    b += P * view.centre;
+    views.push_back(view);
+  }
+  if (views.size() < 3) return std::nullopt;
+  const Eigen::Vector3d performer = A.ldlt().solve(b);
+  std::vector<double> heights;
+  for (const Top& view : views) {
+    // The point of the top ray at the performer's horizontal distance (y up).
+    const Eigen::Vector2d d(view.top_ray.x(), view.top_ray.z());
+    const Eigen::Vector2d c(view.centre.x() - performer.x(), view.centre.z() - performer.z());
+    if (d.squaredNorm() < 1e-12) continue;
+    const double t = -c.dot(d) / d.squaredNorm();
+    heights.push_back(view.centre.y() + t * view.top_ray.y());
+  }
+  if (heights.empty()) return std::nullopt;
+  std::nth_element(heights.begin(), heights.begin() + heights.size() / 2, heights.end());
+  if (std::getenv("SCANIMATE_SHAPE_DEBUG"))
+    std::fprintf(stderr, "stature from the silhouettes: %.3f m\n", heights[heights.size() / 2]);
+  return heights[heights.size() / 2];
 }
 
 PerformerShape ShapeFromScales(const PerformerShape& initial, const double* scale) {
@@ -78,8 +167,20 @@ PerformerShape FitPerformerShape(const Calibration& calibration,
                                  const std::vector<TrackingFrame>& frames,
                                  const PerformerShape& initial) {
   if (frames.empty()) throw InputError("shape fit: no frames");
-  // Poses of the initial shape first.
-  Tracker tracker(calibration, initial);
+  // The initial shape scaled to the stature the silhouettes show: tracked
+  // with the template's 1.75 m, a child's or a short performer's poses come
+  // out wrong and the joint fit starts from them (measured: hips 12 cm high).
+  PerformerShape start = initial;
+  for (const TrackingFrame& frame : frames) {
+    const std::optional<double> stature = SilhouetteStature(calibration, frame);
+    if (!stature) continue;
+    const double s = std::clamp(*stature / initial.skeleton.Height(), 0.6, 1.4);
+    start.skeleton = initial.skeleton.ScaledToHeight(s * initial.skeleton.Height());
+    start.girths = initial.girths.ScaledGirths(s);
+    break;
+  }
+  // Poses of the starting shape first.
+  Tracker tracker(calibration, start);
   std::vector<PoseVector> poses;
   std::vector<int> good;
   for (std::size_t f = 0; f < frames.size(); ++f) {
@@ -121,7 +222,7 @@ PerformerShape FitPerformerShape(const Calibration& calibration,
   std::array<double, kNumShapeParameters> scale;
   scale.fill(1.0);
   const auto& dofs = Dofs();
-  for (int round = 0; round < 4; ++round) {
+  for (int round = 0; round < 10; ++round) {
     ceres::Problem problem;
     std::array<double, kNumBones> length, girth;
     internal::ExpandShapeScales(scale.data(), length.data(), girth.data());
@@ -133,8 +234,8 @@ PerformerShape FitPerformerShape(const Calibration& calibration,
       std::vector<internal::ContourMatch> matches =
           internal::MatchContours(posed.V, helper.PosedNormals(pose), model, used[k], 20.0);
       problem.AddResidualBlock(
-          new internal::ShapeSilhouetteCost(body, used[k], inside, std::move(matches),
-                                            internal::EnergyWeights{}),
+          new internal::ShapeSilhouetteCost(
+              body, {used[k], inside, std::move(matches), internal::EnergyWeights{}}),
           nullptr, pose.data(), scale.data());
       for (int d = 0; d < kNumDofs; ++d) {
         if (std::isfinite(dofs[d].lower))
@@ -148,18 +249,19 @@ PerformerShape FitPerformerShape(const Calibration& calibration,
         Eigen::MatrixXd::Identity(kNumShapeParameters, kNumShapeParameters) * 0.5;
     const Eigen::VectorXd b = Eigen::VectorXd::Ones(kNumShapeParameters);
     problem.AddResidualBlock(new ceres::NormalPrior(A, b), nullptr, scale.data());
+    problem.AddResidualBlock(new ceres::NormalPrior(ProportionPrior(), b), nullptr, scale.data());
     for (int s = 0; s < kNumShapeParameters; ++s) {
       problem.SetParameterLowerBound(scale.data(), s, 0.6);
       problem.SetParameterUpperBound(scale.data(), s, 1.6);
     }
     ceres::Solver::Options options;
     options.linear_solver_type = ceres::DENSE_SCHUR;
-    options.max_num_iterations = 10;
+    options.max_num_iterations = 20;
     options.logging_type = ceres::SILENT;
     ceres::Solver::Summary summary;
     ceres::Solve(options, &problem, &summary);
   }
-  return ShapeFromScales(initial, scale.data());
+  return ShapeFromScales(start, scale.data());
 }
 
 }  // namespace scanimate::tracking
