@@ -2,7 +2,6 @@
 // poses of a few frames (docs/tracking.md "Performer shape").
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <cstdlib>
 #include <numbers>
 #include <optional>
@@ -122,8 +121,6 @@ std::optional<double> SilhouetteStature(const Calibration& calibration,
   }
   if (heights.empty()) return std::nullopt;
   std::nth_element(heights.begin(), heights.begin() + heights.size() / 2, heights.end());
-  if (std::getenv("SCANIMATE_SHAPE_DEBUG"))
-    std::fprintf(stderr, "stature from the silhouettes: %.3f m\n", heights[heights.size() / 2]);
   return heights[heights.size() / 2];
 }
 
