@@ -82,6 +82,10 @@ bool RetargetOptions::IsValid(std::string* why) const {
   if (!(body_scale >= 0) || !std::isfinite(body_scale) || body_scale > kMaxBodyScale)
     return fail("body_scale must be 0 (automatic) or a positive number up to " +
                 std::to_string(static_cast<int>(kMaxBodyScale)));
+  if (!(constraint_weight > 0) || !std::isfinite(constraint_weight) ||
+      constraint_weight > kMaxConstraintWeight)
+    return fail("constraint_weight must be a positive number up to " +
+                std::to_string(static_cast<int>(kMaxConstraintWeight)));
   if (num_threads < 0 || num_threads > kMaxThreads)
     return fail("num_threads must be 0 (all cores) or in 1.." + std::to_string(kMaxThreads));
   if (!(fast_tolerance > 0) || !std::isfinite(fast_tolerance))

@@ -46,15 +46,38 @@ enum class TranslationMode {
   kNone,
 };
 
+// Beyond the paper: soft position constraints at the marked scan triangles.
+enum class PositionConstraints {
+  // The paper's method: the Poisson solve reconstructs the shape from the
+  // transferred rotations alone; limbs end where the rotations put them.
+  kNone,
+  // Each marked scan triangle's vertices are softly attached to where its
+  // template triangle's rigid motion takes them (extra diagonal weights at
+  // those vertices and matching right-hand-side terms in the Poisson system,
+  // still factored once). The translation fix (TranslationMode) is then not
+  // needed: the constraints place the body, and the per-component shift is
+  // skipped for every component that has markers (see docs/retarget.md).
+  kMarkers,
+};
+
 struct RetargetOptions {
   static constexpr int kMaxThreads = 256;
   static constexpr double kMaxBodyScale = 1000;
+  // constraint_weight above this is refused: the constrained rows would
+  // swamp the Laplacian and the float factor's accuracy with it.
+  static constexpr double kMaxConstraintWeight = 1e6;
   RetargetMethod method = RetargetMethod::kFast;
   FillReducingOrdering ordering = FillReducingOrdering::kAuto;
   TranslationMode translation = TranslationMode::kMarkerCentroid;
   // Target displacement = body_scale * template displacement. 0 means
   // automatic: target bounding-box diagonal / template bounding-box diagonal.
   double body_scale = 0;
+  PositionConstraints constraints = PositionConstraints::kMarkers;
+  // Weight of each constrained vertex's attachment, relative to the mean
+  // diagonal entry of the target's Laplacian (so it does not depend on the
+  // mesh's size or resolution). Must be positive and at most
+  // kMaxConstraintWeight; ignored with PositionConstraints::kNone.
+  double constraint_weight = 1.0;
   // Threads for the fast method's per-frame work; 0 = all cores; at most
   // kMaxThreads (a thread per core of any studio machine; far more only
   // exhausts the process: 100000 once hung).
@@ -83,6 +106,12 @@ struct RetargetSetupSummary {
   bool harmonic_basis = false;   // fast method: basis used (else 4-column solves)
   double float_solve_error = 0;  // fast method: measured relative error of one float solve
   double body_scale = 0;
+  PositionConstraints constraints = PositionConstraints::kMarkers;
+  // Weight of each constrained vertex's attachment, relative to the mean
+  // diagonal entry of the target's Laplacian (so it does not depend on the
+  // mesh's size or resolution). Must be positive and at most
+  // kMaxConstraintWeight; ignored with PositionConstraints::kNone.
+  double constraint_weight = 1.0;
   std::string warnings;  // mesh problems found (degenerate triangles, ...)
 };
 
