@@ -4,8 +4,12 @@ add_library(bench_cli STATIC bench_cli.cc ${PROJECT_SOURCE_DIR}/app/cli_checks.c
 target_include_directories(bench_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/app)
 target_link_libraries(bench_cli PUBLIC scanimate::core CLI11::CLI11 PRIVATE spdlog::spdlog)
 
-add_executable(bench_retarget retarget_bench.cc)
-target_link_libraries(bench_retarget PRIVATE scanimate::retarget scanimate::sim scanimate::core CLI11::CLI11)
+# scripts/bench retarget: the direct method against the fast one on tubes and
+# the studio's workload (scans, markers, clips, simulated ground truth; inputs
+# cached, retarget_workload.h).
+add_executable(bench_retarget retarget_bench.cc retarget_workload.cc retarget_picture.cc)
+target_link_libraries(bench_retarget PRIVATE bench_cli scanimate::retarget scanimate::sim
+  scanimate::tracking scanimate::core opencv_imgcodecs opencv_imgproc)
 target_compile_definitions(bench_retarget PRIVATE SCANIMATE_SHARED_DATA="${SCANIMATE_SHARED_DATA}")
 
 if(SCANIMATE_BUILD_TESTS)
@@ -13,7 +17,11 @@ if(SCANIMATE_BUILD_TESTS)
   # printed, never judged.
   add_test(NAME bench_retarget_quick COMMAND bench_retarget --quick)
   set_tests_properties(bench_retarget_quick PROPERTIES TIMEOUT 300
-    PASS_REGULAR_EXPRESSION "\\{\"triangles\": \\[[0-9]+\\], \"fast_ms\": .*\"peak_rss_mb\": [0-9.]+\\}")
+    PASS_REGULAR_EXPRESSION "\\{\"case\": \\[\"tube 20K\"\\], .*\"triangles\": \\[[0-9]+\\], .*\"fast_ms\": \\[[0-9.]+\\], .*\"volume_change_pct\": \\[null\\]\\}")
+  # A bad group is bad input: exit 2, like the app (bench_cli.h).
+  add_test(NAME bench_retarget_bad_group
+    COMMAND sh -c "$<TARGET_FILE:bench_retarget> --groups nosuch; test $? -eq 2")
+  set_tests_properties(bench_retarget_bad_group PROPERTIES TIMEOUT 60)
 endif()
 
 add_executable(bench_render render_bench.cc)

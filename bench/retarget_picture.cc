@@ -1,0 +1,108 @@
+#include "retarget_picture.h"
+
+#include <stdexcept>
+
+#include <Eigen/Eigenvalues>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "scanimate/core/camera.h"
+#include "scanimate/sim/renderer.h"
+
+namespace scanimate::retarget::bench {
+namespace {
+
+constexpr int kPanelWidth = 360;
+constexpr int kPanelHeight = 500;
+constexpr int kCaptionHeight = 28;
+constexpr double kCameraDistanceM = 3.4;
+constexpr double kCameraHeightM = 0.95;
+constexpr double kVerticalFovHalfTan = 0.34;  // about 2.3 m of height at the performer
+
+// The horizontal direction across the stride: the minor axis of the lower
+// legs' spread (the feet are apart along the walking direction), so the
+// camera sees the stride from the side.
+Eigen::Vector2d AcrossStride(const Vertices& truth) {
+  Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+  int count = 0;
+  for (Eigen::Index v = 0; v < truth.rows(); ++v) {
+    if (truth(v, 1) > 0.5) continue;
+    mean += Eigen::Vector2d(truth(v, 0), truth(v, 2));
+    ++count;
+  }
+  if (count < 3) return Eigen::Vector2d::UnitX();
+  mean /= count;
+  Eigen::Matrix2d scatter = Eigen::Matrix2d::Zero();
+  for (Eigen::Index v = 0; v < truth.rows(); ++v) {
+    if (truth(v, 1) > 0.5) continue;
+    const Eigen::Vector2d d = Eigen::Vector2d(truth(v, 0), truth(v, 2)) - mean;
+    scatter += d * d.transpose();
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> solver(scatter);
+  Eigen::Vector2d minor = solver.eigenvectors().col(0);  // smallest eigenvalue first
+  if (minor.x() < 0) minor = -minor;                     // from the +x side where there is a choice
+  return minor.normalized();
+}
+
+// A pinhole camera at `centre` looking along `forward` (horizontal), y up.
+Camera SideCamera(const Eigen::Vector3d& centre, const Eigen::Vector3d& forward) {
+  Camera camera;
+  camera.name = "picture";
+  camera.intrinsics.width = kPanelWidth;
+  camera.intrinsics.height = kPanelHeight;
+  camera.intrinsics.fy = 0.5 * kPanelHeight / kVerticalFovHalfTan;
+  camera.intrinsics.fx = camera.intrinsics.fy;
+  camera.intrinsics.cx = 0.5 * (kPanelWidth - 1);
+  camera.intrinsics.cy = 0.5 * (kPanelHeight - 1);
+  const Eigen::Vector3d z = forward.normalized();
+  const Eigen::Vector3d y(0, -1, 0);  // image down is world down
+  const Eigen::Vector3d x = y.cross(z);
+  camera.rotation_cam_from_world.row(0) = x.transpose();
+  camera.rotation_cam_from_world.row(1) = y.transpose();
+  camera.rotation_cam_from_world.row(2) = z.transpose();
+  camera.translation_cam_from_world = -camera.rotation_cam_from_world * centre;
+  return camera;
+}
+
+}  // namespace
+
+void WritePicture(const Mesh& rest, const std::vector<PicturePanel>& panels,
+                  const std::filesystem::path& path) {
+  if (panels.empty()) throw std::invalid_argument("WritePicture: no panels");
+  const Vertices& truth = panels.back().posed;
+  Eigen::RowVector3d shift = -truth.colwise().mean();
+  shift.y() = 0;  // the floor stays at y = 0
+  Vertices shifted_truth = truth.rowwise() + shift;
+  const Eigen::Vector2d across = AcrossStride(shifted_truth);
+  const Eigen::Vector3d centre(kCameraDistanceM * across.x(), kCameraHeightM,
+                               kCameraDistanceM * across.y());
+  const Eigen::Vector3d forward(-across.x(), 0, -across.y());
+
+  Calibration rig;
+  rig.cameras.push_back(SideCamera(centre, forward));
+  sim::StudioOptions studio;
+  studio.sensor_noise_sigma = 0;  // a picture, not footage
+  sim::StudioRenderer renderer(rig, studio);
+  renderer.SetPerformer(rest.F, rest.V);
+
+  std::vector<cv::Mat> columns;
+  std::vector<sim::CameraImages> images;
+  for (const PicturePanel& panel : panels) {
+    renderer.Render(panel.posed.rowwise() + shift, {}, &images);
+    cv::Mat column(kPanelHeight + kCaptionHeight, kPanelWidth, CV_8UC3, cv::Scalar(255, 255, 255));
+    images.at(0).colour.copyTo(column(cv::Rect(0, kCaptionHeight, kPanelWidth, kPanelHeight)));
+    int baseline = 0;
+    const cv::Size size =
+        cv::getTextSize(panel.caption, cv::FONT_HERSHEY_SIMPLEX, 0.5, 1, &baseline);
+    cv::putText(column, panel.caption,
+                cv::Point((kPanelWidth - size.width) / 2, kCaptionHeight - 9),
+                cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+    columns.push_back(column);
+  }
+  cv::Mat picture;
+  cv::hconcat(columns, picture);
+  if (!cv::imwrite(path.string(), picture))
+    throw std::runtime_error(path.string() + ": cannot write the picture");
+}
+
+}  // namespace scanimate::retarget::bench
