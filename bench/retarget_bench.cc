@@ -581,11 +581,11 @@ void MakePicture(Inputs& inputs, int frame, const fs::path& path) {
     const double mean_mm = 1e3 * (out - take.performer_poses[frame]).rowwise().norm().mean();
     char caption[96];
     std::snprintf(caption, sizeof caption, "%s: mean error %.0f mm",
-                  mode == PositionConstraints::kNone ? "paper (no constraints)" : "constraints",
+                  mode == PositionConstraints::kNone ? "paper method" : "with constraints",
                   mean_mm);
     panels.push_back({caption, out});
   }
-  panels.push_back({"ground truth", take.performer_poses[frame]});
+  panels.push_back({"ground truth (white outline)", take.performer_poses[frame]});
   WritePicture(take.performer_rest, panels, path);
   std::fprintf(stderr, "picture of frame %d written to %s\n", frame, path.string().c_str());
 }
@@ -600,6 +600,7 @@ struct BenchOptions {
   PositionConstraints constraints = RetargetOptions().constraints;
   bool one_thread_too = false;
   bool list = false;
+  bool picture_only = false;  // --picture without the cases
   fs::path cache;
   fs::path picture;
   int picture_frame = 60;
@@ -608,6 +609,7 @@ struct BenchOptions {
 int Run(BenchOptions o) {
   CheckOutputLocation(o.cache, "--cache");
   if (!o.picture.empty()) CheckOutputLocation(o.picture, "--picture");
+  if (o.picture_only && o.picture.empty()) throw InputError("--picture-only: give --picture FILE");
   if (o.frames < 0) o.frames = o.quick ? 30 : 120;
   for (const std::string& group : o.groups) {
     if (std::find(kGroups.begin(), kGroups.end(), group) == kGroups.end())
@@ -638,6 +640,7 @@ int Run(BenchOptions o) {
                 cases.end());
     o.picture.clear();
   }
+  if (o.picture_only) cases.clear();
 
   Inputs inputs(o.cache, o.frames);
   std::vector<CaseResult> results;
@@ -688,6 +691,7 @@ int main(int argc, char** argv) {
   cli.add_option("--picture", o.picture,
                  "Also write the docs' picture (PNG/JPEG): a frame of tall_slim's CMU walk, "
                  "paper method, constraints and ground truth side by side");
+  cli.add_flag("--picture-only", o.picture_only, "Only write the picture (no cases)");
   cli.add_option("--picture-frame", o.picture_frame, "The picture's frame (at 25 fps)")
       ->check(BoundedCount(0, 100000))
       ->capture_default_str();

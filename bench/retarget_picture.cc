@@ -1,5 +1,6 @@
 #include "retarget_picture.h"
 
+#include <algorithm>
 #include <stdexcept>
 
 #include <Eigen/Eigenvalues>
@@ -85,23 +86,33 @@ void WritePicture(const Mesh& rest, const std::vector<PicturePanel>& panels,
   sim::StudioRenderer renderer(rig, studio);
   renderer.SetPerformer(rest.F, rest.V);
 
-  std::vector<cv::Mat> columns;
+  // The truth's outline over every panel, so that where each method leaves
+  // the limbs reads at a glance.
   std::vector<sim::CameraImages> images;
-  for (const PicturePanel& panel : panels) {
-    renderer.Render(panel.posed.rowwise() + shift, {}, &images);
+  renderer.Render(truth.rowwise() + shift, {}, &images);
+  std::vector<std::vector<cv::Point>> truth_outline;
+  cv::findContours(images.at(0).silhouette, truth_outline, cv::RETR_EXTERNAL,
+                   cv::CHAIN_APPROX_NONE);
+
+  std::vector<cv::Mat> columns;
+  for (std::size_t p = 0; p < panels.size(); ++p) {
+    renderer.Render(panels[p].posed.rowwise() + shift, {}, &images);
     cv::Mat column(kPanelHeight + kCaptionHeight, kPanelWidth, CV_8UC3, cv::Scalar(255, 255, 255));
-    images.at(0).colour.copyTo(column(cv::Rect(0, kCaptionHeight, kPanelWidth, kPanelHeight)));
+    cv::Mat view = column(cv::Rect(0, kCaptionHeight, kPanelWidth, kPanelHeight));
+    images.at(0).colour.copyTo(view);
+    if (p + 1 < panels.size())
+      cv::drawContours(view, truth_outline, -1, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
     int baseline = 0;
     const cv::Size size =
-        cv::getTextSize(panel.caption, cv::FONT_HERSHEY_SIMPLEX, 0.5, 1, &baseline);
-    cv::putText(column, panel.caption,
-                cv::Point((kPanelWidth - size.width) / 2, kCaptionHeight - 9),
-                cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+        cv::getTextSize(panels[p].caption, cv::FONT_HERSHEY_SIMPLEX, 0.45, 1, &baseline);
+    cv::putText(column, panels[p].caption,
+                cv::Point(std::max(2, (kPanelWidth - size.width) / 2), kCaptionHeight - 9),
+                cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
     columns.push_back(column);
   }
   cv::Mat picture;
   cv::hconcat(columns, picture);
-  if (!cv::imwrite(path.string(), picture))
+  if (!cv::imwrite(path.string(), picture, {cv::IMWRITE_JPEG_QUALITY, 88}))
     throw std::runtime_error(path.string() + ": cannot write the picture");
 }
 

@@ -20,7 +20,8 @@ struct PicturePanel {
 // rest: the performer's rest mesh (its connectivity and its texture
 // coordinates, as the renderer derives them). Every panel is shifted by the
 // same offset, which puts the last panel's (the truth's) centroid over the
-// origin, and seen by the same camera, from the performer's left (+x).
+// origin, and seen by the same camera, from the side of the stride; the
+// last panel's outline is drawn in white over the others. JPEG at quality 88.
 // Throws std::runtime_error when no headless OpenGL is available.
 void WritePicture(const Mesh& rest, const std::vector<PicturePanel>& panels,
                   const std::filesystem::path& path);
