@@ -106,13 +106,16 @@ struct RetargetSetupSummary {
   bool harmonic_basis = false;   // fast method: basis used (else 4-column solves)
   double float_solve_error = 0;  // fast method: measured relative error of one float solve
   double body_scale = 0;
-  PositionConstraints constraints = PositionConstraints::kMarkers;
-  // Weight of each constrained vertex's attachment, relative to the mean
-  // diagonal entry of the target's Laplacian (so it does not depend on the
-  // mesh's size or resolution). Must be positive and at most
-  // kMaxConstraintWeight; ignored with PositionConstraints::kNone.
-  double constraint_weight = 1.0;
-  std::string warnings;  // mesh problems found (degenerate triangles, ...)
+  // Position constraints: vertices attached and their weight (absolute, on
+  // the Laplacian's scale); 0 with PositionConstraints::kNone.
+  int attached_vertices = 0;
+  double constraint_weight = 0;
+  // What Deform does per frame and why: for the fast method, the candidates
+  // timed at set-up with their times.
+  std::string frame_strategy;
+  std::string frame_strategy_reason;
+  double setup_seconds = 0;  // the whole construction
+  std::string warnings;      // mesh problems found (degenerate triangles, ...)
 };
 
 // Where the last Deform call spent its time, for logs and benchmarks.
