@@ -250,6 +250,8 @@ struct CaseResult {
   double peak_rss_mb = NAN;
   std::string ordering;
   std::string orderings_tried;
+  std::string strategy, strategy_reason;  // the fast method's per-frame choice at set-up
+  int attached_vertices = 0;              // constrained target vertices (constraints on)
   double float_solve_error = 0;
   bool harmonic_basis = false;
   RetargetFrameTimings fast_phases, direct_phases;  // medians per phase
@@ -407,6 +409,9 @@ CaseResult RunCase(const CaseSpec& spec, const BenchCase& c, bool one_thread_too
   result.orderings_tried = summary.orderings_tried;
   result.float_solve_error = summary.float_solve_error;
   result.harmonic_basis = summary.harmonic_basis;
+  result.strategy = summary.frame_strategy;
+  result.strategy_reason = summary.frame_strategy_reason;
+  result.attached_vertices = summary.attached_vertices;
 
   // Frames in order through both (sign consistency and the fast method's
   // warm start depend on it); the first two are warm-up, untimed.
@@ -470,8 +475,11 @@ CaseResult RunCase(const CaseSpec& spec, const BenchCase& c, bool one_thread_too
 void PrintTable(const CaseResult& r) {
   const double ratio = r.fast_median_ms > 0 ? r.direct_median_ms / r.fast_median_ms : 0;
   std::printf("== %s ==\n", r.name.c_str());
-  std::printf("  target           %d triangles, %d vertices, %d markers, constraints %s\n",
-              r.triangles, r.vertices, r.markers, r.constraints.c_str());
+  std::printf(
+      "  target           %d triangles, %d vertices, %d markers, constraints %s (%d vertices "
+      "attached)\n",
+      r.triangles, r.vertices, r.markers, r.constraints.c_str(), r.attached_vertices);
+  std::printf("  fast strategy    %s: %s\n", r.strategy.c_str(), r.strategy_reason.c_str());
   std::printf("  fast   per frame median %8.2f ms   p95 %8.2f ms\n", r.fast_median_ms,
               r.fast_p95_ms);
   std::printf("  direct per frame median %8.2f ms   p95 %8.2f ms\n", r.direct_median_ms,
@@ -523,7 +531,14 @@ std::string JsonArray(const std::vector<CaseResult>& results, Field field) {
 }
 
 void PrintJson(const std::vector<CaseResult>& results) {
-  auto quoted = [](const std::string& text) { return "\"" + text + "\""; };
+  auto quoted = [](const std::string& text) {
+    std::string out = "\"";
+    for (const char ch : text) {
+      if (ch == '"' || ch == '\\') out += '\\';
+      if (static_cast<unsigned char>(ch) >= 0x20) out += ch;  // no control characters
+    }
+    return out + "\"";
+  };
   auto number = [&](double CaseResult::*field, const char* format) {
     return JsonArray(results, [=](const CaseResult& r) { return Number(r.*field, format); });
   };
@@ -531,12 +546,14 @@ void PrintJson(const std::vector<CaseResult>& results) {
     return JsonArray(results, [=](const CaseResult& r) { return Number(r.truth.*field, format); });
   };
   std::printf(
-      "{\"case\": %s, \"constraints\": %s, \"triangles\": %s, \"markers\": %s, \"fast_ms\": %s, "
+      "{\"case\": %s, \"constraints\": %s, \"strategy\": %s, \"triangles\": %s, \"markers\": %s, "
+      "\"fast_ms\": %s, "
       "\"fast_p95_ms\": %s, \"direct_ms\": %s, \"ratio\": %s, \"max_dev\": %s, \"setup_s\": %s, "
       "\"factor_ms\": %s, \"peak_rss_mb\": %s, \"mean_mm\": %s, \"p95_mm\": %s, \"max_mm\": %s, "
       "\"feet_mean_mm\": %s, \"volume_change_pct\": %s}\n",
       JsonArray(results, [&](const CaseResult& r) { return quoted(r.name); }).c_str(),
       JsonArray(results, [&](const CaseResult& r) { return quoted(r.constraints); }).c_str(),
+      JsonArray(results, [&](const CaseResult& r) { return quoted(r.strategy); }).c_str(),
       JsonArray(results, [](const CaseResult& r) { return std::to_string(r.triangles); }).c_str(),
       JsonArray(results, [](const CaseResult& r) { return std::to_string(r.markers); }).c_str(),
       number(&CaseResult::fast_median_ms, "%.3f").c_str(),
