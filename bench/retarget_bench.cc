@@ -234,6 +234,7 @@ class Inputs {
 struct TruthError {
   double mean_mm = NAN, p95_mm = NAN, max_mm = NAN, feet_mean_mm = NAN;
   double volume_change_pct = NAN;  // the largest |change| over frames, signed; NaN if not closed
+  double truth_volume_change_pct = NAN;  // the same of the truth (skinning changes it too)
 };
 
 struct CaseResult {
@@ -344,8 +345,12 @@ class TruthScore {
     for (const Eigen::Index v : feet_) feet_sum_ += error(v);
     feet_count_ += feet_.size();
     if (closed_) {
-      const double change = 100.0 * (Volume(output, F_) / rest_volume_ - 1.0);
-      if (!(std::abs(change) <= std::abs(volume_change_))) volume_change_ = change;
+      auto keep_largest = [&](const Vertices& V, double* largest) {
+        const double change = 100.0 * (Volume(V, F_) / rest_volume_ - 1.0);
+        if (!(std::abs(change) <= std::abs(*largest))) *largest = change;
+      };
+      keep_largest(output, &volume_change_);
+      keep_largest(truth, &truth_volume_change_);
     }
   }
 
@@ -361,7 +366,10 @@ class TruthScore {
     std::nth_element(sorted.begin(), sorted.begin() + k, sorted.end());
     r.p95_mm = sorted[k];
     if (feet_count_ > 0) r.feet_mean_mm = feet_sum_ / static_cast<double>(feet_count_);
-    if (closed_) r.volume_change_pct = volume_change_;
+    if (closed_) {
+      r.volume_change_pct = volume_change_;
+      r.truth_volume_change_pct = truth_volume_change_;
+    }
     return r;
   }
 
@@ -369,7 +377,7 @@ class TruthScore {
   Triangles F_;
   bool closed_;
   double rest_volume_ = 0;
-  double volume_change_ = 0;
+  double volume_change_ = 0, truth_volume_change_ = 0;
   std::vector<Eigen::Index> feet_;
   std::vector<double> errors_;  // mm, every vertex of every frame
   double feet_sum_ = 0;
@@ -509,9 +517,9 @@ void PrintTable(const CaseResult& r) {
   if (std::isfinite(r.truth.mean_mm)) {
     std::printf(
         "  against truth    mean %.1f mm, p95 %.1f mm, max %.1f mm; feet mean %.1f mm; "
-        "volume change %+.2f %%\n",
+        "volume change %+.2f %% (the truth's own %+.2f %%)\n",
         r.truth.mean_mm, r.truth.p95_mm, r.truth.max_mm, r.truth.feet_mean_mm,
-        r.truth.volume_change_pct);
+        r.truth.volume_change_pct, r.truth.truth_volume_change_pct);
   }
   std::fflush(stdout);
 }
