@@ -28,7 +28,6 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <limits>
 #include <map>
 #include <optional>
 #include <string>
@@ -126,7 +125,7 @@ std::vector<CaseSpec> AllCases(bool quick, PositionConstraints constraints) {
     c.name = ScanCaseName(scan, markers, c.session);
     cases.push_back(c);
   };
-  ScanSpec scan_300k;
+  const ScanSpec scan_300k;  // the defaults: short_heavy, 300 K triangles
   for (const int triangles : {100000, 300000, 450000}) {
     ScanSpec scan;
     scan.triangles = triangles;
