@@ -34,6 +34,7 @@ namespace scanimate::app {
 struct RetargetCommandOptions {
   retarget::OfflineRetargetJob job;
   bool quiet = false;
+  bool profile = false;  // print the per-phase medians
 };
 void AddRetargetOptions(CLI::App& app, RetargetCommandOptions* o);
 int RunRetarget(const RetargetCommandOptions& o);

@@ -57,13 +57,30 @@ int RunRetarget(const RetargetCommandOptions& o) {
   if (!setup.warnings.empty()) spdlog::warn("target mesh: {}", setup.warnings);
   spdlog::info(
       "target: {} vertices, {} triangles; {} markers; {} ordering (tried: {}); "
-      "factorisation {:.2f} s",
+      "factorisation {:.2f} s; set-up {:.2f} s",
       setup.target_vertices, setup.target_triangles, setup.markers, setup.ordering,
-      setup.orderings_tried, setup.factor_seconds);
+      setup.orderings_tried, setup.factor_seconds, setup.setup_seconds);
+  if (job.options.constraints == retarget::PositionConstraints::kMarkers) {
+    spdlog::info(
+        "constraints: {} vertices attached to their markers, weight {:.3g} ({} x the "
+        "Laplacian's mean diagonal)",
+        setup.attached_vertices, setup.constraint_weight, job.options.constraint_weight);
+  } else {
+    spdlog::info("constraints: none (the paper's method)");
+  }
+  if (!setup.frame_strategy.empty())
+    spdlog::info("per frame: {} ({})", setup.frame_strategy, setup.frame_strategy_reason);
   spdlog::info("{} frames, {} method: median {:.2f} ms, p95 {:.2f} ms per frame; {:.1f} s in all",
                result.frames,
                job.options.method == retarget::RetargetMethod::kFast ? "fast" : "direct",
                result.median_frame_ms, result.p95_frame_ms, result.total_seconds);
+  if (o.profile) {
+    const auto& t = result.median_phase_timings;
+    spdlog::info(
+        "profile (medians): rotations {:.2f} ms, harmonic {:.2f} ms, differentials {:.2f} ms, "
+        "Poisson {:.2f} ms ({} solves), output {:.2f} ms",
+        t.rotations_ms, t.harmonic_ms, t.assembly_ms, t.poisson_ms, t.poisson_solves, t.output_ms);
+  }
   spdlog::info("wrote {} files to {}", result.outputs.size(), job.output_folder.string());
   return kExitOk;
 }

@@ -8,6 +8,7 @@ void AddRetargetOptions(CLI::App& app, RetargetCommandOptions* o) {
   retarget::OfflineRetargetJob* job = &o->job;
   using retarget::FillReducingOrdering;
   using retarget::FrameFormat;
+  using retarget::PositionConstraints;
   using retarget::RetargetMethod;
   using retarget::TranslationMode;
 
@@ -42,11 +43,20 @@ void AddRetargetOptions(CLI::App& app, RetargetCommandOptions* o) {
                   "Target/template size ratio for translation; 0 = bounding-box diagonals")
       ->check(FiniteNumber(0, retarget::RetargetOptions::kMaxBodyScale))
       ->capture_default_str();
+  AddChoice(sub, "--constraints", job->options.constraints,
+            {{"markers", PositionConstraints::kMarkers}, {"none", PositionConstraints::kNone}},
+            "markers (marked scan triangles follow their template triangles' rigid motion; "
+            "--translation is then not used) or none (the paper's method); default markers");
+  sub->add_option("--constraint-weight", job->options.constraint_weight,
+                  "Weight of the marker constraints, relative to the Laplacian's mean diagonal")
+      ->check(FiniteNumber(0, retarget::RetargetOptions::kMaxConstraintWeight))
+      ->capture_default_str();
   sub->add_option("--threads", job->options.num_threads, "Threads; 0 = all cores")
       ->check(BoundedCount(0, kMaxThreads))
       ->capture_default_str();
   sub->add_flag("--overwrite", job->overwrite, "Replace earlier output in the folder");
   sub->add_flag("--quiet", o->quiet, "No progress output");
+  sub->add_flag("--profile", o->profile, "Print the per-phase medians of the frames");
 }
 
 }  // namespace scanimate::app

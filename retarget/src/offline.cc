@@ -24,6 +24,25 @@ namespace fs = std::filesystem;
 
 namespace {
 
+RetargetFrameTimings MedianPhaseTimings(const std::vector<RetargetFrameTimings>& frames) {
+  RetargetFrameTimings median;
+  if (frames.empty()) return median;
+  auto median_of = [&frames](auto field) {
+    std::vector<double> values;
+    values.reserve(frames.size());
+    for (const auto& f : frames) values.push_back(static_cast<double>(f.*field));
+    std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
+    return values[values.size() / 2];
+  };
+  median.rotations_ms = median_of(&RetargetFrameTimings::rotations_ms);
+  median.harmonic_ms = median_of(&RetargetFrameTimings::harmonic_ms);
+  median.assembly_ms = median_of(&RetargetFrameTimings::assembly_ms);
+  median.poisson_ms = median_of(&RetargetFrameTimings::poisson_ms);
+  median.output_ms = median_of(&RetargetFrameTimings::output_ms);
+  median.poisson_solves = static_cast<int>(median_of(&RetargetFrameTimings::poisson_solves));
+  return median;
+}
+
 std::string Lower(std::string s) {
   std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
   return s;
@@ -219,6 +238,7 @@ OfflineRetargetResult RunOfflineRetarget(const OfflineRetargetJob& job) {
   std::optional<Progress> progress;
   if (job.show_progress) progress.emplace("retarget", num_frames);
   std::vector<double> frame_ms;
+  std::vector<RetargetFrameTimings> phase_timings;
   Vertices deformed;
   Mesh output{Vertices(), target.F};
   for (int frame = 0; frame < num_frames; ++frame) {
@@ -228,6 +248,7 @@ OfflineRetargetResult RunOfflineRetarget(const OfflineRetargetJob& job) {
     retargeter.Deform(posed, &deformed);
     frame_ms.push_back(
         std::chrono::duration<double, std::milli>(Clock::now() - frame_start).count());
+    phase_timings.push_back(retargeter.last_frame_timings());
     if (cache) {
       cache->Append(deformed);
     } else {
@@ -257,6 +278,7 @@ OfflineRetargetResult RunOfflineRetarget(const OfflineRetargetJob& job) {
   std::sort(sorted.begin(), sorted.end());
   result.median_frame_ms = sorted[sorted.size() / 2];
   result.p95_frame_ms = sorted[std::min(sorted.size() - 1, (sorted.size() * 95) / 100)];
+  result.median_phase_timings = MedianPhaseTimings(phase_timings);
   result.total_seconds = std::chrono::duration<double>(Clock::now() - start).count();
   return result;
 }

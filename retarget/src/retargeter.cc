@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <stdexcept>
 
@@ -135,9 +136,28 @@ struct Retargeter::Impl {
   // Fast method: S = basis * Q, #V by #markers.
   Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> harmonic_basis;
   bool use_basis = false;
+  bool use_float_poisson = false;  // fast method: else the double solves
 
-  // Poisson reconstruction: one pinned vertex per component fixes the null
-  // space; L_pp X_p = U_p - L_pP X_P.
+  // Position constraints (PositionConstraints::kMarkers): every vertex of a
+  // marked target triangle is attached, per marker of that vertex, to
+  //   x' = origin + R_m a + s c_m(posed),
+  // the marker's template triangle's rigid motion (rotation R_m, centroid
+  // c_m) carried over to the target's place and size (s = body_scale):
+  // a = x - o_target + s (o_template - c_m(rest)), origin = o_target - s
+  // o_template, with o the centroid of the component's marked triangles on
+  // each mesh. Each attachment adds `attach_weight` to the vertex's diagonal
+  // and attach_weight * x' to its right-hand side.
+  bool attach = false;
+  double attach_weight = 0;
+  std::vector<int> attach_vertex, attach_marker;  // one entry per (vertex, marker)
+  RowMajorX3 attach_offset;                       // a, per entry
+  std::vector<Eigen::Vector3d> component_attach_origin;
+  std::vector<Eigen::Matrix3d> marker_rotations;  // per frame
+  std::vector<Eigen::Vector3d> marker_posed_centroid;
+
+  // Poisson reconstruction. Without attachments one pinned vertex per
+  // component fixes the null space: L_pp X_p = U_p - L_pP X_P. With them the
+  // system (L + W) X = U + W X' has none and nothing is pinned.
   std::vector<int> poisson_free;                            // vertex ids
   RowMajorX3 pinned_term;                                   // L_pP X_P, #poisson_free by 3
   std::unique_ptr<internal::CholmodFactor> poisson_factor;  // direct
@@ -171,6 +191,7 @@ struct Retargeter::Impl {
                            const Correspondences& c);
   Eigen::SparseMatrix<double> PrecomputeLaplacian(const Mesh& target);
   void PrecomputeHarmonic(const Mesh& target, const Eigen::SparseMatrix<double>& L);
+  void PrecomputeAttachments(const Mesh& target, const Eigen::SparseMatrix<double>& L);
   Eigen::SparseMatrix<double> PrecomputePoisson(const Mesh& target,
                                                 const Eigen::SparseMatrix<double>& L);
   void AllocateFrameBuffers(const Mesh& target);
@@ -179,6 +200,7 @@ struct Retargeter::Impl {
   void HarmonicFieldDirect();
   void HarmonicFieldFast();
   void AssembleDifferentials();
+  void AddAttachments();
   void PoissonDirect();
   void PoissonFast();
   void MeasureFloatSolveError();
@@ -200,6 +222,10 @@ void Retargeter::Impl::Build(const Mesh& original_target, const Mesh& template_r
   summary.factor_seconds = Seconds(factor_start);
   AllocateFrameBuffers(target);
   if (options.method == RetargetMethod::kFast) PrecomputeFast(poisson_full);
+  if (options.method == RetargetMethod::kDirect) {
+    summary.frame_strategy = "4 harmonic solves + 3 double Poisson solves";
+    summary.frame_strategy_reason = "the paper's direct method (--method direct)";
+  }
 }
 
 // Validates the correspondences against the meshes (in the caller's
@@ -347,15 +373,58 @@ void Retargeter::Impl::PrecomputeHarmonic(const Mesh& target,
   }
 }
 
-// Poisson reconstruction: one pinned vertex per component, the pinned term
-// and the factor of L_pp (returned, the fast method's residuals need it).
+// Position constraints: the attachments of the marked triangles' vertices
+// and their weight, relative to the Laplacian's mean diagonal entry so that
+// it means the same at any resolution and size.
+void Retargeter::Impl::PrecomputeAttachments(const Mesh& target,
+                                             const Eigen::SparseMatrix<double>& L) {
+  double diagonal_sum = 0;
+  int diagonal_count = 0;
+  for (int v = 0; v < L.rows(); ++v) {
+    if (!referenced[v]) continue;
+    diagonal_sum += L.coeff(v, v);
+    ++diagonal_count;
+  }
+  attach_weight = options.constraint_weight * diagonal_sum / std::max(diagonal_count, 1);
+  const double s = summary.body_scale;
+  std::vector<Eigen::Vector3d> template_origin(num_components, Eigen::Vector3d::Zero());
+  component_attach_origin.assign(num_components, Eigen::Vector3d::Zero());
+  for (int comp = 0; comp < num_components; ++comp) {
+    for (int m : component_markers[comp]) template_origin[comp] += marker_rest_centroid[m];
+    template_origin[comp] /= static_cast<double>(component_markers[comp].size());
+    component_attach_origin[comp] = component_rest_anchor[comp] - s * template_origin[comp];
+  }
+  const int num_markers = static_cast<int>(marker_target.size());
+  attach_offset.resize(3 * num_markers, 3);
+  for (int m = 0; m < num_markers; ++m) {
+    const int comp = marker_component[m];
+    for (int k = 0; k < 3; ++k) {
+      const int v = target.F(marker_target[m], k);
+      attach_offset.row(static_cast<int>(attach_vertex.size())) =
+          target.V.row(v) - component_rest_anchor[comp].transpose() +
+          s * (template_origin[comp] - marker_rest_centroid[m]).transpose();
+      attach_vertex.push_back(v);
+      attach_marker.push_back(m);
+    }
+  }
+  marker_rotations.resize(num_markers);
+  marker_posed_centroid.resize(num_markers);
+  summary.attached_vertices = static_cast<int>(constrained_vertices.size());
+  summary.constraint_weight = attach_weight;
+}
+
+// Poisson reconstruction: one pinned vertex per component (none with
+// attachments), the pinned term and the factor of L_pp (returned, the fast
+// method's residuals need it).
 Eigen::SparseMatrix<double> Retargeter::Impl::PrecomputePoisson(
     const Mesh& target, const Eigen::SparseMatrix<double>& L) {
   const int n = static_cast<int>(target.V.rows());
-  // Pin the first vertex of each component's first marker.
+  if (attach) PrecomputeAttachments(target, L);
+  // Pin the first vertex of each component's first marker (without
+  // attachments: they fix the null space themselves).
   std::vector<int> poisson_index(n, -1), pinned_index(n, -1);
   std::vector<int> pinned;
-  for (int comp = 0; comp < num_components; ++comp) {
+  for (int comp = 0; comp < num_components && !attach; ++comp) {
     const int v = target.F(marker_target[component_markers[comp][0]], 0);
     pinned_index[v] = static_cast<int>(pinned.size());
     pinned.push_back(v);
@@ -369,6 +438,11 @@ Eigen::SparseMatrix<double> Retargeter::Impl::PrecomputePoisson(
   const int num_poisson = static_cast<int>(poisson_free.size());
   Eigen::SparseMatrix<double> poisson_full =
       Submatrix(L, poisson_index, num_poisson, poisson_index, num_poisson);
+  if (attach) {
+    for (int v : attach_vertex)
+      poisson_full.coeffRef(poisson_index[v], poisson_index[v]) += attach_weight;
+    poisson_full.makeCompressed();
+  }
   {
     RowMajorX3 pinned_rest(pinned.size(), 3);
     for (size_t k = 0; k < pinned.size(); ++k) pinned_rest.row(k) = target.V.row(pinned[k]);
@@ -414,21 +488,60 @@ void Retargeter::Impl::AllocateFrameBuffers(const Mesh& target) {
   component_displacement.resize(num_components);
 }
 
-// Fast method: the per-marker harmonic basis where it pays off, and the float
-// copy of the Poisson factor.
+// The fastest of a few runs of `work`, in milliseconds: the minimum is what
+// the machine can do, the rest is other processes' interference.
+template <typename Work>
+double FastestMilliseconds(int runs, Work&& work) {
+  double best = std::numeric_limits<double>::infinity();
+  for (int run = 0; run < runs; ++run) {
+    const auto start = Clock::now();
+    work();
+    best = std::min(best, std::chrono::duration<double, std::milli>(Clock::now() - start).count());
+  }
+  return best;
+}
+
+// Fast method: the per-frame strategy, chosen by timing the candidates on
+// this machine and mesh (a flop count is not a time: a dense float product
+// streams memory at full speed, a supernodal triangular solve does not).
+//   harmonic fields: the per-marker basis product (float, #V by #markers)
+//                    against the four double solves of the direct method;
+//   Poisson:         a float correction from the previous frame (one float
+//                    solve plus a double residual) against the double solves.
 void Retargeter::Impl::PrecomputeFast(const Eigen::SparseMatrix<double>& poisson_full) {
+  constexpr int kTimingRuns = 3;
   const int n = static_cast<int>(target_rest.rows());
   const int num_markers = static_cast<int>(marker_target.size());
   const int num_free = static_cast<int>(harmonic_free.size());
   const int num_constrained = static_cast<int>(constrained_vertices.size());
-  // The basis pays off while its dense product costs less than the 4
-  // triangular solves it replaces, and fits in memory (<= 2 GiB).
-  const double basis_flops = 8.0 * n * num_markers;
-  const double solve_flops = harmonic_factor ? 16.0 * harmonic_factor->factor_nonzeros() : 0.0;
-  const double basis_bytes = 4.0 * n * num_markers;
-  use_basis = harmonic_factor && basis_flops < solve_flops && basis_bytes < 2.0 * (1 << 30);
+  std::string reason;
+  auto ms = [](double value) {
+    char text[32];
+    std::snprintf(text, sizeof text, "%.1f ms", value);
+    return std::string(text);
+  };
+
+  // Harmonic fields. The product's time does not depend on the basis's
+  // values, so it is timed on the zeroed buffer before the basis is solved.
   const auto basis_start = Clock::now();
-  if (use_basis) {
+  const bool basis_fits = 4.0 * n * num_markers < 2.0 * (1 << 30);
+  use_basis = false;  // also with nothing free: the direct path then only copies values
+  if (harmonic_factor && basis_fits) {
+    harmonic_basis.setZero(n, num_markers);
+    vertex_quaternions_float.resize(n, 4);
+    marker_quaternions.setZero();
+    marker_quaternions.col(0).setOnes();
+    use_basis = true;
+    const double product_ms = FastestMilliseconds(kTimingRuns, [this] { HarmonicFieldFast(); });
+    use_basis = false;
+    const double solve_ms = FastestMilliseconds(kTimingRuns, [this] { HarmonicFieldDirect(); });
+    use_basis = product_ms < solve_ms;
+    reason += "harmonic: basis product " + ms(product_ms) + " vs 4 double solves " + ms(solve_ms);
+  } else if (harmonic_factor) {
+    reason += "harmonic: no basis (" + std::to_string(num_markers) +
+              " markers would need more than 2 GiB)";
+  }
+  if (use_basis && harmonic_factor) {
     // Column m: the harmonic field that is 1 on marker m's constraint
     // weights and 0 on every other marker's.
     Eigen::MatrixXd constraint_basis = Eigen::MatrixXd::Zero(num_constrained, num_markers);
@@ -442,23 +555,50 @@ void Retargeter::Impl::PrecomputeFast(const Eigen::SparseMatrix<double>& poisson
       const internal::ScopedParallelBlas parallel_blas;  // one wide solve
       harmonic_factor->Solve(rhs.data(), num_markers, solution.data());
     }
-    harmonic_basis.setZero(n, num_markers);
     for (int f = 0; f < num_free; ++f)
       harmonic_basis.row(harmonic_free[f]) = solution.row(f).cast<float>();
     for (int c = 0; c < num_constrained; ++c)
       harmonic_basis.row(constrained_vertices[c]) = constraint_basis.row(c).cast<float>();
     harmonic_factor.reset();  // not needed per frame any more
-    vertex_quaternions_float.resize(n, 4);
+  } else if (!use_basis) {
+    harmonic_basis.resize(0, 0);
+    vertex_quaternions_float.resize(0, 4);
   }
   summary.basis_seconds = Seconds(basis_start);
   summary.harmonic_basis = use_basis;
+
+  // Poisson: both timed from the rest state with the rest differentials
+  // (U = L X_rest), the correction on a zero residual costs what any does.
+  use_float_poisson = false;
   if (poisson_factor) {
     poisson_float_factor = poisson_factor->ToFloat(num_threads);
-    poisson_factor.reset();
     poisson_matrix = poisson_full;
     poisson_matrix.makeCompressed();
     MeasureFloatSolveError();
+    differentials.setZero();
+    const int max_steps = options.max_refinement_steps;
+    options.max_refinement_steps = 0;  // time one step
+    const double float_ms = FastestMilliseconds(kTimingRuns, [this] { PoissonFast(); });
+    options.max_refinement_steps = max_steps;
+    const double double_ms = FastestMilliseconds(kTimingRuns, [this] { PoissonDirect(); });
+    has_previous = false;
+    for (size_t k = 0; k < poisson_free.size(); ++k)
+      poisson_state.row(k) = target_rest.row(poisson_free[k]);
+    use_float_poisson = float_ms < double_ms;
+    if (use_float_poisson) {
+      poisson_factor.reset();
+    } else {
+      poisson_float_factor.reset();
+      poisson_matrix.resize(0, 0);
+    }
+    if (!reason.empty()) reason += "; ";
+    reason += "Poisson: float correction " + ms(float_ms) + " vs 3 double solves " + ms(double_ms);
   }
+  summary.frame_strategy =
+      std::string(use_basis ? "harmonic basis product" : "4 harmonic solves") + " + " +
+      (use_float_poisson ? "float Poisson correction" : "3 double Poisson solves");
+  summary.frame_strategy_reason =
+      "timed at set-up, fastest of " + std::to_string(kTimingRuns) + " runs: " + reason;
 }
 
 // Quaternion of each marker's rotation reference -> pose, with signs kept in
@@ -469,7 +609,12 @@ void Retargeter::Impl::MarkerRotations(const Vertices& posed) {
   for (int m = 0; m < num_markers; ++m) {
     const Eigen::Matrix3d F =
         TriangleFrame(posed, template_triangles, marker_template[m]) * marker_rest_frame_inverse[m];
-    const Eigen::Quaterniond q(PolarRotation(F));
+    const Eigen::Matrix3d R = PolarRotation(F);
+    if (attach) {
+      marker_rotations[m] = R;
+      marker_posed_centroid[m] = TriangleCentroid(posed, template_triangles, marker_template[m]);
+    }
+    const Eigen::Quaterniond q(R);
     marker_quaternions.row(m) << q.w(), q.x(), q.y(), q.z();
   }
   if (has_previous) {
@@ -555,6 +700,19 @@ void Retargeter::Impl::AssembleDifferentials() {
   }
 }
 
+// The attachments' right-hand-side terms, added into U (their diagonal
+// weights are in the factored matrix).
+void Retargeter::Impl::AddAttachments() {
+  const double s = summary.body_scale;
+  for (size_t e = 0; e < attach_vertex.size(); ++e) {
+    const int m = attach_marker[e];
+    const Eigen::Vector3d x = component_attach_origin[marker_component[m]] +
+                              marker_rotations[m] * attach_offset.row(e).transpose() +
+                              s * marker_posed_centroid[m];
+    differentials.row(attach_vertex[e]) += attach_weight * x.transpose();
+  }
+}
+
 void Retargeter::Impl::PoissonDirect() {
   const int num_poisson = static_cast<int>(poisson_free.size());
   if (num_poisson == 0) return;
@@ -623,15 +781,16 @@ void Retargeter::Impl::Output(const Vertices& posed, const std::optional<Eigen::
   Eigen::Vector3d overall = Eigen::Vector3d::Zero();
   for (int comp = 0; comp < num_components; ++comp) {
     Eigen::Vector3d displacement = Eigen::Vector3d::Zero();
-    if (options.translation == TranslationMode::kRoot) {
+    if (options.translation == TranslationMode::kRoot && !attach) {
       displacement = *root;
-    } else if (options.translation == TranslationMode::kMarkerCentroid) {
+    } else if (options.translation == TranslationMode::kMarkerCentroid || attach) {
       for (int m : component_markers[comp])
         displacement += TriangleCentroid(posed, template_triangles, marker_template[m]) -
                         marker_rest_centroid[m];
       displacement /= static_cast<double>(component_markers[comp].size());
     }
     overall += displacement;
+    if (attach) continue;  // the attachments placed the component
     Eigen::Vector3d anchor = Eigen::Vector3d::Zero();
     for (int m : component_markers[comp])
       anchor += TriangleCentroid(*out, target_triangles, marker_target[m]);
@@ -656,7 +815,10 @@ Retargeter::Retargeter(const Mesh& target, const Mesh& template_reference,
   std::string why;
   if (!options.IsValid(&why)) throw InputError("retarget options: " + why);
   impl_->options = options;
+  impl_->attach = options.constraints == PositionConstraints::kMarkers;
+  const auto start = Clock::now();
   impl_->Build(target, template_reference, correspondences);
+  impl_->summary.setup_seconds = Seconds(start);
 }
 
 Retargeter::~Retargeter() = default;
@@ -672,7 +834,7 @@ void Retargeter::Deform(const Vertices& posed_template, Vertices* target_vertice
                      std::to_string(impl.num_template_vertices));
   }
   if (!posed_template.allFinite()) throw InputError("posed template has non-finite coordinates");
-  if (impl.options.translation == TranslationMode::kRoot && !root_displacement) {
+  if (impl.options.translation == TranslationMode::kRoot && !impl.attach && !root_displacement) {
     throw InputError("translation mode 'root' needs the root displacement of every frame");
   }
   auto lap = Clock::now();
@@ -683,14 +845,15 @@ void Retargeter::Deform(const Vertices& posed_template, Vertices* target_vertice
     return ms;
   };
   const bool fast = impl.options.method == RetargetMethod::kFast;
-  impl.timings.poisson_solves = fast ? 0 : 1;
+  impl.timings.poisson_solves = fast && impl.use_float_poisson ? 0 : 1;
   impl.MarkerRotations(posed_template);
   impl.timings.rotations_ms = milliseconds_since_lap();
   fast ? impl.HarmonicFieldFast() : impl.HarmonicFieldDirect();
   impl.timings.harmonic_ms = milliseconds_since_lap();
   impl.AssembleDifferentials();
+  if (impl.attach) impl.AddAttachments();
   impl.timings.assembly_ms = milliseconds_since_lap();
-  fast ? impl.PoissonFast() : impl.PoissonDirect();
+  fast&& impl.use_float_poisson ? impl.PoissonFast() : impl.PoissonDirect();
   impl.timings.poisson_ms = milliseconds_since_lap();
   impl.Output(posed_template, root_displacement, target_vertices);
   impl.timings.output_ms = milliseconds_since_lap();

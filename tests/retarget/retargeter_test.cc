@@ -294,8 +294,11 @@ TEST(Retargeter, RejectsBadInput) {
   nan_pose(3, 1) = std::nan("");
   EXPECT_THROW(retargeter.Deform(nan_pose), InputError);
 
+  // The root displacement is needed by the paper's method only: position
+  // constraints place the body themselves.
   RetargetOptions rooted;
   rooted.translation = TranslationMode::kRoot;
+  rooted.constraints = PositionConstraints::kNone;
   Retargeter needs_root(c.target, c.chain.mesh, c.correspondences, rooted);
   EXPECT_THROW(needs_root.Deform(c.chain.mesh.V), InputError);
 }

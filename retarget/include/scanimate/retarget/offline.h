@@ -69,6 +69,9 @@ struct OfflineRetargetResult {
   RetargetSetupSummary setup;
   double median_frame_ms = 0;  // Deform alone
   double p95_frame_ms = 0;
+  // Per phase, the median over frames of Retargeter::last_frame_timings()
+  // (poisson_solves: the median count).
+  RetargetFrameTimings median_phase_timings;
   double total_seconds = 0;
 };
 
