@@ -182,6 +182,12 @@ std::vector<Case> RetargetCases() {
   add("ThreadsNan", {{"--threads", "nan"}}, {"--threads"});
   add("BodyScaleNegative", {{"--body-scale", "-1"}}, {"--body-scale"});
   add("MethodUnknown", {{"--method", "fastest"}}, {"--method", "fastest"});
+  for (const auto& [name, value] : kBadNumbers)
+    add(std::string("ConstraintWeight") + name, {{"--constraint-weight", value}},
+        {"--constraint-weight"});
+  add("ConstraintWeightNegative", {{"--constraint-weight", "-1"}}, {"--constraint-weight"});
+  add("ConstraintWeightZero", {{"--constraint-weight", "0"}}, {"constraint_weight", "positive"});
+  add("ConstraintsUnknown", {{"--constraints", "joints"}}, {"--constraints", "joints"});
   add("OrderingUnknown", {{"--ordering", "random"}}, {"--ordering", "random"});
   add("TranslationUnknown", {{"--translation", "teleport"}}, {"--translation", "teleport"});
   add("FormatUnknown", {{"--format", "fbx"}}, {"fbx"});
