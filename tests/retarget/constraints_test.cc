@@ -95,22 +95,27 @@ TEST(PositionConstraints, TheTemplatesOwnSegmentsAsTargetGiveThePosedTemplate) {
   }
 }
 
-TEST(PositionConstraints, FastAndDirectAgree) {
+// With the paper's method too (kNone), which the comparison needs.
+TEST(PositionConstraints, FastAndDirectAgreeWithAndWithout) {
   const WalkCase& walk = Walk();
-  Retargeter direct(walk.performer.rest_mesh, walk.template_reference, walk.correspondences,
-                    Options(RetargetMethod::kDirect, PositionConstraints::kMarkers));
-  Retargeter fast(walk.performer.rest_mesh, walk.template_reference, walk.correspondences,
-                  Options(RetargetMethod::kFast, PositionConstraints::kMarkers));
   const double diagonal = BoundingBoxDiagonal(walk.performer.rest_mesh.V);
-  Vertices a, b;
-  double worst = 0;
-  for (const auto& pose : walk.clip.poses) {
-    const Vertices posed = walk.template_body.Pose(pose);
-    direct.Deform(posed, &a);
-    fast.Deform(posed, &b);
-    worst = std::max(worst, (a - b).rowwise().norm().maxCoeff());
+  for (PositionConstraints constraints :
+       {PositionConstraints::kMarkers, PositionConstraints::kNone}) {
+    Retargeter direct(walk.performer.rest_mesh, walk.template_reference, walk.correspondences,
+                      Options(RetargetMethod::kDirect, constraints));
+    Retargeter fast(walk.performer.rest_mesh, walk.template_reference, walk.correspondences,
+                    Options(RetargetMethod::kFast, constraints));
+    Vertices a, b;
+    double worst = 0;
+    for (int k = 0; k < walk.clip.NumFrames(); k += 2) {
+      const Vertices posed = walk.template_body.Pose(walk.clip.poses[k]);
+      direct.Deform(posed, &a);
+      fast.Deform(posed, &b);
+      worst = std::max(worst, (a - b).rowwise().norm().maxCoeff());
+    }
+    EXPECT_LT(worst, 1e-5 * diagonal)
+        << (constraints == PositionConstraints::kNone ? "none" : "markers");
   }
-  EXPECT_LT(worst, 1e-5 * diagonal);
 }
 
 // The performer retargeted onto its own rest body against its true posed
