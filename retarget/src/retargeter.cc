@@ -180,6 +180,10 @@ struct Retargeter::Impl {
   Eigen::Matrix<float, Eigen::Dynamic, 4, Eigen::RowMajor> vertex_quaternions_float;
   Eigen::MatrixXd harmonic_rhs, harmonic_solution, constrained_values;  // column-major
   std::vector<Eigen::Matrix3d> triangle_rotations;
+  // Fast method with the basis: the assembly in single precision (the
+  // quaternions are float already; half the memory traffic).
+  std::vector<Eigen::Matrix3f> triangle_rotations_float;
+  Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor> corner_differential_float;
   RowMajorX3 differentials;  // U, #V by 3
   RowMajorX3 poisson_state;  // #poisson_free by 3: the last solution (warm start)
   RowMajorX3 poisson_residual, poisson_step;
@@ -200,6 +204,7 @@ struct Retargeter::Impl {
   void HarmonicFieldDirect();
   void HarmonicFieldFast();
   void AssembleDifferentials();
+  void AssembleDifferentialsFloat();
   void AddAttachments();
   void PoissonDirect();
   void PoissonFast();
@@ -560,6 +565,8 @@ void Retargeter::Impl::PrecomputeFast(const Eigen::SparseMatrix<double>& poisson
     for (int c = 0; c < num_constrained; ++c)
       harmonic_basis.row(constrained_vertices[c]) = constraint_basis.row(c).cast<float>();
     harmonic_factor.reset();  // not needed per frame any more
+    triangle_rotations_float.resize(target_triangles.rows());
+    corner_differential_float = corner_differential.cast<float>();
   } else if (!use_basis) {
     harmonic_basis.resize(0, 0);
     vertex_quaternions_float.resize(0, 4);
@@ -665,8 +672,6 @@ void Retargeter::Impl::HarmonicFieldFast() {
     const int rows = std::min(kBlock, n - start);
     vertex_quaternions_float.middleRows(start, rows).noalias() =
         harmonic_basis.middleRows(start, rows) * marker_quaternions_float;
-    vertex_quaternions.middleRows(start, rows) =
-        vertex_quaternions_float.middleRows(start, rows).cast<double>();
   }
 }
 
@@ -695,6 +700,33 @@ void Retargeter::Impl::AssembleDifferentials() {
     for (int c = corner_offsets[v]; c < corner_offsets[v + 1]; ++c) {
       u.noalias() +=
           triangle_rotations[corner_triangle[c]] * corner_differential.row(c).transpose();
+    }
+    differentials.row(v) = u.transpose();
+  }
+}
+
+// The same from the basis's float quaternions, in float, summed in double.
+void Retargeter::Impl::AssembleDifferentialsFloat() {
+  const int num_triangles = static_cast<int>(target_triangles.rows());
+#pragma omp parallel for num_threads(num_threads) schedule(static)
+  for (int t = 0; t < num_triangles; ++t) {
+    Eigen::Vector4f sum = vertex_quaternions_float.row(target_triangles(t, 0)) +
+                          vertex_quaternions_float.row(target_triangles(t, 1)) +
+                          vertex_quaternions_float.row(target_triangles(t, 2));
+    const float norm = sum.norm();
+    const Eigen::Quaternionf q = norm > 1e-12f ? Eigen::Quaternionf(sum[0] / norm, sum[1] / norm,
+                                                                    sum[2] / norm, sum[3] / norm)
+                                               : Eigen::Quaternionf::Identity();
+    triangle_rotations_float[t] = q.toRotationMatrix();
+  }
+  const int n = static_cast<int>(target_rest.rows());
+#pragma omp parallel for num_threads(num_threads) schedule(static)
+  for (int v = 0; v < n; ++v) {
+    Eigen::Vector3d u = Eigen::Vector3d::Zero();
+    for (int c = corner_offsets[v]; c < corner_offsets[v + 1]; ++c) {
+      u += (triangle_rotations_float[corner_triangle[c]] *
+            corner_differential_float.row(c).transpose())
+               .cast<double>();
     }
     differentials.row(v) = u.transpose();
   }
@@ -850,10 +882,18 @@ void Retargeter::Deform(const Vertices& posed_template, Vertices* target_vertice
   impl.timings.rotations_ms = milliseconds_since_lap();
   fast ? impl.HarmonicFieldFast() : impl.HarmonicFieldDirect();
   impl.timings.harmonic_ms = milliseconds_since_lap();
-  impl.AssembleDifferentials();
+  if (fast && impl.use_basis) {
+    impl.AssembleDifferentialsFloat();
+  } else {
+    impl.AssembleDifferentials();
+  }
   if (impl.attach) impl.AddAttachments();
   impl.timings.assembly_ms = milliseconds_since_lap();
-  fast&& impl.use_float_poisson ? impl.PoissonFast() : impl.PoissonDirect();
+  if (fast && impl.use_float_poisson) {
+    impl.PoissonFast();
+  } else {
+    impl.PoissonDirect();
+  }
   impl.timings.poisson_ms = milliseconds_since_lap();
   impl.Output(posed_template, root_displacement, target_vertices);
   impl.timings.output_ms = milliseconds_since_lap();

@@ -83,6 +83,12 @@ class RetargeterMethodTest : public ::testing::TestWithParam<RetargetMethod> {
     options.method = GetParam();
     return options;
   }
+  // Largest vertex error of a result that is exact in exact arithmetic, as a
+  // fraction of the diagonal: the fast method may pick its float Poisson
+  // correction (chosen by timing), accurate to fast_tolerance.
+  double Exact() const {
+    return GetParam() == RetargetMethod::kFast ? RetargetOptions().fast_tolerance : 1e-9;
+  }
 };
 
 TEST_P(RetargeterMethodTest, IdentityPoseReproducesTheTarget) {
@@ -90,7 +96,7 @@ TEST_P(RetargeterMethodTest, IdentityPoseReproducesTheTarget) {
   Retargeter retargeter(c.target, c.chain.mesh, c.correspondences, Options());
   const Vertices out = retargeter.Deform(c.chain.mesh.V);
   const double diagonal = BoundingBoxDiagonal(c.target.V);
-  EXPECT_LT((out - c.target.V).rowwise().norm().maxCoeff(), 1e-9 * diagonal);
+  EXPECT_LT((out - c.target.V).rowwise().norm().maxCoeff(), Exact() * diagonal);
 }
 
 TEST_P(RetargeterMethodTest, RigidMotionOfTheTemplateMovesTheTargetRigidly) {
@@ -120,17 +126,24 @@ TEST_P(RetargeterMethodTest, TranslationFollowsTheTemplateScaledByBodySize) {
   const Vertices out = retargeter.Deform((c.chain.mesh.V.rowwise() + t).eval());
   const double diagonal = BoundingBoxDiagonal(c.target.V);
   EXPECT_LT(((out - c.target.V).rowwise() - scale * t).rowwise().norm().maxCoeff(),
-            1e-9 * diagonal);
+            Exact() * diagonal);
 
   RetargetOptions fixed = Options();
   fixed.body_scale = 1.0;
   fixed.translation = TranslationMode::kRoot;
+  fixed.constraints = PositionConstraints::kNone;  // the root fix is the paper method's
   Retargeter rooted(c.target, c.chain.mesh, c.correspondences, fixed);
   Vertices moved;
   rooted.Deform(c.chain.mesh.V, &moved, Eigen::Vector3d(1, 2, 3));
   EXPECT_LT(
       ((moved - c.target.V).rowwise() - Eigen::RowVector3d(1, 2, 3)).rowwise().norm().maxCoeff(),
-      1e-9 * diagonal);
+      Exact() * diagonal);
+  // With position constraints the markers place the body: the root
+  // displacement is ignored and the unmoved template leaves the target at rest.
+  fixed.constraints = PositionConstraints::kMarkers;
+  Retargeter constrained(c.target, c.chain.mesh, c.correspondences, fixed);
+  constrained.Deform(c.chain.mesh.V, &moved, Eigen::Vector3d(1, 2, 3));
+  EXPECT_LT((moved - c.target.V).rowwise().norm().maxCoeff(), Exact() * diagonal);
 }
 
 TEST_P(RetargeterMethodTest, BendingTheTemplateBendsATubeOfAnotherSize) {
