@@ -38,7 +38,8 @@ void AddRetargetOptions(CLI::App& app, RetargetCommandOptions* o) {
             "Fill-reducing ordering; default auto");
   AddChoice(sub, "--translation", job->options.translation,
             {{"markers", TranslationMode::kMarkerCentroid}, {"none", TranslationMode::kNone}},
-            "markers (follow the marker centroid) or none (rotations only); default markers");
+            "markers (follow the marker centroid) or none (rotations only); default markers; "
+            "only with --constraints none");
   sub->add_option("--body-scale", job->options.body_scale,
                   "Target/template size ratio for translation; 0 = bounding-box diagonals")
       ->check(FiniteNumber(0, retarget::RetargetOptions::kMaxBodyScale))

@@ -35,6 +35,9 @@ enum class FillReducingOrdering {
   kMetis,
 };
 
+// How the paper's method places each component (its reconstruction fixes
+// shape only up to a translation). Not used with PositionConstraints::kMarkers,
+// whose attachments place every component.
 enum class TranslationMode {
   // Each target component follows the displacement of the centroid of the
   // template triangles that its markers correspond to, scaled by body_scale.
