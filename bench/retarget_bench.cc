@@ -264,6 +264,7 @@ struct CaseResult {
 RetargetFrameTimings MedianPhases(const std::vector<RetargetFrameTimings>& frames) {
   auto median = [&](double RetargetFrameTimings::*field) {
     std::vector<double> values;
+    values.reserve(frames.size());
     for (const auto& f : frames) values.push_back(f.*field);
     std::sort(values.begin(), values.end());
     return values.empty() ? 0.0 : values[values.size() / 2];
@@ -331,7 +332,7 @@ double Volume(const Vertices& V, const Triangles& F) {
 // Accumulates the error of the output against the truth over frames.
 class TruthScore {
  public:
-  TruthScore(const Mesh& rest) : F_(rest.F), closed_(IsClosed(rest.F)) {
+  explicit TruthScore(const Mesh& rest) : F_(rest.F), closed_(IsClosed(rest.F)) {
     for (Eigen::Index v = 0; v < rest.V.rows(); ++v) {
       if (rest.V(v, 1) < 0.10) feet_.push_back(v);  // the feet (and ankles) at rest
     }
