@@ -1,8 +1,11 @@
 # The vocabulary every library shares: meshes and their files, the camera
 # model and calibration, session folders, errors and progress. No networking
 # here (that is net/), so pure-geometry libraries link no ZeroMQ.
+# zstd codes the frames of session format 2 (src/frame_store.h).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 scanimate_add_library(core
   SOURCES src/mesh.cc src/mesh_io.cc src/obj_io.cc src/ply_io.cc src/text_tokens.cc src/mesh_check.cc src/pc2.cc src/progress.cc src/file_util.cc src/output_location.cc
-    src/session.cc src/camera.cc src/calibration_file.cc src/config.cc
+    src/session.cc src/frame_store.cc src/camera.cc src/calibration_file.cc src/config.cc
   PUBLIC_DEPS Eigen3::Eigen opencv_core
-  PRIVATE_DEPS opencv_imgcodecs yaml-cpp spdlog::spdlog)
+  PRIVATE_DEPS opencv_imgcodecs yaml-cpp spdlog::spdlog PkgConfig::ZSTD)

@@ -5,6 +5,8 @@
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
+#include <array>
+#include <atomic>
 #include <cctype>
 #include <charconv>
 #include <chrono>
@@ -20,6 +22,7 @@
 #include <spdlog/spdlog.h>
 
 #include "file_util.h"
+#include "frame_store.h"
 #include "scanimate/core/config.h"
 #include "scanimate/core/error.h"
 
@@ -30,6 +33,17 @@ namespace {
 constexpr const char* kSessionFile = "session.yaml";
 constexpr const char* kTimestampsFile = "timestamps.csv";
 constexpr const char* kTimestampsHeader = "frame_index,device_timestamp_ns,host_timestamp_ns";
+// Format 2: the timestamps are the index of the camera's chunk files too.
+constexpr const char* kIndexHeader =
+    "frame_index,device_timestamp_ns,host_timestamp_ns,chunk,offset,frame_bytes,mask_bytes";
+constexpr const char* kFrameChunkStem = "frames";
+// Format 2's ground-truth masks: groundtruth/masks/<camera>/index.csv + masks-*.zst.
+constexpr const char* kMaskIndexFile = "index.csv";
+constexpr const char* kMaskIndexHeader = "frame_index,chunk,offset,mask_bytes";
+constexpr const char* kMaskChunkStem = "masks";
+// An index entry may not claim more than a frame could ever code to (so a
+// damaged index cannot make the reader allocate gigabytes).
+constexpr std::int64_t kMaxChunk = 999999;
 constexpr const char* kGroundTruthFolder = "groundtruth";
 
 [[noreturn]] void Fail(const fs::path& path, const std::string& what) {
@@ -117,9 +131,9 @@ SessionInfo ParseSessionYaml(const fs::path& file, bool* finished) {
     root["format"].Fail("is not 'scanimate-session'");
   SessionInfo info;
   info.format_version = static_cast<int>(root.Required("format_version").AsInteger(0, 1 << 30));
-  if (info.format_version != kSessionFormatVersion) {
+  if (info.format_version < 1 || info.format_version > kSessionFormatVersion) {
     root["format_version"].Fail(std::to_string(info.format_version) +
-                                " is not supported (this build reads " +
+                                " is not supported (this build reads 1 to " +
                                 std::to_string(kSessionFormatVersion) + ")");
   }
   info.rig = root.Required("rig").AsString();
@@ -140,18 +154,28 @@ SessionInfo ParseSessionYaml(const fs::path& file, bool* finished) {
   return info;
 }
 
-// Parses one timestamps.csv. A last line without its newline is what a
-// crash mid-append would leave: it is ignored with a warning. Anything else
-// malformed is an error naming the line.
-std::vector<FrameStamp> ReadTimestamps(const fs::path& file, std::vector<std::string>* warnings) {
+// One parsed line of an index (timestamps.csv or a mask index): its
+// integers and its line number, for messages.
+struct IndexLine {
+  std::array<std::int64_t, 7> values{};
+  int line = 0;
+};
+
+// Parses an index of `columns` integers per line under `header`. A last line
+// without its newline is what a crash mid-append would leave: it is ignored
+// with a warning. Anything else malformed is an error naming the line. The
+// first column (frame_index) must increase.
+std::vector<IndexLine> ReadIndex(const fs::path& file, std::string_view header, int columns,
+                                 std::vector<std::string>* warnings) {
   std::ifstream in(file, std::ios::binary);
   if (!in) Fail(file, "missing or unreadable");
   std::stringstream buffer;
   buffer << in.rdbuf();
   const std::string text = buffer.str();
-  std::vector<FrameStamp> frames;
+  std::vector<IndexLine> lines;
   std::size_t begin = 0;
   int line_number = 0;
+  const std::string expected = "expected " + std::to_string(columns) + " integers, got '";
   while (begin < text.size()) {
     ++line_number;
     const std::size_t end = text.find('\n', begin);
@@ -165,36 +189,34 @@ std::vector<FrameStamp> ReadTimestamps(const fs::path& file, std::vector<std::st
     if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
     const std::string where = file.string() + ":" + std::to_string(line_number);
     if (line_number == 1) {
-      if (line != kTimestampsHeader)
-        throw InputError(where + ": expected the header '" + std::string(kTimestampsHeader) + "'");
+      if (line != header)
+        throw InputError(where + ": expected the header '" + std::string(header) + "'");
       continue;
     }
-    FrameStamp stamp;
-    std::int64_t* fields[] = {&stamp.frame_index, &stamp.device_timestamp_ns,
-                              &stamp.host_timestamp_ns};
+    IndexLine parsed;
+    parsed.line = line_number;
     const char* p = line.data();
     const char* const line_end = line.data() + line.size();
-    for (int k = 0; k < 3; ++k) {
-      const auto [next, ec] = std::from_chars(p, line_end, *fields[k]);
-      if (ec != std::errc())
-        throw InputError(where + ": expected three integers, got '" + std::string(line) + "'");
+    for (int k = 0; k < columns; ++k) {
+      const auto [next, ec] = std::from_chars(p, line_end, parsed.values[k]);
+      if (ec != std::errc()) throw InputError(where + ": " + expected + std::string(line) + "'");
       p = next;
-      if (k < 2) {
+      if (k + 1 < columns) {
         if (p == line_end || *p != ',')
-          throw InputError(where + ": expected three integers, got '" + std::string(line) + "'");
+          throw InputError(where + ": " + expected + std::string(line) + "'");
         ++p;
       }
     }
     if (p != line_end)
       throw InputError(where + ": trailing characters in '" + std::string(line) + "'");
-    if (!frames.empty() && stamp.frame_index <= frames.back().frame_index) {
-      throw InputError(where + ": frame_index " + std::to_string(stamp.frame_index) +
+    if (!lines.empty() && parsed.values[0] <= lines.back().values[0]) {
+      throw InputError(where + ": frame_index " + std::to_string(parsed.values[0]) +
                        " does not increase");
     }
-    frames.push_back(stamp);
+    lines.push_back(parsed);
   }
   if (line_number == 0) Fail(file, "empty (no header)");
-  return frames;
+  return lines;
 }
 
 cv::Mat ReadImage(const fs::path& file, int flags, int width, int height, int type,
@@ -243,6 +265,8 @@ bool SessionInfo::IsValid(std::string* why) const {
     if (why) *why = std::move(text);
     return false;
   };
+  if (format_version < 1 || format_version > kSessionFormatVersion)
+    return fail("format_version " + std::to_string(format_version) + " cannot be written");
   if (!(fps > 0 && fps <= 1000)) return fail("fps must be in (0, 1000], got " + FormatDouble(fps));
   if (width <= 0 || height <= 0 || width > 16384 || height > 16384) {
     return fail("frame size " + std::to_string(width) + "x" + std::to_string(height) +
@@ -258,6 +282,14 @@ bool SessionInfo::IsValid(std::string* why) const {
   return true;
 }
 
+std::size_t StoredFrameBytes(const cv::Mat& image, PixelFormat format, const cv::Mat& mask) {
+  std::string bytes;
+  internal::EncodeImage(
+      image, internal::PredictionStep(image.type(), format == PixelFormat::kBayerBggr8), &bytes);
+  if (!mask.empty()) internal::EncodeImage(mask, 0, &bytes);
+  return bytes.size();
+}
+
 // ---------------------------------------------------------------- writer --
 
 struct SessionWriter::Impl {
@@ -266,6 +298,10 @@ struct SessionWriter::Impl {
     int timestamps_fd = -1;
     std::int64_t last_frame_index = -1;
     std::int64_t frames = 0;
+    std::unique_ptr<internal::ChunkAppender> chunks;  // format 2
+    // Format 2's ground-truth masks of this camera, opened on the first.
+    std::unique_ptr<internal::ChunkAppender> mask_chunks;
+    int mask_index_fd = -1;
   };
   struct Table {
     int fd = -1;
@@ -277,12 +313,19 @@ struct SessionWriter::Impl {
   SessionInfo info;
   std::vector<Camera> cameras;
   std::map<std::string, Table> tables;
-  std::uint64_t bytes = 0;
+  std::atomic<std::uint64_t> bytes{0};  // cameras write from their own threads
   bool finished = false;
+
+  bool chunked() const { return info.format_version >= 2; }
+  int prediction_step() const {
+    return internal::PredictionStep(ImageType(info.pixel_format),
+                                    info.pixel_format == PixelFormat::kBayerBggr8);
+  }
 
   ~Impl() {
     for (Camera& camera : cameras) {
       if (camera.timestamps_fd >= 0) ::close(camera.timestamps_fd);
+      if (camera.mask_index_fd >= 0) ::close(camera.mask_index_fd);
     }
     for (auto& [name, table] : tables) {
       if (table.fd >= 0) ::close(table.fd);
@@ -334,12 +377,19 @@ SessionWriter::SessionWriter(const fs::path& folder, const SessionInfo& info_in)
   for (const std::string& name : impl_->info.cameras) {
     Impl::Camera camera;
     camera.folder = folder / name;
-    fs::create_directories(camera.folder / "frames");
-    if (impl_->info.has_masks) fs::create_directories(camera.folder / "masks");
+    if (impl_->chunked()) {
+      fs::create_directories(camera.folder);
+      camera.chunks = std::make_unique<internal::ChunkAppender>(camera.folder, kFrameChunkStem);
+    } else {
+      fs::create_directories(camera.folder / "frames");
+      if (impl_->info.has_masks) fs::create_directories(camera.folder / "masks");
+    }
     const fs::path timestamps = camera.folder / kTimestampsFile;
     camera.timestamps_fd = OpenForAppend(timestamps);
-    impl_->cameras.push_back(camera);
-    internal::AppendLine(camera.timestamps_fd, std::string(kTimestampsHeader) + "\n", timestamps);
+    internal::AppendLine(camera.timestamps_fd,
+                         std::string(impl_->chunked() ? kIndexHeader : kTimestampsHeader) + "\n",
+                         timestamps);
+    impl_->cameras.push_back(std::move(camera));
   }
 }
 
@@ -368,12 +418,27 @@ void SessionWriter::WriteFrame(int camera_index, const FrameStamp& stamp, const 
   } else if (!mask.empty()) {
     throw std::invalid_argument("session writer: a mask was given but the session has no masks");
   }
-  const std::string name = FrameFileName(stamp.frame_index);
-  impl_->WritePng(camera.folder / "frames" / name, image);
-  if (impl_->info.has_masks) impl_->WritePng(camera.folder / "masks" / name, mask);
-  const std::string line = std::to_string(stamp.frame_index) + "," +
-                           std::to_string(stamp.device_timestamp_ns) + "," +
-                           std::to_string(stamp.host_timestamp_ns) + "\n";
+  std::string line = std::to_string(stamp.frame_index) + "," +
+                     std::to_string(stamp.device_timestamp_ns) + "," +
+                     std::to_string(stamp.host_timestamp_ns);
+  if (impl_->chunked()) {
+    // The record first, then its index line: a kill between the two leaves
+    // an unlisted tail in the chunk, never a listed frame without data.
+    thread_local std::string frame_bytes, mask_bytes;
+    frame_bytes.clear();
+    mask_bytes.clear();
+    internal::EncodeImage(image, impl_->prediction_step(), &frame_bytes);
+    if (impl_->info.has_masks) internal::EncodeImage(mask, 0, &mask_bytes);
+    const internal::ChunkAppender::Location at = camera.chunks->Append(frame_bytes, mask_bytes);
+    line += "," + std::to_string(at.chunk) + "," + std::to_string(at.offset) + "," +
+            std::to_string(frame_bytes.size()) + "," + std::to_string(mask_bytes.size());
+    impl_->bytes += frame_bytes.size() + mask_bytes.size();
+  } else {
+    const std::string name = FrameFileName(stamp.frame_index);
+    impl_->WritePng(camera.folder / "frames" / name, image);
+    if (impl_->info.has_masks) impl_->WritePng(camera.folder / "masks" / name, mask);
+  }
+  line += "\n";
   internal::AppendLine(camera.timestamps_fd, line, camera.folder / kTimestampsFile);
   impl_->bytes += line.size();
   camera.last_frame_index = stamp.frame_index;
@@ -388,8 +453,29 @@ void SessionWriter::WriteBackground(int camera, const cv::Mat& image) {
 
 void SessionWriter::WriteGroundTruthMask(int camera, std::int64_t frame_index,
                                          const cv::Mat& mask) {
-  impl_->CameraAt(camera);
+  Impl::Camera& entry = const_cast<Impl::Camera&>(impl_->CameraAt(camera));
   impl_->CheckImage(mask, CV_8UC1, "ground-truth mask");
+  if (impl_->chunked()) {
+    const fs::path folder =
+        impl_->folder / kGroundTruthFolder / "masks" / impl_->info.cameras[camera];
+    const fs::path index = folder / kMaskIndexFile;
+    if (!entry.mask_chunks) {
+      fs::create_directories(folder);
+      entry.mask_chunks = std::make_unique<internal::ChunkAppender>(folder, kMaskChunkStem);
+      entry.mask_index_fd = OpenForAppend(index);
+      internal::AppendLine(entry.mask_index_fd, std::string(kMaskIndexHeader) + "\n", index);
+    }
+    thread_local std::string bytes;
+    bytes.clear();
+    internal::EncodeImage(mask, 0, &bytes);
+    const internal::ChunkAppender::Location at = entry.mask_chunks->Append(bytes, {});
+    internal::AppendLine(entry.mask_index_fd,
+                         std::to_string(frame_index) + "," + std::to_string(at.chunk) + "," +
+                             std::to_string(at.offset) + "," + std::to_string(bytes.size()) + "\n",
+                         index);
+    impl_->bytes += bytes.size();
+    return;
+  }
   impl_->WritePng(impl_->folder / kGroundTruthFolder / "masks" / impl_->info.cameras[camera] /
                       FrameFileName(frame_index),
                   mask);
@@ -444,6 +530,14 @@ fs::path SessionWriter::GroundTruthPath(const std::string& file_name) {
 }
 
 void SessionWriter::Finish() {
+  // A finished session is on the disk, not only in the page cache: the
+  // chunks and indexes are flushed before session.yaml says finished.
+  for (Impl::Camera& camera : impl_->cameras) {
+    if (camera.chunks) camera.chunks->Sync();
+    if (camera.mask_chunks) camera.mask_chunks->Sync();
+    if (camera.timestamps_fd >= 0) ::fdatasync(camera.timestamps_fd);
+    if (camera.mask_index_fd >= 0) ::fdatasync(camera.mask_index_fd);
+  }
   YAML::Node yaml = SessionYaml(impl_->info);
   yaml["finished"] = true;
   yaml["end_time_utc"] = UtcNow();
@@ -470,6 +564,48 @@ void LogWarnings(const std::vector<std::string>& warnings) {
   }
 }
 
+// Where a format-2 frame is: its record in the camera's chunks.
+struct StoredFrame {
+  std::int64_t chunk = 0;
+  std::uint64_t offset = 0;
+  std::size_t frame_bytes = 0;
+  std::size_t mask_bytes = 0;
+};
+
+// Checks an index line's location fields; `coded_limit` bounds the sizes.
+StoredFrame ParseLocation(const IndexLine& line, int first, bool with_mask, std::size_t limit,
+                          const fs::path& file) {
+  const std::string where = file.string() + ":" + std::to_string(line.line);
+  StoredFrame stored;
+  const std::int64_t chunk = line.values[first];
+  const std::int64_t offset = line.values[first + 1];
+  const std::int64_t frame_bytes = line.values[first + 2];
+  const std::int64_t mask_bytes = with_mask ? line.values[first + 3] : -1;
+  if (chunk < 0 || chunk > kMaxChunk)
+    throw InputError(where + ": chunk " + std::to_string(chunk) + " is out of range");
+  if (offset < 0 || static_cast<std::uint64_t>(offset) >= internal::ChunkAppender::kChunkLimitBytes)
+    throw InputError(where + ": offset " + std::to_string(offset) + " is out of range");
+  auto size_ok = [limit](std::int64_t n) {
+    return n > 0 && static_cast<std::uint64_t>(n) <= limit;
+  };
+  if (!size_ok(frame_bytes)) {
+    throw InputError(where + ": " + (with_mask ? "frame_bytes " : "mask_bytes ") +
+                     std::to_string(frame_bytes) + " is out of range");
+  }
+  stored.chunk = chunk;
+  stored.offset = static_cast<std::uint64_t>(offset);
+  stored.frame_bytes = static_cast<std::size_t>(frame_bytes);
+  if (with_mask && mask_bytes != 0) {
+    if (!size_ok(mask_bytes))
+      throw InputError(where + ": mask_bytes " + std::to_string(mask_bytes) + " is out of range");
+    stored.mask_bytes = static_cast<std::size_t>(mask_bytes);
+  }
+  return stored;
+}
+
+// The most a coded image of `bytes` pixels' bytes may take (zstd's bound).
+std::size_t CodedLimit(std::size_t bytes) { return bytes + bytes / 64 + 4096; }
+
 }  // namespace
 
 struct SessionReader::Impl {
@@ -477,6 +613,38 @@ struct SessionReader::Impl {
   SessionInfo info;
   std::vector<std::vector<FrameStamp>> frames;
   std::vector<std::string> warnings;
+  // Format 2: where each listed frame is, and the chunk files per camera.
+  std::vector<std::vector<StoredFrame>> stored;
+  std::vector<std::unique_ptr<internal::ChunkReader>> chunks;
+  // Format 2's ground-truth masks, read on first use per camera.
+  struct MaskIndex {
+    std::map<std::int64_t, StoredFrame> frames;
+    std::unique_ptr<internal::ChunkReader> chunks;
+  };
+  mutable std::mutex mask_mutex;
+  mutable std::map<int, MaskIndex> mask_indexes;
+
+  bool chunked() const { return info.format_version >= 2; }
+  int prediction_step() const {
+    return internal::PredictionStep(ImageType(info.pixel_format),
+                                    info.pixel_format == PixelFormat::kBayerBggr8);
+  }
+
+  // Reads and decodes a format-2 image; errors name the chunk, the camera
+  // and the frame.
+  cv::Mat ReadStored(const internal::ChunkReader& reader, std::int64_t chunk, std::uint64_t offset,
+                     std::size_t size, int type, int prediction, int camera,
+                     std::int64_t frame_index, const char* what) const {
+    thread_local std::string bytes;
+    std::string why;
+    cv::Mat image(info.height, info.width, type);
+    if (!reader.Read(chunk, offset, size, &bytes, &why) ||
+        !internal::DecodeImage(bytes, prediction, &image, &why)) {
+      throw InputError(reader.path(chunk).string() + ": camera " + info.cameras[camera] +
+                       ", frame " + std::to_string(frame_index) + ": " + what + " " + why);
+    }
+    return image;
+  }
 
   void CheckCamera(int camera) const {
     if (camera < 0 || camera >= static_cast<int>(frames.size())) {
@@ -507,7 +675,31 @@ SessionReader::SessionReader(const fs::path& folder) : impl_(std::make_unique<Im
     const fs::path camera_folder = folder / camera;
     if (!fs::is_directory(camera_folder, ec))
       Fail(camera_folder, "missing camera folder (listed in session.yaml)");
-    impl_->frames.push_back(ReadTimestamps(camera_folder / kTimestampsFile, &impl_->warnings));
+    const fs::path index = camera_folder / kTimestampsFile;
+    const bool chunked = impl_->chunked();
+    const std::vector<IndexLine> lines = ReadIndex(
+        index, chunked ? kIndexHeader : kTimestampsHeader, chunked ? 7 : 3, &impl_->warnings);
+    std::vector<FrameStamp>& stamps = impl_->frames.emplace_back();
+    stamps.reserve(lines.size());
+    for (const IndexLine& line : lines)
+      stamps.push_back(FrameStamp{line.values[0], line.values[1], line.values[2]});
+    if (chunked) {
+      const std::size_t pixels = static_cast<std::size_t>(impl_->info.width) * impl_->info.height;
+      const std::size_t limit =
+          CodedLimit(pixels * (ImageType(impl_->info.pixel_format) == CV_8UC3 ? 3 : 1));
+      std::vector<StoredFrame>& stored = impl_->stored.emplace_back();
+      stored.reserve(lines.size());
+      for (const IndexLine& line : lines) {
+        stored.push_back(ParseLocation(line, 3, true, limit, index));
+        if ((stored.back().mask_bytes > 0) != impl_->info.has_masks) {
+          throw InputError(index.string() + ":" + std::to_string(line.line) + ": mask_bytes " +
+                           (impl_->info.has_masks ? "is 0 but the session has masks"
+                                                  : "is not 0 but the session has no masks"));
+        }
+      }
+      impl_->chunks.push_back(
+          std::make_unique<internal::ChunkReader>(camera_folder, kFrameChunkStem));
+    }
   }
   LogWarnings(impl_->warnings);
 }
@@ -545,6 +737,12 @@ std::int64_t SessionReader::FindFrame(int camera, std::int64_t frame_index) cons
 cv::Mat SessionReader::ReadFrame(int camera, std::size_t k) const {
   impl_->CheckFrame(camera, k);
   const SessionInfo& info = impl_->info;
+  if (impl_->chunked()) {
+    const StoredFrame& at = impl_->stored[camera][k];
+    return impl_->ReadStored(*impl_->chunks[camera], at.chunk, at.offset, at.frame_bytes,
+                             ImageType(info.pixel_format), impl_->prediction_step(), camera,
+                             impl_->frames[camera][k].frame_index, "image");
+  }
   return ReadImage(impl_->folder / info.cameras[camera] / "frames" /
                        FrameFileName(impl_->frames[camera][k].frame_index),
                    ImreadFlags(info.pixel_format), info.width, info.height,
@@ -556,6 +754,12 @@ cv::Mat SessionReader::ReadMask(int camera, std::size_t k) const {
   impl_->CheckFrame(camera, k);
   const SessionInfo& info = impl_->info;
   if (!info.has_masks) throw InputError(impl_->folder.string() + ": the session has no masks");
+  if (impl_->chunked()) {
+    const StoredFrame& at = impl_->stored[camera][k];
+    return impl_->ReadStored(*impl_->chunks[camera], at.chunk, at.offset + at.frame_bytes,
+                             at.mask_bytes, CV_8UC1, 0, camera,
+                             impl_->frames[camera][k].frame_index, "mask");
+  }
   return ReadImage(impl_->folder / info.cameras[camera] / "masks" /
                        FrameFileName(impl_->frames[camera][k].frame_index),
                    cv::IMREAD_GRAYSCALE, info.width, info.height, CV_8UC1,
@@ -580,6 +784,32 @@ bool SessionReader::has_ground_truth() const {
 cv::Mat SessionReader::ReadGroundTruthMask(int camera, std::int64_t frame_index) const {
   impl_->CheckCamera(camera);
   const SessionInfo& info = impl_->info;
+  if (impl_->chunked()) {
+    const fs::path folder = impl_->folder / kGroundTruthFolder / "masks" / info.cameras[camera];
+    const Impl::MaskIndex* index = nullptr;
+    {
+      std::lock_guard lock(impl_->mask_mutex);
+      auto it = impl_->mask_indexes.find(camera);
+      if (it == impl_->mask_indexes.end()) {
+        Impl::MaskIndex loaded;
+        const fs::path file = folder / kMaskIndexFile;
+        const std::size_t limit = CodedLimit(static_cast<std::size_t>(info.width) * info.height);
+        for (const IndexLine& line : ReadIndex(file, kMaskIndexHeader, 4, &impl_->warnings))
+          loaded.frames[line.values[0]] = ParseLocation(line, 1, false, limit, file);
+        loaded.chunks = std::make_unique<internal::ChunkReader>(folder, kMaskChunkStem);
+        it = impl_->mask_indexes.emplace(camera, std::move(loaded)).first;
+      }
+      index = &it->second;
+    }
+    const auto found = index->frames.find(frame_index);
+    if (found == index->frames.end()) {
+      throw InputError((folder / kMaskIndexFile).string() + ": camera " + info.cameras[camera] +
+                       ", frame " + std::to_string(frame_index) + ": no ground-truth mask");
+    }
+    return impl_->ReadStored(*index->chunks, found->second.chunk, found->second.offset,
+                             found->second.frame_bytes, CV_8UC1, 0, camera, frame_index,
+                             "ground-truth mask");
+  }
   return ReadImage(impl_->folder / kGroundTruthFolder / "masks" / info.cameras[camera] /
                        FrameFileName(frame_index),
                    cv::IMREAD_GRAYSCALE, info.width, info.height, CV_8UC1, "");

@@ -10,6 +10,7 @@
 #include <chrono>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
+#include <random>
 #include <sstream>
 #include <thread>
 
@@ -54,8 +55,10 @@ bool Identical(const cv::Mat& a, const cv::Mat& b) {
 }
 
 // Writes 5 frames per camera; camera 1 drops frame 2.
-void WriteSmallSession(const fs::path& folder, bool finish) {
-  SessionWriter writer(folder, SmallInfo(/*has_masks=*/true));
+void WriteSmallSession(const fs::path& folder, bool finish, int format_version = 2) {
+  SessionInfo info = SmallInfo(/*has_masks=*/true);
+  info.format_version = format_version;
+  SessionWriter writer(folder, info);
   for (int c = 0; c < 3; ++c) writer.WriteBackground(c, RandomImage(CV_8UC3, 100 + c));
   writer.StartGroundTruthTable("joints", {"frame_index", "x", "y"});
   for (int k = 0; k < 5; ++k) {
@@ -72,14 +75,21 @@ void WriteSmallSession(const fs::path& folder, bool finish) {
   if (finish) writer.Finish();
 }
 
-TEST(SessionTest, WrittenAndReadBackIsIdentical) {
+// Both formats: 2 is what is written now, 1 (PNG per frame) still reads.
+class SessionFormatTest : public ::testing::TestWithParam<int> {};
+INSTANTIATE_TEST_SUITE_P(Versions, SessionFormatTest, ::testing::Values(1, 2));
+
+TEST_P(SessionFormatTest, WrittenAndReadBackIsIdentical) {
   TempFolder temp("session");
   const fs::path folder = temp.path() / "session";
-  WriteSmallSession(folder, /*finish=*/true);
+  WriteSmallSession(folder, /*finish=*/true, GetParam());
+  EXPECT_EQ(fs::exists(folder / "cam0" / "frames-000000.zst"), GetParam() == 2);
+  EXPECT_EQ(fs::exists(folder / "cam0" / "frames" / "000000.png"), GetParam() == 1);
 
   const SessionReader reader(folder);
   EXPECT_TRUE(reader.warnings().empty()) << reader.warnings().front();
   const SessionInfo& info = reader.info();
+  EXPECT_EQ(info.format_version, GetParam());
   const SessionInfo expected = SmallInfo(true);
   EXPECT_EQ(info.rig, expected.rig);
   EXPECT_EQ(info.fps, expected.fps);
@@ -151,10 +161,126 @@ TEST(SessionTest, WarningsAreLoggedWhenASessionIsOpened) {
   EXPECT_EQ(text.find("not finished"), text.rfind("not finished")) << "logged once: " << text;
 }
 
-TEST(SessionTest, CorruptSessionsNameTheFile) {
+// The integers of the index line of the k-th listed frame.
+std::vector<std::int64_t> IndexFields(const fs::path& index, int k) {
+  std::ifstream in(index);
+  std::string line;
+  for (int n = 0; n <= k + 1; ++n) std::getline(in, line);
+  std::vector<std::int64_t> fields;
+  std::stringstream parts(line);
+  for (std::string field; std::getline(parts, field, ',');) fields.push_back(std::stoll(field));
+  return fields;
+}
+
+// Every pixel format round-trips bit for bit through the chunk store, with
+// the worst case for its prediction (noise) and a frame that is a view into
+// a larger image (not continuous).
+TEST(SessionTest, ChunkStoreIsBitExactInEveryPixelFormat) {
+  TempFolder temp("session");
+  for (PixelFormat format : {PixelFormat::kBgr8, PixelFormat::kMono8, PixelFormat::kBayerBggr8}) {
+    const fs::path folder = temp.path() / std::string(PixelFormatName(format));
+    SessionInfo info = SmallInfo(/*has_masks=*/true);
+    info.pixel_format = format;
+    const int type = format == PixelFormat::kBgr8 ? CV_8UC3 : CV_8UC1;
+    std::vector<cv::Mat> frames;
+    {
+      SessionWriter writer(folder, info);
+      for (int k = 0; k < 4; ++k) {
+        cv::Mat larger(40, 50, type);
+        cv::RNG(k).fill(larger, cv::RNG::UNIFORM, 0, 256);
+        if (k == 1) larger.setTo(cv::Scalar::all(255));  // flat: wraps every residual to 0
+        if (k == 2) larger(cv::Rect(0, 0, 50, 20)).setTo(cv::Scalar::all(0));
+        frames.push_back(larger(cv::Rect(7, 5, 32, 24)));
+        for (int c = 0; c < 3; ++c) {
+          writer.WriteFrame(c, FrameStamp{k, k, k}, frames.back(),
+                            RandomImage(CV_8UC1, 50 * k + c) > 99);
+        }
+      }
+      writer.Finish();
+    }
+    const SessionReader reader(folder);
+    for (int c = 0; c < 3; ++c) {
+      for (int k = 0; k < 4; ++k) {
+        EXPECT_TRUE(Identical(reader.ReadFrame(c, k), frames[k]))
+            << PixelFormatName(format) << " camera " << c << " frame " << k;
+        EXPECT_TRUE(Identical(reader.ReadMask(c, k), RandomImage(CV_8UC1, 50 * k + c) > 99));
+      }
+    }
+  }
+}
+
+// A damaged chunk: the frame at fault is an error naming the camera and the
+// frame; the frames before it (and, for a flipped byte, after it) still read.
+TEST(SessionTest, DamagedChunkNamesCameraAndFrame) {
   TempFolder temp("session");
   const fs::path folder = temp.path() / "session";
   WriteSmallSession(folder, /*finish=*/true);
+  const fs::path cam2 = folder / "cam2" / "frames-000000.zst";
+  const fs::path cam0 = folder / "cam0" / "frames-000000.zst";
+  // Truncate cam2 in the middle of frame 3's image; flip a byte in cam0's chunk.
+  const std::int64_t frame3 = IndexFields(folder / "cam2" / "timestamps.csv", 3)[4];
+  ASSERT_GT(frame3, 0);
+  fs::resize_file(cam2, static_cast<std::uintmax_t>(frame3) + 20);
+  {
+    std::fstream file(cam0, std::ios::in | std::ios::out | std::ios::binary);
+    file.seekg(static_cast<std::streamoff>(fs::file_size(cam0) / 5 + 200));
+    const char byte = static_cast<char>(file.peek());
+    file.seekp(static_cast<std::streamoff>(fs::file_size(cam0) / 5 + 200));
+    file.put(static_cast<char>(byte ^ 0x5a));
+  }
+  const SessionReader reader(folder);
+  for (std::size_t k = 0; k < 3; ++k) EXPECT_NO_THROW(reader.ReadFrame(2, k));
+  const std::string truncated = InputErrorOf([&] { reader.ReadFrame(2, 3); });
+  EXPECT_THAT(truncated, AllOf(HasSubstr("cam2/frames-000000.zst"),
+                               HasSubstr("camera cam2, frame 3"), HasSubstr("truncated")));
+  EXPECT_THAT(InputErrorOf([&] { reader.ReadMask(2, 4); }),
+              AllOf(HasSubstr("camera cam2, frame 4: mask"), HasSubstr("truncated")));
+  // cam0: one frame (of 5, ~a fifth of the chunk each) is corrupt, the others read.
+  int corrupt = 0;
+  for (std::size_t k = 0; k < 5; ++k) {
+    try {
+      reader.ReadFrame(0, k);
+      reader.ReadMask(0, k);
+    } catch (const InputError& e) {
+      ++corrupt;
+      EXPECT_THAT(e.what(), AllOf(HasSubstr("camera cam0, frame " + std::to_string(k)),
+                                  HasSubstr("corrupt")));
+    }
+  }
+  EXPECT_EQ(corrupt, 1);
+  fs::remove(cam2);
+  const SessionReader again(folder);
+  EXPECT_THAT(InputErrorOf([&] { again.ReadFrame(2, 0); }),
+              AllOf(HasSubstr("camera cam2, frame 0"), HasSubstr("missing")));
+}
+
+// A damaged index: a location out of range is an error naming the line,
+// before anything is allocated or read.
+TEST(SessionTest, DamagedIndexNamesTheLine) {
+  TempFolder temp("session");
+  const fs::path folder = temp.path() / "session";
+  WriteSmallSession(folder, /*finish=*/true);
+  const fs::path index = folder / "cam1" / "timestamps.csv";
+  std::stringstream text;
+  text << std::ifstream(index).rdbuf();
+  const std::string original = text.str();
+  for (const auto& [line, message] : std::vector<std::pair<std::string, std::string>>{
+           {"9,0,0,0,0,99999999999,10", "frame_bytes 99999999999 is out of range"},
+           {"9,0,0,-1,0,10,10", "chunk -1 is out of range"},
+           {"9,0,0,0,0,10,0", "mask_bytes is 0"},
+           {"9,0,0,0,0,10", "expected 7 integers"},
+       }) {
+    std::ofstream(index, std::ios::trunc) << original << line << "\n";
+    EXPECT_THAT(InputErrorOf([&] { SessionReader reader(folder); }),
+                AllOf(HasSubstr("cam1/timestamps.csv:6"), HasSubstr(message)))
+        << line;
+  }
+}
+
+TEST(SessionTest, CorruptFormatOneSessionsNameTheFile) {
+  TempFolder temp("session");
+  const fs::path folder = temp.path() / "session";
+  WriteSmallSession(folder, /*finish=*/true, /*format_version=*/1);
 
   // A truncated frame.
   const fs::path frame = folder / "cam2" / "frames" / "000003.png";
@@ -172,7 +298,7 @@ TEST(SessionTest, CorruptSessionsNameTheFile) {
   {
     std::ofstream(folder / "cam1" / "timestamps.csv", std::ios::app) << "7,abc,9\n";
     EXPECT_THAT(InputErrorOf([&] { SessionReader reader(folder); }),
-                AllOf(HasSubstr("cam1/timestamps.csv:6"), HasSubstr("three integers")));
+                AllOf(HasSubstr("cam1/timestamps.csv:6"), HasSubstr("expected 3 integers")));
     std::ofstream(folder / "cam1" / "timestamps.csv", std::ios::trunc)
         << "frame_index,device_timestamp_ns,host_timestamp_ns\n";
   }
@@ -250,46 +376,54 @@ TEST(SessionTest, WriterRefusesAnExistingSessionAndBadInfo) {
   }
 }
 
-// A writer killed with SIGKILL mid-session leaves every listed frame readable.
+// A writer killed with SIGKILL at random moments leaves every listed frame
+// readable (a real child process, killed a few times at random delays after
+// it started listing frames).
 TEST(SessionTest, EveryListedFrameSurvivesSigkill) {
   TempFolder temp("session");
-  const fs::path folder = temp.path() / "session";
-  const pid_t child = fork();
-  ASSERT_GE(child, 0);
-  if (child == 0) {
-    try {
-      WriteForever(folder);
-    } catch (...) {
+  std::mt19937 random(std::random_device{}());
+  for (int attempt = 0; attempt < 4; ++attempt) {
+    const fs::path folder = temp.path() / ("session" + std::to_string(attempt));
+    const pid_t child = fork();
+    ASSERT_GE(child, 0);
+    if (child == 0) {
+      try {
+        WriteForever(folder);
+      } catch (...) {
+      }
+      _exit(1);
     }
-    _exit(1);
-  }
-  // Kill it once it has written a few frames. The bound is on failure only
-  // (a writer that writes nothing); a loaded machine just takes longer.
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-  const fs::path last_camera_timestamps = folder / "cam2" / "timestamps.csv";
-  bool wrote_some = false;
-  while (!wrote_some && std::chrono::steady_clock::now() < deadline) {
-    std::error_code ec;
-    wrote_some =
-        fs::exists(last_camera_timestamps, ec) && fs::file_size(last_camera_timestamps, ec) > 200;
-    if (!wrote_some) std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  }
-  ASSERT_EQ(kill(child, SIGKILL), 0);
-  int status = 0;
-  ASSERT_EQ(waitpid(child, &status, 0), child);
-  ASSERT_TRUE(WIFSIGNALED(status));
-  ASSERT_TRUE(wrote_some) << "the writer listed no frames of cam2 within 60 s";
+    // Kill it once it has listed a frame, after a random delay. The bound is
+    // on failure only (a writer that writes nothing); a loaded machine just
+    // takes longer.
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    const fs::path last_camera_timestamps = folder / "cam2" / "timestamps.csv";
+    bool wrote_some = false;
+    while (!wrote_some && std::chrono::steady_clock::now() < deadline) {
+      std::error_code ec;
+      wrote_some =
+          fs::exists(last_camera_timestamps, ec) && fs::file_size(last_camera_timestamps, ec) > 120;
+      if (!wrote_some) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+    std::this_thread::sleep_for(
+        std::chrono::microseconds(std::uniform_int_distribution<int>(0, 150'000)(random)));
+    ASSERT_EQ(kill(child, SIGKILL), 0);
+    int status = 0;
+    ASSERT_EQ(waitpid(child, &status, 0), child);
+    ASSERT_TRUE(WIFSIGNALED(status));
+    ASSERT_TRUE(wrote_some) << "the writer listed no frames of cam2 within 60 s";
 
-  const SessionReader reader(folder);
-  std::size_t frames = 0;
-  for (int c = 0; c < reader.num_cameras(); ++c) {
-    for (std::size_t k = 0; k < reader.frames(c).size(); ++k) {
-      EXPECT_NO_THROW(reader.ReadFrame(c, k));
-      EXPECT_NO_THROW(reader.ReadMask(c, k));
-      ++frames;
+    const SessionReader reader(folder);
+    std::size_t frames = 0;
+    for (int c = 0; c < reader.num_cameras(); ++c) {
+      for (std::size_t k = 0; k < reader.frames(c).size(); ++k) {
+        EXPECT_NO_THROW(reader.ReadFrame(c, k)) << folder << " camera " << c << " frame " << k;
+        EXPECT_NO_THROW(reader.ReadMask(c, k)) << folder << " camera " << c << " frame " << k;
+        ++frames;
+      }
     }
+    EXPECT_GE(frames, 1u);
   }
-  EXPECT_GT(frames, 10u);
 }
 
 }  // namespace

@@ -5,15 +5,19 @@
 //
 //   SESSION/session.yaml                      rig, fps, cameras, start time
 //   SESSION/calibration.yaml                  OpenCV FileStorage YAML (core/camera.h)
-//   SESSION/<camera>/timestamps.csv           one line per completed frame
-//   SESSION/<camera>/frames/<index>.png       lossless frames
-//   SESSION/<camera>/masks/<index>.png        silhouettes, when recorded
+//   SESSION/<camera>/timestamps.csv           one line per completed frame: its
+//                                             stamps and where its record is
+//   SESSION/<camera>/frames-000000.zst        chunk files: each frame (and its
+//                                             silhouette) coded losslessly
 //   SESSION/background/<camera>.png           plates of the empty studio
 //   SESSION/groundtruth/...                   synthetic sessions only
 //
-// Crash safety: a frame's files are written under a temporary name and
-// renamed into place before its line is appended to timestamps.csv in one
-// write, so every frame listed there is complete even after SIGKILL.
+// That is format 2; format 1 (a PNG per frame under <camera>/frames/ and
+// masks/) still reads, and is written when SessionInfo::format_version is 1.
+//
+// Crash safety: a frame's record is appended to its chunk with one write
+// before its line is appended to timestamps.csv with another, so every
+// frame listed there is complete even after SIGKILL.
 #include <cstdint>
 #include <filesystem>
 #include <map>
@@ -26,7 +30,7 @@
 
 namespace scanimate {
 
-inline constexpr int kSessionFormatVersion = 1;
+inline constexpr int kSessionFormatVersion = 2;  // the newest; 1 still reads
 
 enum class PixelFormat {
   kBgr8,        // 3 x 8 bit, OpenCV's channel order
@@ -38,10 +42,10 @@ std::string_view PixelFormatName(PixelFormat format);  // "bgr8", "mono8", "baye
 PixelFormat ParsePixelFormat(std::string_view name, std::string_view where);
 
 struct SessionInfo {
-  int format_version = kSessionFormatVersion;
-  std::string rig = "studio";  // a name for the rig
-  double fps = 25.0;           // nominal frame rate of the rig
-  int width = 0;               // frame size, the same for every camera
+  int format_version = kSessionFormatVersion;  // 1 (PNG per frame) or 2 (chunks)
+  std::string rig = "studio";                  // a name for the rig
+  double fps = 25.0;                           // nominal frame rate of the rig
+  int width = 0;                               // frame size, the same for every camera
   int height = 0;
   PixelFormat pixel_format = PixelFormat::kBgr8;
   std::vector<std::string> cameras;  // camera names, one folder each
@@ -82,7 +86,9 @@ class SessionWriter {
 
   // `image`: height x width in the session's pixel format (CV_8UC3 for bgr8,
   // CV_8UC1 otherwise). `mask`: empty, or CV_8UC1 0/255 when has_masks.
-  // Frame indices of one camera must increase.
+  // Frame indices of one camera must increase. WriteFrame and
+  // WriteGroundTruthMask may be called from several threads at once for
+  // different cameras (each camera's files are its own).
   void WriteFrame(int camera, const FrameStamp& stamp, const cv::Mat& image,
                   const cv::Mat& mask = {});
   void WriteBackground(int camera, const cv::Mat& image);
@@ -95,7 +101,8 @@ class SessionWriter {
   // Path for other ground-truth files (meshes, point caches), created on demand.
   std::filesystem::path GroundTruthPath(const std::string& file_name);
 
-  // Records the end time and frame counts in session.yaml. A session whose
+  // Flushes the frames to disk (fdatasync) and records the end time and
+  // frame counts in session.yaml. A session whose
   // writer died first is still readable; the reader warns that it was not
   // finished.
   void Finish();
@@ -107,6 +114,10 @@ class SessionWriter {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+// The bytes `image` (and `mask`, when given) take in a format-2 session:
+// what the recorder's disk check multiplies by the frame rate.
+std::size_t StoredFrameBytes(const cv::Mat& image, PixelFormat format, const cv::Mat& mask = {});
 
 class SessionReader {
  public:
@@ -127,7 +138,8 @@ class SessionReader {
   std::int64_t FindFrame(int camera, std::int64_t frame_index) const;
 
   // The k-th listed frame (not the frame index). Throw InputError naming the
-  // image file when it is missing, undecodable or of the wrong size.
+  // file, the camera and the frame when it is missing, truncated, corrupt
+  // or of the wrong size. Safe to call from several threads.
   cv::Mat ReadFrame(int camera, std::size_t k) const;
   cv::Mat ReadMask(int camera, std::size_t k) const;
   cv::Mat ReadBackground(int camera) const;
