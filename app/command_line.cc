@@ -16,6 +16,7 @@ void AddCommands(CLI::App& app, CommandLineOptions* options) {
   AddScanOptions(app, &options->scan);
   AddAcquireOptions(app, &options->acquire);
   AddRecordOptions(app, &options->record);
+  AddSessionOptions(app, &options->session);
   AddTrackOptions(app, &options->track);
 }
 

@@ -109,6 +109,19 @@ struct TrackCommandOptions {
 void AddTrackOptions(CLI::App& app, TrackCommandOptions* o);
 int RunTrack(const TrackCommandOptions& o);
 
+// `scanimate session info|check|export`: look at a recorded session.
+enum class SessionAction { kInfo, kCheck, kExport };
+struct SessionCommandOptions {
+  SessionAction action = SessionAction::kInfo;
+  std::filesystem::path session;
+  std::string camera;         // export: a camera's name or rig index
+  std::filesystem::path out;  // export: a folder for PNGs
+  int max_errors = 20;        // check: damaged frames listed before it only counts
+  bool quiet = false;
+};
+void AddSessionOptions(CLI::App& app, SessionCommandOptions* o);
+int RunSession(const SessionCommandOptions& o);
+
 // What a parse fills in: the options before the subcommand, and every
 // subcommand's (only the chosen one's are used).
 struct CommandLineOptions {
@@ -120,6 +133,7 @@ struct CommandLineOptions {
   AcquireCommandOptions acquire;
   RecordCommandOptions record;
   TrackCommandOptions track;
+  SessionCommandOptions session;
 };
 
 // Adds every subcommand to `app` (which requires exactly one), writing into

@@ -46,6 +46,7 @@ int main(int argc, char** argv) {
       {"acquire", [&] { return RunAcquire(options.acquire); }},
       {"record", [&] { return RunRecord(options.record); }},
       {"track", [&] { return RunTrack(options.track); }},
+      {"session", [&] { return RunSession(options.session); }},
   };
   if (options.verbose) spdlog::set_level(spdlog::level::debug);
   for (const CLI::App* sub : app.get_subcommands()) {

@@ -1,6 +1,7 @@
 // scanimate sim: renders a simulated studio session (a generated or MakeHuman
 // performer moving in front of the virtual rig) or calibration footage into a
 // session folder (docs/sessions.md). Its options: sim_options.cc.
+#include <algorithm>
 #include <chrono>
 #include <optional>
 
@@ -121,10 +122,11 @@ int RunSim(const SimCommandOptions& o_in) {
   cleanup.Done();
   spdlog::info(
       "sim: {} frame sets x {} cameras ({} frames written, {} lost to faults) in {:.1f} s "
-      "({:.1f} frame sets/s incl. PNG encoding), {:.1f} MB, renderer {}",
+      "({:.1f} frame sets/s written; the renderer alone {:.1f}/s), {:.1f} MB, renderer {}",
       summary.frame_sets, simulation.calibration().cameras.size(), summary.camera_frames,
       summary.lost_frames, summary.seconds, summary.frame_sets / summary.seconds,
-      summary.bytes / 1e6, summary.renderer);
+      summary.frame_sets / std::max(summary.render_seconds, 1e-9), summary.bytes / 1e6,
+      summary.renderer);
   spdlog::info("sim: session written to {}", o.output_folder.string());
   return kExitOk;
 }

@@ -89,3 +89,15 @@ if(SCANIMATE_BUILD_TESTS)
   set_tests_properties(bench_track_quick PROPERTIES TIMEOUT 600 LABELS gl
     PASS_REGULAR_EXPRESSION "\\{\"clips\": \\[\"walk\"\\], .*\"one_view_off_mpjpe_mm\": \\[[0-9.null]+\\]\\}")
 endif()
+
+# scripts/bench record: the recorder writing sessions while bench:// cameras
+# stream pre-rendered frames at the rig's rate (drops, MB/s, cores), the
+# replay's decode cost, and the session codec against PNG (issue 10).
+add_executable(bench_record record_bench.cc)
+target_link_libraries(bench_record PRIVATE bench_cli scanimate::acquisition scanimate::sim scanimate::core
+  opencv_imgcodecs)
+if(SCANIMATE_BUILD_TESTS)
+  add_test(NAME bench_record_quick COMMAND bench_record --quick)
+  set_tests_properties(bench_record_quick PROPERTIES TIMEOUT 300 LABELS gl
+    PASS_REGULAR_EXPRESSION "\\{\"cases\": \\[\"[^]]*\\], \"frames\": \\[[0-9, ]+\\], \"dropped\": \\[[0-9, ]+\\], \"mb_per_s\": \\[[0-9., ]+\\], \"cores\": \\[[0-9., ]+\\], \"bytes_per_frame\": \\[[0-9, ]+\\]\\}")
+endif()

@@ -6,6 +6,16 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 scanimate_add_library(core
   SOURCES src/mesh.cc src/mesh_io.cc src/obj_io.cc src/ply_io.cc src/text_tokens.cc src/mesh_check.cc src/pc2.cc src/progress.cc src/file_util.cc src/output_location.cc
-    src/session.cc src/frame_store.cc src/camera.cc src/calibration_file.cc src/config.cc
+    src/session.cc src/session_inspect.cc src/frame_store.cc src/camera.cc src/calibration_file.cc src/config.cc
   PUBLIC_DEPS Eigen3::Eigen opencv_core
   PRIVATE_DEPS opencv_imgcodecs yaml-cpp spdlog::spdlog PkgConfig::ZSTD)
+
+# `scanimate session export --out FILE.mkv` (FFV1 in Matroska) when FFmpeg's
+# libraries are there (scripts/setup installs them); PNG export always.
+pkg_check_modules(FFMPEG IMPORTED_TARGET libavcodec libavformat libavutil)
+if(FFMPEG_FOUND)
+  target_sources(core PRIVATE src/session_video.cc)
+  target_link_libraries(core PRIVATE PkgConfig::FFMPEG)
+else()
+  target_sources(core PRIVATE src/session_video_none.cc)
+endif()

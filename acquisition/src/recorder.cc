@@ -22,11 +22,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// Lossless PNG (level 1) of camera footage keeps about this much of the raw
-// bytes; masks compress to almost nothing. Conservative on purpose.
-constexpr double kPngRatio = 0.7;
-constexpr double kMaskRatio = 0.05;
-
 }  // namespace
 
 bool RecordOptions::IsValid(std::string* why) const {
@@ -137,9 +132,11 @@ RecordSummary Record(const AcquireConfig& config, const RecordOptions& options,
                          ") delivered no frame within 10 s");
       }
     }
-    if (camera.first.image.type() != CV_8UC3) {
+    // Colour, grey or the raw Bayer mosaic are stored as delivered;
+    // silhouettes are extracted from colour frames only.
+    if (camera.extractor && camera.first.image.type() != CV_8UC3) {
       throw InputError(where + ": camera " + camera.config->name +
-                       ": the recorder needs colour frames");
+                       ": the recorder needs colour frames to extract silhouettes");
     }
     // A plate of another size is a config error, found before the session
     // folder exists (as the acquire daemon does at start-up).
@@ -155,6 +152,11 @@ RecordSummary Record(const AcquireConfig& config, const RecordOptions& options,
     if (info.cameras.empty()) {
       info.width = camera.first.image.cols;
       info.height = camera.first.image.rows;
+      info.pixel_format = camera.first.format;
+    } else if (camera.first.format != info.pixel_format) {
+      throw InputError(where + ": camera " + camera.config->name + " delivers " +
+                       std::string(PixelFormatName(camera.first.format)) + ", the others " +
+                       std::string(PixelFormatName(info.pixel_format)));
     } else if (camera.first.image.cols != info.width || camera.first.image.rows != info.height) {
       throw InputError(where + ": camera " + camera.config->name + " delivers " +
                        std::to_string(camera.first.image.cols) + "x" +
@@ -175,8 +177,17 @@ RecordSummary Record(const AcquireConfig& config, const RecordOptions& options,
   std::error_code ec;
   fs::create_directories(parent, ec);
   if (options.check_disk) {
-    summary.disk.required_mb_s = cameras.size() * info.width * info.height * fps *
-                                 (3 * kPngRatio + (options.write_masks ? kMaskRatio : 0)) / 1e6;
+    // What the session format makes of each camera's first frame (and its
+    // silhouette), at the rig's rate: the real ratio, not a guess.
+    double bytes_per_frame_set = 0;
+    for (Camera& camera : cameras) {
+      cv::Mat mask;
+      if (camera.extractor && !camera.extractor->Extract(camera.first.image, &mask))
+        mask = cv::Mat::zeros(camera.first.image.size(), CV_8UC1);
+      bytes_per_frame_set +=
+          static_cast<double>(StoredFrameBytes(camera.first.image, info.pixel_format, mask));
+    }
+    summary.disk.required_mb_s = bytes_per_frame_set * fps / 1e6;
     summary.disk.measured_mb_s = MeasureDiskWriteSpeed(parent);
     if (!summary.disk.enough()) {
       char text[200];
@@ -190,7 +201,7 @@ RecordSummary Record(const AcquireConfig& config, const RecordOptions& options,
   SessionWriter writer(options.output_folder, info);
   if (!options.calibration.empty())
     fs::copy_file(options.calibration, writer.folder() / "calibration.yaml");
-  std::mutex writer_mutex;
+  std::mutex failure_mutex;
   const auto start = Clock::now();
   const auto end = options.duration_s > 0
                        ? start + std::chrono::duration_cast<Clock::duration>(
@@ -229,12 +240,13 @@ RecordSummary Record(const AcquireConfig& config, const RecordOptions& options,
         }
         if (camera.extractor && !camera.extractor->Extract(frame.image, &mask))
           mask = cv::Mat::zeros(frame.image.size(), CV_8UC1);
-        std::lock_guard lock(writer_mutex);
+        // No lock: the writer takes each camera's frames on its own thread
+        // (coding them in parallel), and only this thread writes camera c.
         writer.WriteFrame(c, frame.stamp, frame.image, options.write_masks ? mask : cv::Mat());
         if (options.frames > 0 && ++written >= options.frames) break;
       }
     } catch (const std::exception& e) {
-      std::lock_guard lock(writer_mutex);
+      std::lock_guard lock(failure_mutex);
       failure = camera.config->name + ": " + e.what();
       failed.store(true);
     }

@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <future>
 #include <nlohmann/json.hpp>
 #include <numbers>
 #include <optional>
@@ -277,10 +278,9 @@ SimulationSummary WriteSimulatedSession(StudioSimulation& simulation, const fs::
 
   SimulationSummary summary;
   summary.renderer = simulation.RendererDescription();
-  SimulatedFrameSet set;
-  const std::int64_t frames = simulation.num_frames();
-  for (std::int64_t k = 0; k < frames; ++k) {
-    simulation.RenderFrameSet(k, &set);
+  // Frame set k is written (coded, appended) on a second thread while k+1
+  // renders: the session is written at about the renderer's rate.
+  auto write_set = [&](std::int64_t k, const SimulatedFrameSet& set) {
     for (int c = 0; c < static_cast<int>(set.cameras.size()); ++c) {
       const SimulatedCameraFrame& camera = set.cameras[c];
       if (!camera.fate.delivered) {
@@ -296,8 +296,21 @@ SimulationSummary WriteSimulatedSession(StudioSimulation& simulation, const fs::
     if (template_poses) template_poses->Append(template_body.Pose(set.pose));
     if (performer_poses) performer_poses->Append(PosePerson(performer, set.pose));
     ++summary.frame_sets;
+  };
+  SimulatedFrameSet sets[2];
+  std::future<void> writing;
+  const std::int64_t frames = simulation.num_frames();
+  for (std::int64_t k = 0; k < frames; ++k) {
+    SimulatedFrameSet& set = sets[k % 2];
+    const auto render_start = std::chrono::steady_clock::now();
+    simulation.RenderFrameSet(k, &set);
+    summary.render_seconds +=
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - render_start).count();
+    if (writing.valid()) writing.get();  // rethrows the writer's error (disk full)
+    writing = std::async(std::launch::async, write_set, k, std::cref(set));
     if (progress) progress->Advance();
   }
+  if (writing.valid()) writing.get();
   if (template_poses) template_poses->Finish();
   if (performer_poses) performer_poses->Finish();
   writer.Finish();

@@ -30,6 +30,7 @@
 #include "scanimate/sim/studio.h"
 #include "scanimate/sync/frame_sets.h"
 #include "testing/fake_gv_camera.h"
+#include "testing/format_one_session.h"
 #include "testing/input_error.h"
 #include "testing/temp_folder.h"
 
@@ -160,6 +161,7 @@ std::string ReadText(const fs::path& file) {
 fs::path CopyOfSession(const fs::path& folder) {
   const fs::path copy = folder / "session";
   fs::copy(SimulatedSession(), copy, fs::copy_options::recursive);
+  test_support::RewriteAsFormatOne(copy);  // the tests damage one frame's PNG file
   return copy;
 }
 

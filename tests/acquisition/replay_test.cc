@@ -7,6 +7,7 @@
 
 #include "scanimate/acquisition/camera.h"
 #include "scanimate/core/session.h"
+#include "testing/format_one_session.h"
 #include "testing/input_error.h"
 #include "testing/temp_folder.h"
 
@@ -117,6 +118,7 @@ void ExpectBrokenFrameStopsTheReplay(const std::function<void(const std::filesys
                                      const std::string& why) {
   TempFolder temp("replay");
   const auto folder = WriteSession(temp, 40);
+  test_support::RewriteAsFormatOne(folder);  // one frame, one file
   const auto broken = folder / "cam0" / "frames" / "000012.png";
   harm(broken);
   const auto camera = OpenCamera("replay://" + folder.string() + "?camera=cam0&rate=fast", 0);

@@ -462,7 +462,7 @@ TEST(Demo, SmallCaseSimulatesAStudioAndRetargetsOntoAScan) {
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_THAT(r.output, AllOf(HasSubstr("demo output:"), HasSubstr("12 frame sets x 8 cameras"),
                               HasSubstr("12 frames"), HasSubstr("ms per frame")));
-  EXPECT_TRUE(fs::exists(out / "session" / "cam7" / "frames" / "000011.png"));
+  EXPECT_TRUE(fs::exists(out / "session" / "cam7" / "frames-000000.zst"));
   const PointCache cache = ReadPc2(out / "retargeted" / "animation.pc2");
   const Mesh scan = ReadMesh(out / "scan" / "scan.ply");
   ASSERT_EQ(cache.frames.size(), 12u);

@@ -18,6 +18,7 @@
 #include <spdlog/spdlog.h>
 
 #include "scanimate/core/error.h"
+#include "scanimate/core/session_inspect.h"
 #include "testing/input_error.h"
 #include "testing/temp_folder.h"
 
@@ -252,6 +253,54 @@ TEST(SessionTest, DamagedChunkNamesCameraAndFrame) {
   const SessionReader again(folder);
   EXPECT_THAT(InputErrorOf([&] { again.ReadFrame(2, 0); }),
               AllOf(HasSubstr("camera cam2, frame 0"), HasSubstr("missing")));
+}
+
+// session info's figures, session check's damaged frames, and export's
+// PNGs, which hold the frames exactly.
+TEST(SessionTest, InspectSummarizesChecksAndExports) {
+  TempFolder temp("session");
+  const fs::path folder = temp.path() / "session";
+  WriteSmallSession(folder, /*finish=*/true);
+  {
+    const SessionReader reader(folder);
+    const SessionSummary summary = SummarizeSession(reader);
+    ASSERT_EQ(summary.cameras.size(), 3u);
+    EXPECT_EQ(summary.first_frame, 0);
+    EXPECT_EQ(summary.last_frame, 4);
+    EXPECT_EQ(summary.cameras[1].frames, 4);
+    EXPECT_EQ(summary.cameras[1].dropped, 1);
+    EXPECT_EQ(summary.cameras[1].gaps, 1);
+    EXPECT_EQ(summary.cameras[0].dropped, 0);
+    EXPECT_GT(summary.cameras[0].bytes, 0u);
+    EXPECT_GE(summary.bytes, summary.cameras[0].bytes * 3);
+    std::int64_t more = -1;
+    EXPECT_TRUE(CheckSessionFrames(reader, nullptr, 10, &more).empty());
+    EXPECT_EQ(more, 0);
+
+    const fs::path out = temp.path() / "export";
+    EXPECT_EQ(ExportFramesAsPng(reader, 1, out, nullptr), 4);
+    for (std::size_t k = 0; k < 4; ++k) {
+      const int index = static_cast<int>(reader.frames(1)[k].frame_index);
+      char name[32];
+      std::snprintf(name, sizeof name, "%06d.png", index);
+      EXPECT_TRUE(Identical(cv::imread((out / name).string(), cv::IMREAD_UNCHANGED),
+                            reader.ReadFrame(1, k)))
+          << name;
+      EXPECT_TRUE(Identical(cv::imread((out / "masks" / name).string(), cv::IMREAD_UNCHANGED),
+                            reader.ReadMask(1, k)))
+          << name;
+    }
+    EXPECT_FALSE(fs::exists(out / "000002.png")) << "camera 1 dropped frame 2";
+  }
+  fs::resize_file(
+      folder / "cam2" / "frames-000000.zst",
+      static_cast<std::uintmax_t>(IndexFields(folder / "cam2" / "timestamps.csv", 3)[4]));
+  const SessionReader reader(folder);
+  std::int64_t more = -1;
+  const std::vector<std::string> errors = CheckSessionFrames(reader, nullptr, 1, &more);
+  ASSERT_EQ(errors.size(), 1u);
+  EXPECT_THAT(errors[0], HasSubstr("camera cam2, frame 3: image truncated"));
+  EXPECT_EQ(more, 3) << "frame 3's mask, frame 4's image and mask";
 }
 
 // A damaged index: a location out of range is an error naming the line,

@@ -6,6 +6,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "hostile.h"
+#include "testing/format_one_session.h"
 
 namespace scanimate::hostile {
 namespace {
@@ -237,6 +238,7 @@ std::vector<Case> RecordCases() {
                             "    background: \"{in}/plate.png\"\n"}});
   damaged.prepare = [](const Places& p) {
     fs::copy(p.inputs / "session", p.work / "s", fs::copy_options::recursive);
+    test_support::RewriteAsFormatOne(p.work / "s");  // one frame, one file
     const fs::path frame = p.work / "s/cam0/frames/000001.png";
     const std::string png = Text(frame);
     Write(frame, png.substr(0, png.size() / 2));

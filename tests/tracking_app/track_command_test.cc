@@ -22,6 +22,7 @@
 #include "scanimate/tracking/pose_tables.h"
 #include "scanimate/tracking/track_session.h"
 #include "scanimate/tracking/tracker.h"
+#include "testing/format_one_session.h"
 #include "testing/temp_folder.h"
 
 namespace scanimate::tracking {
@@ -263,6 +264,7 @@ TEST(TrackCommand, RefusesBadInputInOneLineBeforeCreatingAnything) {
   expect_refused(Track(Session(), out, "--config " + Quote(temp / "track.yaml")), "--config");
   // A damaged frame names its file, and the run leaves nothing.
   const fs::path damaged = CopyOfSession(temp.path() / "damaged");
+  test_support::RewriteAsFormatOne(damaged);  // one frame, one file
   const SessionReader reader(damaged);
   char name[32];
   std::snprintf(name, sizeof name, "%06lld.png",

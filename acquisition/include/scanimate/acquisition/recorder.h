@@ -26,7 +26,8 @@ struct RecordOptions {
 
 struct DiskCheck {
   double measured_mb_s = 0;  // sustained write speed of the output's file system
-  double required_mb_s = 0;  // what the rig produces (lossless PNG estimate, with masks)
+  double required_mb_s = 0;  // what the rig produces: the stored size of each camera's
+                             // first frame and silhouette (session format 2) x fps
   bool enough() const { return measured_mb_s >= 1.5 * required_mb_s; }
 };
 

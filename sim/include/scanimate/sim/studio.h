@@ -91,6 +91,7 @@ struct SimulationSummary {
   std::int64_t lost_frames = 0;    // dropped or disconnected
   std::uint64_t bytes = 0;         // written
   double seconds = 0;              // wall time
+  double render_seconds = 0;       // of which rendering the frame sets (the rest overlaps it)
   std::string renderer;            // the OpenGL device
 };
 
