@@ -3,9 +3,10 @@
 // delivers frames the simulated studio rendered beforehand, on its own clock
 // at the rig's rate, into 8 buffers per camera like a real driver: a frame
 // that finds them full is dropped. Measured: frames written, frames dropped,
-// MB/s written, the process's CPU (cores = CPU seconds / wall seconds) and
-// bytes per stored frame. Then the replay cost: the 8 x 640x480 session's
-// frames and masks decoded (cores at 25 fps). Before that, the session
+// MB/s written, the process's CPU (JSON "cores": CPU seconds per written
+// frame x the rig's frames per second, what keeping up takes; the printed
+// line also gives CPU seconds / wall seconds) and bytes per stored frame. Then the replay cost: the
+// 8 x 640x480 session's frames and masks decoded (cores at 25 fps). Before that, the session
 // format's codec against PNG level 1 on the same frames. Prints figures and,
 // as the last line, one JSON object. Never fails on time.
 //
@@ -204,13 +205,17 @@ CaseResult RecordCase(const std::string& name, const FramePool& pool, double fps
     for (const auto& [index, camera] : g_cameras) result.dropped += camera->dropped();
   }
   result.mb_per_s = summary.mb_per_s();
-  result.cores = cpu / wall;
+  // The cores the recorder needs to keep up: its CPU per written frame times
+  // the rig's frames per second. Equal to cpu / wall when nothing dropped;
+  // on a starved machine (drops) cpu / wall is only the share it got.
+  const double cpu_per_frame = summary.frames > 0 ? cpu / summary.frames : 0;
+  result.cores = cpu_per_frame * fps * cameras;
   result.bytes_per_frame = summary.frames > 0 ? double(summary.bytes) / summary.frames : 0;
   std::printf(
-      "  %-28s %7lld frames, %5lld dropped, %6.1f MB/s, %.2f cores, %8.0f bytes/frame (%.1f%% of "
-      "raw)\n",
+      "  %-28s %7lld frames, %5lld dropped, %6.1f MB/s, %.2f cores used (%.2f ms CPU per frame: "
+      "%.2f cores at the rig's rate), %8.0f bytes/frame (%.1f%% of raw)\n",
       name.c_str(), static_cast<long long>(result.frames), static_cast<long long>(result.dropped),
-      result.mb_per_s, result.cores, result.bytes_per_frame,
+      result.mb_per_s, cpu / wall, 1e3 * cpu_per_frame, result.cores, result.bytes_per_frame,
       100.0 * result.bytes_per_frame / (pool.frames[0][0].total() * pool.frames[0][0].elemSize()));
   std::fflush(stdout);
   return result;
