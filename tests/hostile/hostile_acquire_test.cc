@@ -5,8 +5,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "../testing/format_one_session.h"  // tests/ is not on this suite's path
 #include "hostile.h"
-#include "testing/format_one_session.h"
 
 namespace scanimate::hostile {
 namespace {
@@ -341,7 +341,7 @@ std::vector<Case> SessionCases() {
         Write(s / "session.yaml", text.substr(0, text.find("cameras:") + 14));
       },
       {"session.yaml"});
-  add("FormatVersionUnknown", yaml("format_version: 1", "format_version: 2"), {"format_version"});
+  add("FormatVersionUnknown", yaml("format_version: 2", "format_version: 3"), {"format_version"});
   add("DuplicateKey", yaml("fps: 25", "fps: 25\nfps: 50"), {"session.yaml", "fps"});
   add("UnterminatedQuote", yaml("rig: ", "rig: \"unterminated "), {"session.yaml"}).forbidden = {
       "missing"};
@@ -356,15 +356,16 @@ std::vector<Case> SessionCases() {
       [](const fs::path& s) {
         Write(s / "cam0/timestamps.csv",
               "frame_index,device_timestamp_ns,"
-              "host_timestamp_ns\n0,abc,1\n");
+              "host_timestamp_ns,chunk,offset,frame_bytes,mask_bytes\n0,abc,1,0,0,1,0\n");
       },
       {"timestamps.csv", ":2"});
   add("TimestampsNotIncreasing",
       [](const fs::path& s) {
         Write(s / "cam0/timestamps.csv",
-              "frame_index,device_timestamp_ns,host_timestamp_ns\n1,0,1\n0,1,2\n");
+              "frame_index,device_timestamp_ns,host_timestamp_ns,chunk,offset,frame_bytes,"
+              "mask_bytes\n1,0,1,0,0,1,0\n0,1,2,0,0,1,0\n");
       },
-      {"timestamps.csv"});
+      {"timestamps.csv", "does not increase"});
   // The warnings docs/sessions.md promises: a partial last line, finished: false.
   add("WarnsOfPartialLineAndUnfinished",
       [](const fs::path& s) {
