@@ -236,8 +236,9 @@ bool ChunkReader::Read(std::int64_t chunk, std::uint64_t offset, std::size_t siz
       return false;
     }
     if (n == 0) {
-      *why = "truncated: the chunk ends at byte " + std::to_string(offset + done) +
-             ", the frame needs bytes " + std::to_string(offset) + ".." +
+      *why = "truncated: the chunk ends " +
+             (done > 0 ? "at byte " + std::to_string(offset + done) : std::string("before it")) +
+             ", the record needs bytes " + std::to_string(offset) + ".." +
              std::to_string(offset + size);
       return false;
     }
