@@ -467,7 +467,7 @@ TEST(Demo, SmallCaseSimulatesAStudioAndRetargetsOntoAScan) {
   EXPECT_THAT(r.output, AllOf(HasSubstr("demo output:"), HasSubstr("12 frame sets x 8 cameras"),
                               HasSubstr("12 frames"), HasSubstr("ms per frame"),
                               HasSubstr("joint error against the ground truth")));
-  EXPECT_TRUE(fs::exists(out / "session" / "cam7" / "frames" / "000011.png"));
+  EXPECT_TRUE(fs::exists(out / "session" / "cam7" / "frames-000000.zst"));
   EXPECT_TRUE(fs::exists(out / "tracked" / "template_poses.pc2"));
   EXPECT_EQ(ReadPc2(out / "tracked" / "template_poses.pc2").frames.size(), 12u);
   const PointCache cache = ReadPc2(out / "retargeted" / "animation.pc2");
