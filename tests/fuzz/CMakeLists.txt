@@ -35,10 +35,13 @@ target_compile_options(wire_fuzz_lib PUBLIC ${sanitizers} PRIVATE -fsanitize=fuz
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(spdlog REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 add_library(reader_fuzz_lib STATIC
   ${SCANIMATE_SOURCE_DIR}/core/src/camera.cc
   ${SCANIMATE_SOURCE_DIR}/core/src/calibration_file.cc
   ${SCANIMATE_SOURCE_DIR}/core/src/session.cc
+  ${SCANIMATE_SOURCE_DIR}/core/src/frame_store.cc
   ${SCANIMATE_SOURCE_DIR}/core/src/config.cc
   ${SCANIMATE_SOURCE_DIR}/core/src/file_util.cc
   ${SCANIMATE_SOURCE_DIR}/core/src/mesh.cc
@@ -47,13 +50,12 @@ add_library(reader_fuzz_lib STATIC
 target_include_directories(reader_fuzz_lib PUBLIC ${SCANIMATE_SOURCE_DIR}/core/include
   ${SCANIMATE_SOURCE_DIR}/retarget/include PRIVATE ${SCANIMATE_SOURCE_DIR}/core/src)
 target_link_libraries(reader_fuzz_lib PUBLIC Eigen3::Eigen opencv_core opencv_imgcodecs
-  PRIVATE yaml-cpp nlohmann_json::nlohmann_json spdlog::spdlog)
+  PRIVATE yaml-cpp nlohmann_json::nlohmann_json spdlog::spdlog PkgConfig::ZSTD)
 target_compile_options(reader_fuzz_lib PUBLIC ${sanitizers} PRIVATE -fsanitize=fuzzer-no-link)
 
 # acquire.yaml: its reader with what it calls (the camera URI's form, the
 # settings' and silhouette options' checks, net's endpoint rules). The
 # reader opens no camera, so the backends are left out (no_camera_backends.cc).
-find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBZMQ REQUIRED IMPORTED_TARGET libzmq)
 find_package(OpenCV 4 REQUIRED COMPONENTS video)
 add_library(acquire_config_fuzz_lib STATIC
