@@ -1,5 +1,6 @@
 #include "bench_cli.h"
 
+#include <cmath>
 #include <cstdio>
 #include <exception>
 
@@ -26,6 +27,13 @@ int ParseAndRun(CLI::App& cli, int argc, char** argv, const std::function<int()>
     std::fprintf(stderr, "%s: failed: %s\n", name.c_str(), e.what());
     return app::kExitFailure;
   }
+}
+
+std::string JsonNumber(double value, const char* format) {
+  if (!std::isfinite(value)) return "null";
+  char text[64];
+  std::snprintf(text, sizeof text, format, value);
+  return text;
 }
 
 }  // namespace scanimate::bench

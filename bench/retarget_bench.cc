@@ -52,6 +52,8 @@ namespace scanimate::retarget::bench {
 namespace {
 
 namespace fs = std::filesystem;
+using ::scanimate::bench::JsonArray;
+using ::scanimate::bench::JsonNumber;
 using Clock = std::chrono::steady_clock;
 
 double SecondsSince(Clock::time_point start) {
@@ -524,20 +526,6 @@ void PrintTable(const CaseResult& r) {
   std::fflush(stdout);
 }
 
-std::string Number(double value, const char* format) {
-  if (!std::isfinite(value)) return "null";  // JSON has no NaN or infinity
-  char text[64];
-  std::snprintf(text, sizeof text, format, value);
-  return text;
-}
-
-template <typename Field>
-std::string JsonArray(const std::vector<CaseResult>& results, Field field) {
-  std::string text = "[";
-  for (std::size_t i = 0; i < results.size(); ++i) text += (i ? ", " : "") + field(results[i]);
-  return text + "]";
-}
-
 void PrintJson(const std::vector<CaseResult>& results) {
   auto quoted = [](const std::string& text) {
     std::string out = "\"";
@@ -548,10 +536,11 @@ void PrintJson(const std::vector<CaseResult>& results) {
     return out + "\"";
   };
   auto number = [&](double CaseResult::*field, const char* format) {
-    return JsonArray(results, [=](const CaseResult& r) { return Number(r.*field, format); });
+    return JsonArray(results, [=](const CaseResult& r) { return JsonNumber(r.*field, format); });
   };
   auto truth = [&](double TruthError::*field, const char* format) {
-    return JsonArray(results, [=](const CaseResult& r) { return Number(r.truth.*field, format); });
+    return JsonArray(results,
+                     [=](const CaseResult& r) { return JsonNumber(r.truth.*field, format); });
   };
   std::printf(
       "{\"case\": %s, \"constraints\": %s, \"strategy\": %s, \"triangles\": %s, \"markers\": %s, "
@@ -567,9 +556,10 @@ void PrintJson(const std::vector<CaseResult>& results) {
       number(&CaseResult::fast_median_ms, "%.3f").c_str(),
       number(&CaseResult::fast_p95_ms, "%.3f").c_str(),
       number(&CaseResult::direct_median_ms, "%.3f").c_str(),
-      JsonArray(
-          results,
-          [](const CaseResult& r) { return Number(r.direct_median_ms / r.fast_median_ms, "%.3f"); })
+      JsonArray(results,
+                [](const CaseResult& r) {
+                  return JsonNumber(r.direct_median_ms / r.fast_median_ms, "%.3f");
+                })
           .c_str(),
       number(&CaseResult::max_deviation, "%.3e").c_str(),
       number(&CaseResult::fast_setup_s, "%.2f").c_str(),

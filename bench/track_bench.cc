@@ -46,6 +46,8 @@ namespace scanimate::tracking {
 namespace {
 
 namespace fs = std::filesystem;
+using ::scanimate::bench::JsonArray;
+using ::scanimate::bench::JsonNumber;
 
 // The CMU clips of ../shared/data/mocap, and the generated walk.
 const std::vector<std::string> kDefaultClips = {"walk", "12_03_walk", "131_01_start_walk_stop",
@@ -278,20 +280,6 @@ CaseResult RunCase(const BenchOptions& o, const std::string& clip, const std::st
   return r;
 }
 
-std::string Number(double value, const char* format) {
-  if (!std::isfinite(value)) return "null";
-  char text[32];
-  std::snprintf(text, sizeof text, format, value);
-  return text;
-}
-
-template <typename Field>
-std::string JsonArray(const std::vector<CaseResult>& results, Field field) {
-  std::string text = "[";
-  for (std::size_t i = 0; i < results.size(); ++i) text += (i ? ", " : "") + field(results[i]);
-  return text + "]";
-}
-
 int Run(const BenchOptions& o) {
   CheckOutputLocation(o.cache, "--cache");
   if (!o.overlays.empty()) CheckOutputLocation(o.overlays, "--overlays");
@@ -311,12 +299,13 @@ int Run(const BenchOptions& o) {
       "\"fps\": %s, \"cores_at_25fps\": %s, \"one_view_off_mpjpe_mm\": %s, \"lost\": %s}\n",
       JsonArray(results, [&](const CaseResult& r) { return quoted(r.clip); }).c_str(),
       JsonArray(results, [&](const CaseResult& r) { return quoted(r.performer); }).c_str(),
-      JsonArray(results, [](const CaseResult& r) { return Number(r.mpjpe_mm, "%.1f"); }).c_str(),
-      JsonArray(results, [](const CaseResult& r) { return Number(r.max_mm, "%.1f"); }).c_str(),
-      JsonArray(results, [](const CaseResult& r) { return Number(r.iou_min, "%.4f"); }).c_str(),
-      JsonArray(results, [](const CaseResult& r) { return Number(r.fps, "%.2f"); }).c_str(),
-      JsonArray(results, [](const CaseResult& r) { return Number(r.cores, "%.3f"); }).c_str(),
-      JsonArray(results, [](const CaseResult& r) { return Number(r.one_view_off_mm, "%.1f"); })
+      JsonArray(results, [](const CaseResult& r) { return JsonNumber(r.mpjpe_mm, "%.1f"); })
+          .c_str(),
+      JsonArray(results, [](const CaseResult& r) { return JsonNumber(r.max_mm, "%.1f"); }).c_str(),
+      JsonArray(results, [](const CaseResult& r) { return JsonNumber(r.iou_min, "%.4f"); }).c_str(),
+      JsonArray(results, [](const CaseResult& r) { return JsonNumber(r.fps, "%.2f"); }).c_str(),
+      JsonArray(results, [](const CaseResult& r) { return JsonNumber(r.cores, "%.3f"); }).c_str(),
+      JsonArray(results, [](const CaseResult& r) { return JsonNumber(r.one_view_off_mm, "%.1f"); })
           .c_str(),
       JsonArray(results, [](const CaseResult& r) { return std::to_string(r.lost); }).c_str());
   return 0;
