@@ -69,6 +69,11 @@ if(SCANIMATE_BUILD_TESTS)
 endif()
 # Units, their user and default configs (install rules; checked by ctest).
 add_subdirectory(systemd)
+# The Debian package of all that (cpack -G DEB; docs/packaging.md).
+include(ScanimatePackaging)
+if(SCANIMATE_BUILD_TESTS)
+  add_subdirectory(tests/packaging)  # after systemd/: it checks the units packed
+endif()
 if(SCANIMATE_BUILD_BENCH)
   add_subdirectory(bench)
 endif()

@@ -12,12 +12,16 @@ set(SCANIMATE_SYSUSERS_DIR "lib/sysusers.d" CACHE PATH
 set(SCANIMATE_UNIT_PROGRAM "${CMAKE_INSTALL_FULL_BINDIR}/scanimate")
 configure_file(scanimate-acquire.service.in scanimate-acquire.service @ONLY)
 configure_file(scanimate-track.service.in scanimate-track.service @ONLY)
+set(SCANIMATE_UNITS scanimate-acquire.service scanimate-track.service scanimate.target PARENT_SCOPE)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/scanimate-acquire.service
               ${CMAKE_CURRENT_BINARY_DIR}/scanimate-track.service scanimate.target
         DESTINATION ${SCANIMATE_SYSTEMD_UNIT_DIR})
 install(FILES sysusers.d/scanimate.conf DESTINATION ${SCANIMATE_SYSUSERS_DIR})
-# A config the operator has edited is never overwritten by a reinstall.
-foreach(config_name acquire.yaml track.yaml)
+# A config the operator has edited is never overwritten by a reinstall (and
+# the .deb lists them as conffiles: cmake/ScanimatePackaging.cmake).
+set(SCANIMATE_INSTALLED_CONFIGS acquire.yaml track.yaml)
+set(SCANIMATE_INSTALLED_CONFIGS ${SCANIMATE_INSTALLED_CONFIGS} PARENT_SCOPE)
+foreach(config_name IN LISTS SCANIMATE_INSTALLED_CONFIGS)
   install(CODE "
     set(config \"\$ENV{DESTDIR}${SCANIMATE_CONFIG_DIR}/${config_name}\")
     if(EXISTS \"\${config}\")
