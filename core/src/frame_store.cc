@@ -6,6 +6,7 @@
 #include <unistd.h>
 #include <zstd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -180,6 +181,7 @@ void ChunkAppender::Open(std::int64_t chunk) {
     throw InputError(path.string() + ": cannot open for writing: " + std::strerror(errno));
   chunk_ = chunk;
   size_ = 0;
+  written_back_ = 0;
 }
 
 ChunkAppender::Location ChunkAppender::Append(std::string_view first, std::string_view second) {
@@ -188,7 +190,24 @@ ChunkAppender::Location ChunkAppender::Append(std::string_view first, std::strin
   const Location location{chunk_, size_};
   WriteAllv(fd_, first, second, ChunkPath(folder_, stem_, chunk_));
   size_ += bytes;
+  if (size_ - written_back_ >= kWritebackBytes) StartWriteback();
   return location;
+}
+
+// Starts writing the new range to disk without waiting for it, and drops
+// from the page cache the range before it (written back by now, started one
+// range earlier; pages still in flight are left alone). Never waits, and
+// advisory: a failure costs only the smoothing, and Sync reports real write
+// errors.
+void ChunkAppender::StartWriteback() {
+  const auto begin = static_cast<off_t>(written_back_);
+  ::sync_file_range(fd_, begin, static_cast<off_t>(size_ - written_back_), SYNC_FILE_RANGE_WRITE);
+  if (begin > 0) {
+    const auto previous =
+        static_cast<off_t>(std::min<std::uint64_t>(written_back_, kWritebackBytes));
+    ::posix_fadvise(fd_, begin - previous, previous, POSIX_FADV_DONTNEED);
+  }
+  written_back_ = size_;
 }
 
 void ChunkAppender::Sync() {

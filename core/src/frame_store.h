@@ -38,6 +38,11 @@ std::filesystem::path ChunkPath(const std::filesystem::path& folder, std::string
 class ChunkAppender {
  public:
   static constexpr std::uint64_t kChunkLimitBytes = 1ull << 30;
+  // Written-back in the background every this many bytes (sync_file_range),
+  // so that dirty pages never pile up: a recorder at 100 MB/s otherwise
+  // meets the kernel's dirty-page throttling, or a 1 GiB fdatasync at a
+  // chunk's end, as a stall of seconds in which the cameras' buffers fill.
+  static constexpr std::uint64_t kWritebackBytes = 8ull << 20;
   struct Location {
     std::int64_t chunk = 0;
     std::uint64_t offset = 0;
@@ -55,9 +60,11 @@ class ChunkAppender {
 
  private:
   void Open(std::int64_t chunk);
+  void StartWriteback();
   std::filesystem::path folder_;
   std::string stem_;
   std::int64_t chunk_ = -1;
+  std::uint64_t written_back_ = 0;  // offset up to which writeback was started
   std::uint64_t size_ = 0;
   int fd_ = -1;
 };
