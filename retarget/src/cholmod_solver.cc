@@ -212,6 +212,7 @@ FloatSupernodalFactor::FloatSupernodalFactor(int n, std::vector<int> permutation
       num_threads_(std::max(1, num_threads)) {
   for (const auto& node : supernodes_) max_rows_ = std::max(max_rows_, node.num_rows);
   PartitionTree();
+  active_threads_ = num_threads_;
   y_.assign(3 * static_cast<size_t>(n_), 0.f);
   spill_.assign(num_threads_, std::vector<float>(3 * static_cast<size_t>(n_), 0.f));
   scratch_.assign(num_threads_, std::vector<float>(3 * static_cast<size_t>(max_rows_), 0.f));
@@ -372,12 +373,13 @@ void FloatSupernodalFactor::Solve3(const double* B, double* X) {
     y[3 * k + 2] = static_cast<float>(source[2]);
   }
 
-#pragma omp parallel num_threads(num_threads_)
-  {
-    const int thread = omp_get_thread_num();
-    float* spill = spill_[thread].data();
-    float* scratch = scratch_[thread].data();
-    for (const auto& [first, last] : thread_ranges_[thread]) {
+  // Part p's subtrees are independent of every other part's; each part has
+  // its own spill and scratch, whichever thread solves it.
+#pragma omp parallel for num_threads(active_threads_) schedule(static, 1)
+  for (int part = 0; part < num_threads_; ++part) {
+    float* spill = spill_[part].data();
+    float* scratch = scratch_[part].data();
+    for (const auto& [first, last] : thread_ranges_[part]) {
       for (int s = first; s <= last; ++s) ForwardSupernode(s, y, spill, scratch);
     }
   }
@@ -393,11 +395,10 @@ void FloatSupernodalFactor::Solve3(const double* B, double* X) {
   for (int s : top_supernodes_) ForwardSupernode(s, y, spill_[0].data(), scratch_[0].data());
   for (auto it = top_supernodes_.rbegin(); it != top_supernodes_.rend(); ++it)
     BackwardSupernode(*it, y, scratch_[0].data());
-#pragma omp parallel num_threads(num_threads_)
-  {
-    const int thread = omp_get_thread_num();
-    float* scratch = scratch_[thread].data();
-    const auto& ranges = thread_ranges_[thread];
+#pragma omp parallel for num_threads(active_threads_) schedule(static, 1)
+  for (int part = 0; part < num_threads_; ++part) {
+    float* scratch = scratch_[part].data();
+    const auto& ranges = thread_ranges_[part];
     for (auto range = ranges.rbegin(); range != ranges.rend(); ++range) {
       for (int s = range->second; s >= range->first; --s) BackwardSupernode(s, y, scratch);
     }

@@ -2,6 +2,7 @@
 // Sparse Cholesky back ends for the retarget solves: CHOLMOD's supernodal
 // factor in double (the paper's direct method), and a single-precision copy
 // of that factor with a tree-parallel triangular solve (the fast method).
+#include <algorithm>
 #include <memory>
 #include <string>
 #include <vector>
@@ -88,7 +89,11 @@ class FloatSupernodalFactor {
   // B, X: n by 3, row-major (one vertex per row), in the original ordering.
   void Solve3(const double* B, double* X);
 
+  // The parts the tree was split into (the most threads a solve can use).
   int num_threads() const { return num_threads_; }
+  // Threads a solve runs on, 1..num_threads(): the parts stay the same (so
+  // does the result), fewer threads take several parts each.
+  void set_active_threads(int threads) { active_threads_ = std::clamp(threads, 1, num_threads_); }
   // Fraction of the factor's work done serially above the parallel subtrees.
   double serial_fraction() const { return serial_fraction_; }
 
@@ -103,6 +108,7 @@ class FloatSupernodalFactor {
   std::vector<int> rows_;
   std::vector<float> values_;
   int num_threads_;
+  int active_threads_ = 1;  // set to num_threads_ at construction
   int max_rows_ = 0;
   // Per thread: the supernode ranges [first, last] of its subtrees, ascending.
   std::vector<std::vector<std::pair<int, int>>> thread_ranges_;

@@ -200,6 +200,10 @@ struct Retargeter::Impl {
                                                 const Eigen::SparseMatrix<double>& L);
   void AllocateFrameBuffers(const Mesh& target);
   void PrecomputeFast(const Eigen::SparseMatrix<double>& poisson_full);
+  void SetThreads(int threads) {
+    num_threads = threads;
+    if (poisson_float_factor) poisson_float_factor->set_active_threads(threads);
+  }
   void MarkerRotations(const Vertices& posed);
   void HarmonicFieldDirect();
   void HarmonicFieldFast();
@@ -850,7 +854,34 @@ Retargeter::Retargeter(const Mesh& target, const Mesh& template_reference,
   impl_->attach = options.constraints == PositionConstraints::kMarkers;
   const auto start = Clock::now();
   impl_->Build(target, template_reference, correspondences);
+  impl_->summary.frame_threads = impl_->num_threads;
+  if (options.method == RetargetMethod::kFast && options.num_threads == 0 && impl_->num_threads > 1)
+    ChooseThreads(template_reference.V);
   impl_->summary.setup_seconds = Seconds(start);
+}
+
+// A whole frame (the reference pose) timed on all cores and on one; the
+// faster is kept. The parallel parts split the work the same way whatever
+// the thread count, so the result does not depend on the choice.
+void Retargeter::ChooseThreads(const Vertices& reference_pose) {
+  constexpr int kTimingRuns = 3;
+  Impl& impl = *impl_;
+  const int all = impl.num_threads;
+  Vertices out;
+  const Eigen::Vector3d no_displacement = Eigen::Vector3d::Zero();
+  auto frame = [&] { Deform(reference_pose, &out, no_displacement); };
+  const double all_ms = FastestMilliseconds(kTimingRuns, frame);
+  impl.SetThreads(1);
+  const double one_ms = FastestMilliseconds(kTimingRuns, frame);
+  if (all_ms < one_ms) impl.SetThreads(all);
+  Reset();
+  impl.summary.frame_threads = impl.num_threads;
+  char text[96];
+  std::snprintf(text, sizeof text, "; threads: a frame on %d %.1f ms vs on 1 %.1f ms", all, all_ms,
+                one_ms);
+  impl.summary.frame_strategy +=
+      " on " + std::to_string(impl.num_threads) + (impl.num_threads == 1 ? " thread" : " threads");
+  impl.summary.frame_strategy_reason += text;
 }
 
 Retargeter::~Retargeter() = default;

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <limits>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <gmock/gmock.h>
@@ -22,6 +23,7 @@ namespace scanimate::retarget {
 namespace {
 
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 RetargetOptions Options(RetargetMethod method, PositionConstraints constraints) {
   RetargetOptions options;
@@ -173,6 +175,37 @@ TEST(FastMethod, TheSummarySaysWhichStrategyWasTimedAndChosen) {
   EXPECT_GT(summary.setup_seconds, 0);
   EXPECT_GT(summary.attached_vertices, 0);
   EXPECT_GT(summary.constraint_weight, 0);
+}
+
+// With num_threads 0 the thread count is timed at set-up and reported; the
+// parallel parts are the same whatever it chooses, so the result matches an
+// explicit thread count's.
+TEST(FastMethod, ThreadsAreChosenByTimingAndReportedWithoutChangingTheResult) {
+  const WalkCase& walk = Walk();
+  const double diagonal = BoundingBoxDiagonal(walk.performer.rest_mesh.V);
+  RetargetOptions automatic = Options(RetargetMethod::kFast, PositionConstraints::kMarkers);
+  RetargetOptions two = automatic;
+  two.num_threads = 2;
+  Retargeter chosen(walk.performer.rest_mesh, walk.template_reference, walk.correspondences,
+                    automatic);
+  Retargeter fixed(walk.performer.rest_mesh, walk.template_reference, walk.correspondences, two);
+  const RetargetSetupSummary& summary = chosen.setup_summary();
+  EXPECT_GE(summary.frame_threads, 1);
+  if (std::thread::hardware_concurrency() > 1) {
+    EXPECT_THAT(summary.frame_strategy_reason, HasSubstr("threads: a frame on"));
+    EXPECT_THAT(summary.frame_strategy, HasSubstr(" on " + std::to_string(summary.frame_threads)));
+  }
+  EXPECT_EQ(fixed.setup_summary().frame_threads, 2);
+  EXPECT_THAT(fixed.setup_summary().frame_strategy_reason, Not(HasSubstr("threads:")));
+  Vertices a, b;
+  double worst = 0;
+  for (int k = 0; k < walk.clip.NumFrames(); k += 3) {
+    const Vertices posed = walk.template_body.Pose(walk.clip.poses[k]);
+    chosen.Deform(posed, &a);
+    fixed.Deform(posed, &b);
+    worst = std::max(worst, (a - b).rowwise().norm().maxCoeff());
+  }
+  EXPECT_LT(worst, 1e-6 * diagonal);
 }
 
 TEST(PositionConstraints, BadWeightsAreRejectedWithAMessage) {

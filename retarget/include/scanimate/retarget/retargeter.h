@@ -81,7 +81,8 @@ struct RetargetOptions {
   // mesh's size or resolution). Must be positive and at most
   // kMaxConstraintWeight; ignored with PositionConstraints::kNone.
   double constraint_weight = 1.0;
-  // Threads for the fast method's per-frame work; 0 = all cores; at most
+  // Threads for the fast method's per-frame work; 0 = all cores or one,
+  // whichever runs a frame faster at set-up (RetargetSetupSummary says); at most
   // kMaxThreads (a thread per core of any studio machine; far more only
   // exhausts the process: 100000 once hung).
   int num_threads = 0;
@@ -117,6 +118,10 @@ struct RetargetSetupSummary {
   // timed at set-up with their times.
   std::string frame_strategy;
   std::string frame_strategy_reason;
+  // Threads Deform runs on (fast method): with num_threads 0, a whole frame
+  // timed on all cores and on one, the faster kept (on a loaded machine, or
+  // beside a tracker on two cores, one thread often wins).
+  int frame_threads = 1;
   double setup_seconds = 0;  // the whole construction
   std::string warnings;      // mesh problems found (degenerate triangles, ...)
 };
@@ -160,6 +165,7 @@ class Retargeter {
   const RetargetOptions& options() const;
 
  private:
+  void ChooseThreads(const Vertices& reference_pose);
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
