@@ -68,7 +68,8 @@ struct BenchOptions {
   fs::path overlays;       // empty: none written
   double drop_rate = 0.0;  // the sessions' faults (issue 11: 0.01 and 3 ms)
   double jitter_ms = 0.0;
-  int threads = 1;  // the tracker's (TrackerOptions::threads)
+  int threads = 1;                                       // the tracker's (TrackerOptions::threads)
+  int max_iterations = TrackerOptions{}.max_iterations;  // the tracker's
 };
 
 struct CaseResult {
@@ -233,6 +234,7 @@ TrackSessionResult TrackCase(const BenchOptions& o, const fs::path& session, con
                              const std::vector<std::string>& cameras) {
   TrackSessionJob job;
   job.tracker.threads = o.threads;
+  job.tracker.max_iterations = o.max_iterations;
   job.session = session;
   job.output_folder = out;
   job.cameras = cameras;
@@ -351,6 +353,10 @@ int main(int argc, char** argv) {
       ->check(FiniteNumber(0.0, 20.0));
   cli.add_option("--threads", o.threads, "The tracker's threads")
       ->check(BoundedCount(1, scanimate::app::kMaxThreads))
+      ->capture_default_str();
+  cli.add_option("--max-iterations", o.max_iterations,
+                 "The tracker's solver iterations per frame (rounds of 8: TrackerOptions)")
+      ->check(BoundedCount(1, 1000))
       ->capture_default_str();
   cli.add_option("--overlays", o.overlays,
                  "Write the fitted template over the true silhouettes (PNG) into this folder");
