@@ -17,6 +17,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 
@@ -123,6 +124,33 @@ struct SessionCommandOptions {
 void AddSessionOptions(CLI::App& app, SessionCommandOptions* o);
 int RunSession(const SessionCommandOptions& o);
 
+// `scanimate calibrate convert|intrinsics|rig`: calibration files of other
+// tools, one camera's intrinsics from board images, a session's rig.
+enum class CalibrateAction { kConvert, kIntrinsics, kRig };
+struct CalibrateCommandOptions {
+  CalibrateAction action = CalibrateAction::kConvert;
+  std::filesystem::path input;                // convert: IN; rig: the session
+  std::filesystem::path output;               // convert: OUT; else the calibration.yaml to write
+  std::string from, to;                       // convert: format names (empty: by file name)
+  std::string world_up;                       // convert: the foreign side's up (y, z, keep)
+  std::vector<std::filesystem::path> images;  // intrinsics: image files or folders
+  std::string camera = "cam0";                // intrinsics: its name in the output
+  std::filesystem::path board_json;           // the board as the simulator writes it
+  std::string checkerboard;                   // inner corners "4x7"
+  std::string charuco;                        // squares "7x5"
+  double square_mm = 0;                       // square side
+  double marker_mm = 0;                       // ChArUco marker side
+  int dictionary = 0;                         // ChArUco cv::aruco dictionary
+  double max_edge_width_px = 4.0;             // blurred views refused
+  std::filesystem::path report;               // folder for the report and PNGs
+  std::int64_t floor_frame = -1;              // rig: the board lies on the floor (-1: fitted)
+  bool refine_intrinsics = false;             // rig: intrinsics in the bundle adjustment
+  int step = 1;                               // rig: every n-th frame
+  bool quiet = false;
+};
+void AddCalibrateOptions(CLI::App& app, CalibrateCommandOptions* o);
+int RunCalibrate(const CalibrateCommandOptions& o);
+
 // What a parse fills in: the options before the subcommand, and every
 // subcommand's (only the chosen one's are used).
 struct CommandLineOptions {
@@ -135,6 +163,7 @@ struct CommandLineOptions {
   RecordCommandOptions record;
   TrackCommandOptions track;
   SessionCommandOptions session;
+  CalibrateCommandOptions calibrate;
 };
 
 // Adds every subcommand to `app` (which requires exactly one), writing into

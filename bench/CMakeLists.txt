@@ -109,3 +109,15 @@ if(SCANIMATE_BUILD_TESTS)
   set_tests_properties(bench_record_quick PROPERTIES TIMEOUT 300 LABELS gl
     PASS_REGULAR_EXPRESSION "\\{\"cases\": \\[\"[^]]*\\], \"frames\": \\[[0-9, ]+\\], \"dropped\": \\[[0-9, ]+\\], \"mb_per_s\": \\[[0-9., ]+\\], \"cores\": \\[[0-9., ]+\\], \"bytes_per_frame\": \\[[0-9, ]+\\]\\}")
 endif()
+
+# scripts/bench calibration: simulated board footage calibrated and scored
+# against its truth; the Pose2Sim demo's intrinsics against its Qualisys file.
+add_executable(bench_calibration calibration_bench.cc)
+target_link_libraries(bench_calibration PRIVATE bench_cli scanimate::calibration scanimate::sim
+  scanimate::core opencv_imgcodecs)
+target_compile_definitions(bench_calibration PRIVATE SCANIMATE_SHARED_DATA="${SCANIMATE_SHARED_DATA}")
+if(SCANIMATE_BUILD_TESTS)
+  add_test(NAME bench_calibration_quick COMMAND bench_calibration --quick --no-sim)
+  set_tests_properties(bench_calibration_quick PROPERTIES TIMEOUT 300
+    PASS_REGULAR_EXPRESSION "\\{\"sim_reproj_px\": null, \"sim_center_err_mm\": null, \"sim_rot_err_deg\": null, \"real_reproj_px\": ([0-9.]+|null), \"real_focal_diff_pct\": ([0-9.]+|null)\\}")
+endif()
