@@ -15,11 +15,14 @@ void AddBoardOptions(CLI::App* command, CalibrateCommandOptions* o) {
       ->check(FiniteNumber(0.1, 10000));
   command->add_option("--marker-mm", o->marker_mm, "ChArUco: side of a marker, millimetres")
       ->check(FiniteNumber(0.1, 10000));
-  command->add_option("--dictionary", o->dictionary, "ChArUco: cv::aruco dictionary number (0: 4x4_50)")
+  command
+      ->add_option("--dictionary", o->dictionary,
+                   "ChArUco: cv::aruco dictionary number (0: 4x4_50)")
       ->capture_default_str()
       ->check(BoundedCount(0, 20));
-  command->add_option("--max-edge-px", o->max_edge_width_px,
-                      "Views whose board edges are wider (blurred) are refused")
+  command
+      ->add_option("--max-edge-px", o->max_edge_width_px,
+                   "Views whose board edges are wider (blurred) are refused")
       ->capture_default_str()
       ->check(FiniteNumber(0.5, 100));
   command->add_option("--report", o->report, "Folder for the report and its PNGs");
@@ -28,10 +31,12 @@ void AddBoardOptions(CLI::App* command, CalibrateCommandOptions* o) {
 }  // namespace
 
 void AddCalibrateOptions(CLI::App& app, CalibrateCommandOptions* o) {
-  CLI::App* sub = app.add_subcommand("calibrate", "Calibrate the rig, or convert calibration files (docs/calibration.md)");
+  CLI::App* sub = app.add_subcommand(
+      "calibrate", "Calibrate the rig, or convert calibration files (docs/calibration.md)");
   sub->require_subcommand(1);
-  CLI::App* convert = sub->add_subcommand(
-      "convert", "Convert a calibration between scanimate, pose2sim, anipose, caliscope, qualisys and easymocap");
+  CLI::App* convert = sub->add_subcommand("convert",
+                                          "Convert a calibration between scanimate, pose2sim, "
+                                          "anipose, caliscope, qualisys and easymocap");
   convert->add_option("IN", o->input, "The calibration to read")->required();
   convert->add_option("OUT", o->output, "The calibration to write")->required();
   convert->add_option("--from", o->from, "IN's format (default: by its name)");
@@ -43,19 +48,25 @@ void AddCalibrateOptions(CLI::App& app, CalibrateCommandOptions* o) {
   CLI::App* intrinsics =
       sub->add_subcommand("intrinsics", "One camera's intrinsics from images of a board");
   intrinsics->add_option("IMAGES", o->images, "Image files, or folders of them")->required();
-  intrinsics->add_option("--camera", o->camera, "The camera's name in the output")->capture_default_str();
+  intrinsics->add_option("--camera", o->camera, "The camera's name in the output")
+      ->capture_default_str();
   intrinsics->add_option("--out", o->output, "calibration.yaml to write")->required();
   AddBoardOptions(intrinsics, o);
   intrinsics->parse_complete_callback([o] { o->action = CalibrateAction::kIntrinsics; });
 
-  CLI::App* rig = sub->add_subcommand("rig", "Every camera of a recorded board session: intrinsics, "
-                                             "extrinsics, bundle adjustment, report");
+  CLI::App* rig = sub->add_subcommand("rig",
+                                      "Every camera of a recorded board session: intrinsics, "
+                                      "extrinsics, bundle adjustment, report");
   rig->add_option("SESSION", o->input, "The session folder")->required();
-  rig->add_option("--out", o->output, "calibration.yaml to write (default: SESSION/calibration.yaml)");
+  rig->add_option("--out", o->output,
+                  "calibration.yaml to write (default: SESSION/calibration.yaml)");
   rig->add_option("--floor", o->floor_frame, "A frame in which the board lies on the floor")
       ->check(BoundedCount(0, 1LL << 40));
-  rig->add_flag("--refine-intrinsics", o->refine_intrinsics, "Refine the intrinsics in the bundle adjustment");
-  rig->add_option("--step", o->step, "Use every n-th frame")->capture_default_str()->check(BoundedCount(1, 100000));
+  rig->add_flag("--refine-intrinsics", o->refine_intrinsics,
+                "Refine the intrinsics in the bundle adjustment");
+  rig->add_option("--step", o->step, "Use every n-th frame")
+      ->capture_default_str()
+      ->check(BoundedCount(1, 100000));
   rig->add_flag("--quiet", o->quiet, "No progress output");
   AddBoardOptions(rig, o);
   rig->parse_complete_callback([o] { o->action = CalibrateAction::kRig; });

@@ -63,7 +63,8 @@ RigScore Score(const SessionCalibration& result, const Calibration& truth) {
     const Eigen::Matrix3d r = estimate.cameras[c].rotation_cam_from_world * rotation.transpose();
     score.rotation_deg = std::max(
         score.rotation_deg,
-        Eigen::AngleAxisd(r * truth.cameras[c].rotation_cam_from_world.transpose()).angle() * 180 / M_PI);
+        Eigen::AngleAxisd(r * truth.cameras[c].rotation_cam_from_world.transpose()).angle() * 180 /
+            M_PI);
     for (double pair : {estimate.cameras[c].intrinsics.fx / truth.cameras[c].intrinsics.fx,
                         estimate.cameras[c].intrinsics.fy / truth.cameras[c].intrinsics.fy}) {
       score.focal_pct = std::max(score.focal_pct, 100 * std::abs(pair - 1));
@@ -92,14 +93,17 @@ RigScore SimCase(const BenchOptions& o, sim::CalibrationBoardKind kind, const fs
   options.rig.refine_intrinsics = true;
   const SessionCalibration result = CalibrateSession(session, board, options);
   const auto done = std::chrono::steady_clock::now();
-  for (const std::string& line : ReportLines(result)) std::printf("sim %s: %s\n", name, line.c_str());
+  for (const std::string& line : ReportLines(result))
+    std::printf("sim %s: %s\n", name, line.c_str());
   const RigScore score = Score(result, truth);
   std::printf(
-      "sim %s: %d cameras %dx%d, %lld frames, noise sigma %.1f: reprojection %.3f px mean, centres within %.2f mm, "
+      "sim %s: %d cameras %dx%d, %lld frames, noise sigma %.1f: reprojection %.3f px mean, centres "
+      "within %.2f mm, "
       "rotations within %.4f deg, focal within %.3f %% (render %.1f s, calibrate %.1f s wall)\n",
       name, footage.rig.num_cameras, o.width, o.height, static_cast<long long>(o.frames),
-      footage.studio.sensor_noise_sigma, score.reproj_px, score.centre_mm, score.rotation_deg, score.focal_pct,
-      std::chrono::duration<double>(rendered - start).count(), std::chrono::duration<double>(done - rendered).count());
+      footage.studio.sensor_noise_sigma, score.reproj_px, score.centre_mm, score.rotation_deg,
+      score.focal_pct, std::chrono::duration<double>(rendered - start).count(),
+      std::chrono::duration<double>(done - rendered).count());
   fs::remove_all(session);
   return score;
 }
@@ -114,7 +118,8 @@ RealScore RealCase() {
     std::printf("real: skipped: %s absent\n", demo.string().c_str());
     return {};
   }
-  const Calibration stored = ImportCalibration(demo / "Calib.qca.txt", CalibrationFormat::kQualisys);
+  const Calibration stored =
+      ImportCalibration(demo / "Calib.qca.txt", CalibrationFormat::kQualisys);
   const BoardSpec board = MakeCheckerboardSpec(4, 7, 0.060);
   DetectionOptions detection;
   detection.refuse_ambiguous = false;
@@ -123,7 +128,8 @@ RealScore RealCase() {
   for (const Camera& reference : stored.cameras) {
     const fs::path folder = demo / "intrinsics" / ("int_" + reference.name + "_img");
     std::vector<fs::path> files;
-    for (const fs::directory_entry& entry : fs::directory_iterator(folder)) files.push_back(entry.path());
+    for (const fs::directory_entry& entry : fs::directory_iterator(folder))
+      files.push_back(entry.path());
     std::sort(files.begin(), files.end());
     std::vector<BoardView> views;
     cv::Size size;
@@ -145,12 +151,14 @@ RealScore RealCase() {
     const CameraIntrinsics& q = reference.intrinsics;
     const double dfx = 100 * (in.fx / q.fx - 1), dfy = 100 * (in.fy / q.fy - 1);
     std::printf(
-        "real %s: %zu views, rms %.3f px (mean %.3f, p95 %.3f); fx %.1f fy %.1f cx %.1f cy %.1f k1 %.4f k2 %.4f | "
-        "Qualisys fx %.1f fy %.1f cx %.1f cy %.1f k1 %.4f k2 %.4f | focal %+.2f %% %+.2f %%, principal point "
+        "real %s: %zu views, rms %.3f px (mean %.3f, p95 %.3f); fx %.1f fy %.1f cx %.1f cy %.1f k1 "
+        "%.4f k2 %.4f | "
+        "Qualisys fx %.1f fy %.1f cx %.1f cy %.1f k1 %.4f k2 %.4f | focal %+.2f %% %+.2f %%, "
+        "principal point "
         "%+.1f %+.1f px\n",
-        reference.name.c_str(), result.used.size(), result.rms_px, result.mean_px, result.p95_px, in.fx, in.fy,
-        in.cx, in.cy, in.distortion[0], in.distortion[1], q.fx, q.fy, q.cx, q.cy, q.distortion[0], q.distortion[1],
-        dfx, dfy, in.cx - q.cx, in.cy - q.cy);
+        reference.name.c_str(), result.used.size(), result.rms_px, result.mean_px, result.p95_px,
+        in.fx, in.fy, in.cx, in.cy, in.distortion[0], in.distortion[1], q.fx, q.fy, q.cx, q.cy,
+        q.distortion[0], q.distortion[1], dfx, dfy, in.cx - q.cx, in.cy - q.cy);
     score.focal_pct = std::max({score.focal_pct, std::abs(dfx), std::abs(dfy)});
     reproj_sum += result.mean_px;
   }
@@ -165,7 +173,8 @@ int Run(const BenchOptions& o) {
     if (!sim::HeadlessOpenGlAvailable(&why)) {
       std::printf("sim: skipped: headless OpenGL unavailable: %s\n", why.c_str());
     } else {
-      const fs::path folder = fs::temp_directory_path() / ("scanimate_bench_calibration_" + std::to_string(::getpid()));
+      const fs::path folder =
+          fs::temp_directory_path() / ("scanimate_bench_calibration_" + std::to_string(::getpid()));
       fs::create_directories(folder);
       const RigScore charuco = SimCase(o, sim::CalibrationBoardKind::kCharuco, folder);
       const RigScore checker = SimCase(o, sim::CalibrationBoardKind::kCheckerboard, folder);
@@ -181,11 +190,13 @@ int Run(const BenchOptions& o) {
   RealScore real;
   if (o.real) real = RealCase();
   using bench::JsonNumber;
-  std::printf("{\"sim_reproj_px\": %s, \"sim_center_err_mm\": %s, \"sim_rot_err_deg\": %s, \"real_reproj_px\": %s, "
-              "\"real_focal_diff_pct\": %s}\n",
-              JsonNumber(sim.reproj_px, "%.4f").c_str(), JsonNumber(sim.centre_mm, "%.3f").c_str(),
-              JsonNumber(sim.rotation_deg, "%.4f").c_str(), JsonNumber(real.reproj_px, "%.4f").c_str(),
-              JsonNumber(real.focal_pct, "%.3f").c_str());
+  std::printf(
+      "{\"sim_reproj_px\": %s, \"sim_center_err_mm\": %s, \"sim_rot_err_deg\": %s, "
+      "\"real_reproj_px\": %s, "
+      "\"real_focal_diff_pct\": %s}\n",
+      JsonNumber(sim.reproj_px, "%.4f").c_str(), JsonNumber(sim.centre_mm, "%.3f").c_str(),
+      JsonNumber(sim.rotation_deg, "%.4f").c_str(), JsonNumber(real.reproj_px, "%.4f").c_str(),
+      JsonNumber(real.focal_pct, "%.3f").c_str());
   return 0;
 }
 
@@ -196,10 +207,13 @@ int main(int argc, char** argv) {
   using namespace scanimate::bench;
   scanimate::calibration::BenchOptions o;
   bool quick = false, no_sim = false, no_real = false;
-  CLI::App cli("Calibration accuracy: simulated footage against its truth, the Pose2Sim demo against Qualisys",
-               "bench_calibration");
+  CLI::App cli(
+      "Calibration accuracy: simulated footage against its truth, the Pose2Sim demo against "
+      "Qualisys",
+      "bench_calibration");
   cli.add_flag("--quick", quick, "20 frames of 640x480 (the smoke test)");
-  cli.add_option("--frames", o.frames, "Frames of board footage per board")->check(BoundedCount(4, 100000));
+  cli.add_option("--frames", o.frames, "Frames of board footage per board")
+      ->check(BoundedCount(4, 100000));
   cli.add_option("--width", o.width, "Image width")->check(BoundedCount(320, 1920));
   cli.add_option("--height", o.height, "Image height")->check(BoundedCount(240, 1200));
   cli.add_flag("--no-sim", no_sim, "Leave out the simulated footage");

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include <nlohmann/json.hpp>
 #include <opencv2/aruco/charuco.hpp>
@@ -32,7 +33,8 @@ cv::Mat Grey(const cv::Mat& image) {
 double MeanAround(const cv::Mat& grey, const Eigen::Vector2d& at, double r) {
   const int radius = std::max(1, static_cast<int>(r));
   const cv::Rect box(static_cast<int>(std::lround(at.x())) - radius,
-                     static_cast<int>(std::lround(at.y())) - radius, 2 * radius + 1, 2 * radius + 1);
+                     static_cast<int>(std::lround(at.y())) - radius, 2 * radius + 1,
+                     2 * radius + 1);
   const cv::Rect inside = box & cv::Rect(0, 0, grey.cols, grey.rows);
   if (inside.area() == 0) return 0;
   return cv::mean(grey(inside))[0];
@@ -54,21 +56,23 @@ bool OrderCheckerboard(const cv::Mat& grey, const BoardSpec& board, BoardDetecti
   const int nx = board.InnerCornersX(), ny = board.InnerCornersY();
   auto at = [&](int i, int j) { return detection->pixels[static_cast<std::size_t>(j) * nx + i]; };
   const Eigen::Vector2d a = at(1, 0) - at(0, 0), b = at(0, 1) - at(0, 0);
-  if (a.x() * b.y() - a.y() * b.x() < 0) {  // mirrored: the printed face's x, y are left-handed here
+  if (a.x() * b.y() - a.y() * b.x() <
+      0) {  // mirrored: the printed face's x, y are left-handed here
     for (int j = 0; j < ny; ++j) {
       std::reverse(detection->pixels.begin() + static_cast<std::ptrdiff_t>(j) * nx,
                    detection->pixels.begin() + static_cast<std::ptrdiff_t>(j + 1) * nx);
     }
   }
-  auto square_centre = [&](int i, int j) {  // the square right and below inner corner (i, j)
+  auto square_centre =
+      [&](int i, int j) -> Eigen::Vector2d {  // the square right and below inner corner (i, j)
     return 0.25 * (at(i, j) + at(i + 1, j) + at(i, j + 1) + at(i + 1, j + 1));
   };
   const double r = 0.15 * MinSpacing(detection->pixels, nx);
   // The square below-right of corner (0,0) is printed square (1,1): the
   // first square's colour. Its neighbour has the other.
   const double first = MeanAround(grey, square_centre(0, 0), r);
-  const double other = nx >= 3 ? MeanAround(grey, square_centre(1, 0), r)
-                               : MeanAround(grey, square_centre(0, 1), r);
+  const double other =
+      nx >= 3 ? MeanAround(grey, square_centre(1, 0), r) : MeanAround(grey, square_centre(0, 1), r);
   if (std::abs(first - other) < 10) return false;
   const bool looks_black = first < other;
   if (looks_black != board.first_square_black) {
@@ -78,8 +82,8 @@ bool OrderCheckerboard(const cv::Mat& grey, const BoardSpec& board, BoardDetecti
   return true;
 }
 
-void DetectCheckerboard(const cv::Mat& grey, const BoardSpec& board, const DetectionOptions& options,
-                        BoardDetection* detection) {
+void DetectCheckerboard(const cv::Mat& grey, const BoardSpec& board,
+                        const DetectionOptions& options, BoardDetection* detection) {
   const cv::Size pattern(board.InnerCornersX(), board.InnerCornersY());
   const double scale = std::min(
       1.0, static_cast<double>(options.max_detection_side_px) / std::max(grey.cols, grey.rows));
@@ -106,13 +110,13 @@ void DetectCheckerboard(const cv::Mat& grey, const BoardSpec& board, const Detec
   const bool ordered = OrderCheckerboard(grey, board, detection);
   if (board.IsAmbiguous() || !ordered) {
     if (options.refuse_ambiguous) {
-      detection->reason = board.IsAmbiguous()
-                              ? "ambiguous: the board looks the same turned (squares " +
-                                    std::to_string(board.squares_x) + "x" +
-                                    std::to_string(board.squares_y) +
-                                    "), so its corner order is unknown; use one with an odd and an "
-                                    "even side, or ChArUco"
-                              : "ambiguous: the squares' colours do not tell the board's orientation";
+      detection->reason =
+          board.IsAmbiguous()
+              ? "ambiguous: the board looks the same turned (squares " +
+                    std::to_string(board.squares_x) + "x" + std::to_string(board.squares_y) +
+                    "), so its corner order is unknown; use one with an odd and an "
+                    "even side, or ChArUco"
+              : "ambiguous: the squares' colours do not tell the board's orientation";
     }
   }
 }
@@ -143,10 +147,10 @@ void DetectCharuco(const cv::Mat& grey, const BoardSpec& board, const DetectionO
     detection->pixels.emplace_back(corners[k].x, corners[k].y);
   }
   if (static_cast<double>(ids.size()) < options.min_corner_fraction * static_cast<double>(total)) {
-    detection->reason = "partial: " + std::to_string(ids.size()) + " of " + std::to_string(total) +
-                        " corners seen (need " +
-                        std::to_string(static_cast<int>(std::ceil(options.min_corner_fraction * total))) +
-                        ")";
+    detection->reason =
+        "partial: " + std::to_string(ids.size()) + " of " + std::to_string(total) +
+        " corners seen (need " +
+        std::to_string(static_cast<int>(std::ceil(options.min_corner_fraction * total))) + ")";
   }
 }
 
@@ -228,7 +232,8 @@ BoardSpec ReadBoardJson(const std::filesystem::path& file) {
     throw InputError(file.string() + ": " + key + ": " + what);
   };
   auto number = [&](const char* key) {
-    if (!json.is_object() || !json.contains(key) || !json[key].is_number()) fail(key, "missing or not a number");
+    if (!json.is_object() || !json.contains(key) || !json[key].is_number())
+      fail(key, "missing or not a number");
     return json[key].get<double>();
   };
   auto integer = [&](const char* key) {
@@ -254,7 +259,8 @@ BoardSpec ReadBoardJson(const std::filesystem::path& file) {
   if (json.contains("corners_in_board_frame")) {
     const nlohmann::json& corners = json["corners_in_board_frame"];
     if (!corners.is_array() || corners.size() != board.corners.size()) {
-      fail("corners_in_board_frame", "expected " + std::to_string(board.corners.size()) + " corners");
+      fail("corners_in_board_frame",
+           "expected " + std::to_string(board.corners.size()) + " corners");
     }
     for (std::size_t k = 0; k < corners.size(); ++k) {
       const nlohmann::json& c = corners[k];
@@ -262,7 +268,8 @@ BoardSpec ReadBoardJson(const std::filesystem::path& file) {
           !c[2].is_number()) {
         fail("corners_in_board_frame[" + std::to_string(k) + "]", "expected [x, y, z]");
       }
-      board.corners[k] = Eigen::Vector3d(c[0].get<double>(), c[1].get<double>(), c[2].get<double>());
+      board.corners[k] =
+          Eigen::Vector3d(c[0].get<double>(), c[1].get<double>(), c[2].get<double>());
     }
   }
   std::string why;
@@ -284,7 +291,8 @@ bool DetectionOptions::IsValid(std::string* why) const {
   return true;
 }
 
-double EdgeWidthPx(const cv::Mat& grey, const std::vector<Eigen::Vector2d>& pixels, double window_px) {
+double EdgeWidthPx(const cv::Mat& grey, const std::vector<Eigen::Vector2d>& pixels,
+                   double window_px) {
   const int half = std::max(2, static_cast<int>(window_px));
   std::vector<double> widths;
   for (const Eigen::Vector2d& p : pixels) {
@@ -340,7 +348,8 @@ BoardDetection DetectBoard(const cv::Mat& image, const BoardSpec& board,
   for (std::size_t k = 1; k < detection.pixels.size(); ++k) {
     spacing = std::min(spacing, (detection.pixels[k] - detection.pixels[k - 1]).norm());
   }
-  detection.edge_width_px = EdgeWidthPx(grey, detection.pixels, std::clamp(0.3 * spacing, 3.0, 12.0));
+  detection.edge_width_px =
+      EdgeWidthPx(grey, detection.pixels, std::clamp(0.3 * spacing, 3.0, 12.0));
   if (detection.reason.empty() && detection.edge_width_px > options.max_edge_width_px) {
     char text[96];
     std::snprintf(text, sizeof text, "blurred: edges %.1f px wide (at most %.1f)",

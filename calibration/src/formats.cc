@@ -1,6 +1,8 @@
 #include "scanimate/calibration/formats.h"
 
+#include <algorithm>
 #include <array>
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -8,10 +10,11 @@
 #include <fstream>
 #include <set>
 #include <sstream>
+#include <utility>
 
+#include <spdlog/spdlog.h>
 #include <Eigen/Geometry>
 #include <Eigen/SVD>
-#include <spdlog/spdlog.h>
 
 #include "file_text.h"
 #include "scanimate/core/config.h"
@@ -108,7 +111,9 @@ Eigen::Vector3d ToRodrigues(const Eigen::Matrix3d& m) {
 
 void CheckIntrinsics(const CameraIntrinsics& in, const std::string& file, int line,
                      const std::string& camera) {
-  auto fail = [&](const std::string& what) { FailAt(file, line, "camera '" + camera + "': " + what); };
+  auto fail = [&](const std::string& what) {
+    FailAt(file, line, "camera '" + camera + "': " + what);
+  };
   if (in.width < 1 || in.width > kMaxImageSide || in.height < 1 || in.height > kMaxImageSide) {
     fail("image size " + std::to_string(in.width) + "x" + std::to_string(in.height) +
          " is not in 1..65536");
@@ -124,7 +129,8 @@ void CheckIntrinsics(const CameraIntrinsics& in, const std::string& file, int li
 
 int ImageSide(double value, const std::string& file, int line, const std::string& what) {
   if (!(value >= 1 && value <= kMaxImageSide) || value != std::floor(value)) {
-    FailAt(file, line, what + ": " + FormatDouble(value) + " is not a whole number of pixels in 1..65536");
+    FailAt(file, line,
+           what + ": " + FormatDouble(value) + " is not a whole number of pixels in 1..65536");
   }
   return static_cast<int>(value);
 }
@@ -139,7 +145,8 @@ WorldChange ChangeFor(CalibrationFormat format, const FormatOptions& options) {
   std::string why;
   if (!options.IsValid(&why)) throw InputError(why);
   WorldChange change;
-  change.ours_from_foreign = OursFromForeignWorld(options.world_up.value_or(DefaultWorldUp(format)));
+  change.ours_from_foreign =
+      OursFromForeignWorld(options.world_up.value_or(DefaultWorldUp(format)));
   change.unit_m = options.length_unit_m.value_or(DefaultLengthUnit(format));
   return change;
 }
@@ -170,26 +177,30 @@ void CheckUniqueNames(const Calibration& calibration, const std::string& file) {
 
 // ------------------------------------------------------------------ TOML
 
-const TomlValue& RequiredKey(const TomlTable& table, const std::string& key, const std::string& file) {
+const TomlValue& RequiredKey(const TomlTable& table, const std::string& key,
+                             const std::string& file) {
   const TomlValue* value = table.Find(key);
   if (!value) FailAt(file, table.line, "[" + table.name + "]." + key + ": missing");
   return *value;
 }
 
 double TomlNumber(const TomlValue& value, const std::string& file, const std::string& what) {
-  if (value.kind != TomlValue::Kind::kNumber) FailAt(file, value.line, what + ": expected a number");
+  if (value.kind != TomlValue::Kind::kNumber)
+    FailAt(file, value.line, what + ": expected a number");
   return value.number;
 }
 
-std::vector<double> TomlNumbers(const TomlValue& value, std::size_t min_count, std::size_t max_count,
-                                const std::string& file, const std::string& what) {
+std::vector<double> TomlNumbers(const TomlValue& value, std::size_t min_count,
+                                std::size_t max_count, const std::string& file,
+                                const std::string& what) {
   if (value.kind != TomlValue::Kind::kArray) FailAt(file, value.line, what + ": expected an array");
   if (value.items.size() < min_count || value.items.size() > max_count) {
-    const std::string expected = min_count == max_count
-                                     ? std::to_string(min_count)
-                                     : std::to_string(min_count) + " to " + std::to_string(max_count);
-    FailAt(file, value.line,
-           what + ": holds " + std::to_string(value.items.size()) + " values, expected " + expected);
+    const std::string expected =
+        min_count == max_count ? std::to_string(min_count)
+                               : std::to_string(min_count) + " to " + std::to_string(max_count);
+    FailAt(
+        file, value.line,
+        what + ": holds " + std::to_string(value.items.size()) + " values, expected " + expected);
   }
   std::vector<double> out;
   for (std::size_t i = 0; i < value.items.size(); ++i) {
@@ -215,14 +226,16 @@ Calibration ReadToml(const fs::path& path, CalibrationFormat format, const World
     Camera camera;
     const TomlValue* name = table.Find("name");
     if (name) {
-      if (name->kind != TomlValue::Kind::kString) FailAt(file, name->line, where + ".name: expected a string");
+      if (name->kind != TomlValue::Kind::kString)
+        FailAt(file, name->line, where + ".name: expected a string");
       camera.name = name->text;
     } else {
       camera.name = table.name;
     }
     if (const TomlValue* fisheye = table.Find("fisheye");
         fisheye && fisheye->kind == TomlValue::Kind::kBool && fisheye->boolean) {
-      FailAt(file, fisheye->line, where + ": fisheye cameras are not supported (the model is OpenCV's k1 k2 p1 p2 k3)");
+      FailAt(file, fisheye->line,
+             where + ": fisheye cameras are not supported (the model is OpenCV's k1 k2 p1 p2 k3)");
     }
     const TomlValue& size = RequiredKey(table, "size", file);
     const std::vector<double> wh = TomlNumbers(size, 2, 2, file, where + ".size");
@@ -239,7 +252,8 @@ Calibration ReadToml(const fs::path& path, CalibrationFormat format, const World
       for (int c = 0; c < 3; ++c) K(r, c) = row[c];
     }
     if (K(0, 1) != 0 || K(1, 0) != 0 || K(2, 0) != 0 || K(2, 1) != 0 || K(2, 2) != 1) {
-      FailAt(file, matrix.line, where + ".matrix: expected [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] (no skew)");
+      FailAt(file, matrix.line,
+             where + ".matrix: expected [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] (no skew)");
     }
     camera.intrinsics.fx = K(0, 0);
     camera.intrinsics.fy = K(1, 1);
@@ -253,7 +267,8 @@ Calibration ReadToml(const fs::path& path, CalibrationFormat format, const World
     const TomlValue& translation = RequiredKey(table, "translation", file);
     const std::vector<double> t = TomlNumbers(translation, 3, 3, file, where + ".translation");
     CheckIntrinsics(camera.intrinsics, file, table.line, camera.name);
-    SetExtrinsicsFromForeign(&camera, FromRodrigues({r[0], r[1], r[2]}), {t[0], t[1], t[2]}, change);
+    SetExtrinsicsFromForeign(&camera, FromRodrigues({r[0], r[1], r[2]}), {t[0], t[1], t[2]},
+                             change);
     calibration.cameras.push_back(std::move(camera));
   }
   (void)format;
@@ -334,7 +349,8 @@ double Attribute(const XmlElement& element, const std::string& key, const std::s
   return value;
 }
 
-const XmlElement& OnlyChild(const XmlElement& parent, const std::string& name, const std::string& file) {
+const XmlElement& OnlyChild(const XmlElement& parent, const std::string& name,
+                            const std::string& file) {
   const std::vector<const XmlElement*> found = parent.Children(name);
   if (found.size() != 1) {
     FailAt(file, parent.line,
@@ -347,32 +363,37 @@ const XmlElement& OnlyChild(const XmlElement& parent, const std::string& name, c
 Calibration ReadQualisys(const fs::path& path, const WorldChange& change) {
   const std::string file = path.string();
   const XmlElement root = internal::ParseXml(internal::ReadFileText(path), file);
-  if (root.name != "calibration") FailAt(file, root.line, "expected <calibration>, got <" + root.name + ">");
+  if (root.name != "calibration")
+    FailAt(file, root.line, "expected <calibration>, got <" + root.name + ">");
   const XmlElement& cameras = OnlyChild(root, "cameras", file);
   Calibration calibration;
   for (const XmlElement* element : cameras.Children("camera")) {
     const auto serial = element->attributes.find("serial");
-    if (serial == element->attributes.end()) FailAt(file, element->line, "<camera>: attribute 'serial' missing");
+    if (serial == element->attributes.end())
+      FailAt(file, element->line, "<camera>: attribute 'serial' missing");
     const auto model = element->attributes.find("model");
     // Like Pose2Sim: marker-only cameras (no video) are left out.
     if (model != element->attributes.end() && model->second != "none" &&
         model->second.find("Video") == std::string::npos) {
-      spdlog::info("{}: camera '{}' is a marker camera (model '{}'), left out", file, serial->second,
-                   model->second);
+      spdlog::info("{}: camera '{}' is a marker camera (model '{}'), left out", file,
+                   serial->second, model->second);
       continue;
     }
     if (element->attributes.count("video_resolution") != 0) {
-      FailAt(file, element->line, "camera '" + serial->second +
-                                      "': video_resolution is set; only full-resolution video "
-                                      "calibrations are supported");
+      FailAt(file, element->line,
+             "camera '" + serial->second +
+                 "': video_resolution is set; only full-resolution video "
+                 "calibrations are supported");
     }
     Camera camera;
     camera.name = serial->second;
     const XmlElement& fov = OnlyChild(*element, "fov_video", file);
     const double left = Attribute(fov, "left", file), top = Attribute(fov, "top", file);
     CameraIntrinsics& in = camera.intrinsics;
-    in.width = ImageSide(Attribute(fov, "right", file) - left + 1, file, fov.line, "fov_video width");
-    in.height = ImageSide(Attribute(fov, "bottom", file) - top + 1, file, fov.line, "fov_video height");
+    in.width =
+        ImageSide(Attribute(fov, "right", file) - left + 1, file, fov.line, "fov_video width");
+    in.height =
+        ImageSide(Attribute(fov, "bottom", file) - top + 1, file, fov.line, "fov_video height");
     const XmlElement& intrinsic = OnlyChild(*element, "intrinsic", file);
     in.fx = Attribute(intrinsic, "focalLengthU", file) / kQualisysSubpixels;
     in.fy = Attribute(intrinsic, "focalLengthV", file) / kQualisysSubpixels;
@@ -415,17 +436,27 @@ std::string XmlEscape(const std::string& s) {
   std::string out;
   for (char c : s) {
     switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      default: out += c;
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      default:
+        out += c;
     }
   }
   return out;
 }
 
-void WriteQualisys(const fs::path& path, const Calibration& calibration, const WorldChange& change) {
+void WriteQualisys(const fs::path& path, const Calibration& calibration,
+                   const WorldChange& change) {
   std::ostringstream out;
   out << "<?xml version='1.0' encoding='ASCII'?>\n"
          "<calibration created=\"scanimate\" type=\"regular\">\n"
@@ -455,8 +486,9 @@ void WriteQualisys(const fs::path& path, const Calibration& calibration, const W
         << "\" centerPointV=\"" << FormatDouble(in.cy * kQualisysSubpixels) << "\" focalLengthU=\""
         << FormatDouble(in.fx * kQualisysSubpixels) << "\" focalLengthV=\""
         << FormatDouble(in.fy * kQualisysSubpixels) << "\" radialDistortion1=\""
-        << FormatDouble(in.distortion[0]) << "\" radialDistortion2=\"" << FormatDouble(in.distortion[1])
-        << "\" radialDistortion3=\"" << FormatDouble(in.distortion[4]) << "\" sensorMaxU=\""
+        << FormatDouble(in.distortion[0]) << "\" radialDistortion2=\""
+        << FormatDouble(in.distortion[1]) << "\" radialDistortion3=\""
+        << FormatDouble(in.distortion[4]) << "\" sensorMaxU=\""
         << FormatDouble(in.width * kQualisysSubpixels) << "\" sensorMaxV=\""
         << FormatDouble(in.height * kQualisysSubpixels)
         << "\" sensorMinU=\"0.\" sensorMinV=\"0.\" skew=\"0.\" tangentalDistortion1=\""
@@ -481,7 +513,8 @@ ConfigNode LoadOpenCvYaml(const fs::path& path) {
   return ParseConfig(text, path);
 }
 
-Eigen::MatrixXd ReadOpenCvMatrix(const ConfigNode& root, const std::string& key, int rows, int cols) {
+Eigen::MatrixXd ReadOpenCvMatrix(const ConfigNode& root, const std::string& key, int rows,
+                                 int cols) {
   const ConfigNode node = root.Required(key);
   if (!node.IsMap()) node.Fail("expected an !!opencv-matrix (rows, cols, dt, data)");
   const long long r = node.Required("rows").AsInteger(1, 64);
@@ -498,7 +531,8 @@ Eigen::MatrixXd ReadOpenCvMatrix(const ConfigNode& root, const std::string& key,
   Eigen::MatrixXd m(rows, cols);
   const double big = 1e300;
   for (int i = 0; i < rows; ++i) {
-    for (int j = 0; j < cols; ++j) m(i, j) = data[static_cast<std::size_t>(i) * cols + j].AsNumber(-big, big);
+    for (int j = 0; j < cols; ++j)
+      m(i, j) = data[static_cast<std::size_t>(i) * cols + j].AsNumber(-big, big);
   }
   return m;
 }
@@ -511,7 +545,8 @@ std::array<double, 5> ReadDistortion(const ConfigNode& root, const std::string& 
   const long long c = node.Required("cols").AsInteger(1, 64);
   const long long n = r * c;
   if ((r != 1 && c != 1) || (n != 4 && n != 5)) {
-    node.Fail("expected 1x4 or 1x5 (k1 k2 p1 p2 [k3]), got " + std::to_string(r) + "x" + std::to_string(c));
+    node.Fail("expected 1x4 or 1x5 (k1 k2 p1 p2 [k3]), got " + std::to_string(r) + "x" +
+              std::to_string(c));
   }
   const Eigen::MatrixXd m = ReadOpenCvMatrix(root, key, 1, static_cast<int>(n));
   std::array<double, 5> d{};
@@ -596,7 +631,8 @@ std::string YamlName(const std::string& name) {
   return out + "\"";
 }
 
-void WriteEasyMocap(const fs::path& path, const Calibration& calibration, const WorldChange& change) {
+void WriteEasyMocap(const fs::path& path, const Calibration& calibration,
+                    const WorldChange& change) {
   std::error_code ec;
   if (path.extension().empty() && !fs::exists(path, ec)) fs::create_directories(path, ec);
   const auto [intri_path, extri_path] = EasyMocapFiles(path);
@@ -611,7 +647,8 @@ void WriteEasyMocap(const fs::path& path, const Calibration& calibration, const 
   std::ostringstream intri, extri;
   for (std::ostringstream* out : {&intri, &extri}) {
     *out << "%YAML:1.0\n---\nnames:\n";
-    for (const Camera& camera : calibration.cameras) *out << "  - " << YamlName(camera.name) << "\n";
+    for (const Camera& camera : calibration.cameras)
+      *out << "  - " << YamlName(camera.name) << "\n";
   }
   for (const Camera& camera : calibration.cameras) {
     const CameraIntrinsics& in = camera.intrinsics;
@@ -621,7 +658,8 @@ void WriteEasyMocap(const fs::path& path, const Calibration& calibration, const 
     Eigen::MatrixXd d(1, 5);
     for (int k = 0; k < 5; ++k) d(0, k) = in.distortion[k];
     WriteOpenCvMatrix(intri, "dist_" + camera.name, d);
-    intri << "H_" << camera.name << ": " << in.height << "\nW_" << camera.name << ": " << in.width << "\n";
+    intri << "H_" << camera.name << ": " << in.height << "\nW_" << camera.name << ": " << in.width
+          << "\n";
     const Eigen::Matrix3d r = ForeignRotation(camera, change);
     WriteOpenCvMatrix(extri, "R_" + camera.name, ToRodrigues(r));
     WriteOpenCvMatrix(extri, "Rot_" + camera.name, r);
@@ -641,20 +679,26 @@ bool NameStartsWith(const std::string& name, const std::string& prefix) {
 
 std::string_view FormatName(CalibrationFormat format) {
   switch (format) {
-    case CalibrationFormat::kScanimate: return "scanimate";
-    case CalibrationFormat::kPose2Sim: return "pose2sim";
-    case CalibrationFormat::kAnipose: return "anipose";
-    case CalibrationFormat::kCaliscope: return "caliscope";
-    case CalibrationFormat::kQualisys: return "qualisys";
-    case CalibrationFormat::kEasyMocap: return "easymocap";
+    case CalibrationFormat::kScanimate:
+      return "scanimate";
+    case CalibrationFormat::kPose2Sim:
+      return "pose2sim";
+    case CalibrationFormat::kAnipose:
+      return "anipose";
+    case CalibrationFormat::kCaliscope:
+      return "caliscope";
+    case CalibrationFormat::kQualisys:
+      return "qualisys";
+    case CalibrationFormat::kEasyMocap:
+      return "easymocap";
   }
   return "unknown";
 }
 
 CalibrationFormat ParseFormatName(std::string_view name, std::string_view where) {
-  for (CalibrationFormat format :
-       {CalibrationFormat::kScanimate, CalibrationFormat::kPose2Sim, CalibrationFormat::kAnipose,
-        CalibrationFormat::kCaliscope, CalibrationFormat::kQualisys, CalibrationFormat::kEasyMocap}) {
+  for (CalibrationFormat format : {CalibrationFormat::kScanimate, CalibrationFormat::kPose2Sim,
+                                   CalibrationFormat::kAnipose, CalibrationFormat::kCaliscope,
+                                   CalibrationFormat::kQualisys, CalibrationFormat::kEasyMocap}) {
     if (FormatName(format) == name) return format;
   }
   throw InputError(std::string(where) + ": '" + std::string(name) +
@@ -669,7 +713,8 @@ CalibrationFormat DetectFormat(const fs::path& path, bool for_writing) {
   if (fs::is_directory(path, ec) || (for_writing && path.extension().empty())) {
     return CalibrationFormat::kEasyMocap;
   }
-  if (path.extension() == ".yaml" || path.extension() == ".yml") return CalibrationFormat::kScanimate;
+  if (path.extension() == ".yaml" || path.extension() == ".yml")
+    return CalibrationFormat::kScanimate;
   if (path.extension() == ".toml") {
     if (!for_writing && fs::exists(path, ec)) {
       const internal::TomlDocument document =
@@ -703,21 +748,27 @@ Eigen::Matrix3d OursFromForeignWorld(WorldUp up) {
 
 WorldUp DefaultWorldUp(CalibrationFormat format) {
   switch (format) {
-    case CalibrationFormat::kScanimate: return WorldUp::kY;
+    case CalibrationFormat::kScanimate:
+      return WorldUp::kY;
     case CalibrationFormat::kPose2Sim:
     case CalibrationFormat::kQualisys:
-    case CalibrationFormat::kEasyMocap: return WorldUp::kZ;
+    case CalibrationFormat::kEasyMocap:
+      return WorldUp::kZ;
     case CalibrationFormat::kAnipose:
-    case CalibrationFormat::kCaliscope: return WorldUp::kKeep;
+    case CalibrationFormat::kCaliscope:
+      return WorldUp::kKeep;
   }
   return WorldUp::kKeep;
 }
 
 double DefaultLengthUnit(CalibrationFormat format) {
   switch (format) {
-    case CalibrationFormat::kAnipose: return 1e-3;
-    case CalibrationFormat::kQualisys: return 1e-3;
-    default: return 1.0;
+    case CalibrationFormat::kAnipose:
+      return 1e-3;
+    case CalibrationFormat::kQualisys:
+      return 1e-3;
+    default:
+      return 1.0;
   }
 }
 
@@ -735,9 +786,12 @@ Calibration ImportCalibration(const fs::path& path, CalibrationFormat format,
     }
     case CalibrationFormat::kPose2Sim:
     case CalibrationFormat::kAnipose:
-    case CalibrationFormat::kCaliscope: return ReadToml(path, format, change);
-    case CalibrationFormat::kQualisys: return ReadQualisys(path, change);
-    case CalibrationFormat::kEasyMocap: return ReadEasyMocap(path, change);
+    case CalibrationFormat::kCaliscope:
+      return ReadToml(path, format, change);
+    case CalibrationFormat::kQualisys:
+      return ReadQualisys(path, change);
+    case CalibrationFormat::kEasyMocap:
+      return ReadEasyMocap(path, change);
   }
   throw std::logic_error("ImportCalibration: unknown format");
 }
@@ -758,9 +812,15 @@ void ExportCalibration(const fs::path& path, const Calibration& calibration,
     }
     case CalibrationFormat::kPose2Sim:
     case CalibrationFormat::kAnipose:
-    case CalibrationFormat::kCaliscope: WriteToml(path, calibration, format, change); return;
-    case CalibrationFormat::kQualisys: WriteQualisys(path, calibration, change); return;
-    case CalibrationFormat::kEasyMocap: WriteEasyMocap(path, calibration, change); return;
+    case CalibrationFormat::kCaliscope:
+      WriteToml(path, calibration, format, change);
+      return;
+    case CalibrationFormat::kQualisys:
+      WriteQualisys(path, calibration, change);
+      return;
+    case CalibrationFormat::kEasyMocap:
+      WriteEasyMocap(path, calibration, change);
+      return;
   }
   throw std::logic_error("ExportCalibration: unknown format");
 }

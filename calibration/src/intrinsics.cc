@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -39,8 +40,9 @@ Fit FitOnce(cv::Size size, const std::vector<std::vector<cv::Point3f>>& object,
   int flags = 0;
   if (!options.fit_k3) flags |= cv::CALIB_FIX_K3;
   if (!options.fit_tangential) flags |= cv::CALIB_ZERO_TANGENT_DIST;
-  cv::calibrateCamera(object, image, size, K, d, fit.rvecs, fit.tvecs, flags,
-                      cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 100, 1e-12));
+  cv::calibrateCamera(
+      object, image, size, K, d, fit.rvecs, fit.tvecs, flags,
+      cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 100, 1e-12));
   fit.intrinsics.width = size.width;
   fit.intrinsics.height = size.height;
   fit.intrinsics.fx = K.at<double>(0, 0);
@@ -108,7 +110,8 @@ IntrinsicsResult CalibrateIntrinsics(const std::string& camera, cv::Size image_s
       std::vector<cv::Point2f> i;
       for (std::size_t k = 0; k < d.ids.size(); ++k) {
         const Eigen::Vector3d& c = board.corners[static_cast<std::size_t>(d.ids[k])];
-        o.emplace_back(static_cast<float>(c.x()), static_cast<float>(c.y()), static_cast<float>(c.z()));
+        o.emplace_back(static_cast<float>(c.x()), static_cast<float>(c.y()),
+                       static_cast<float>(c.z()));
         i.emplace_back(static_cast<float>(d.pixels[k].x()), static_cast<float>(d.pixels[k].y()));
       }
       object.push_back(std::move(o));
@@ -119,9 +122,9 @@ IntrinsicsResult CalibrateIntrinsics(const std::string& camera, cv::Size image_s
     result.views.push_back(std::move(view));
   }
   if (static_cast<int>(used.size()) < options.min_views) {
-    throw InputError("camera '" + camera + "': " + std::to_string(used.size()) + " usable board views of " +
-                     std::to_string(views.size()) + " (needs " + std::to_string(options.min_views) +
-                     ")" + refused);
+    throw InputError("camera '" + camera + "': " + std::to_string(used.size()) +
+                     " usable board views of " + std::to_string(views.size()) + " (needs " +
+                     std::to_string(options.min_views) + ")" + refused);
   }
   Fit fit = FitOnce(image_size, object, image, options);
   // Views far off the fit (a wrong detection) are dropped, and the fit redone.
@@ -202,7 +205,8 @@ void WriteCoveragePng(const std::filesystem::path& file, cv::Size image_size,
   for (std::size_t v : result.used) {
     for (const Eigen::Vector2d& p : views[v].detection.pixels) {
       const int gx = std::clamp(static_cast<int>(p.x() * kGridX / image_size.width), 0, kGridX - 1);
-      const int gy = std::clamp(static_cast<int>(p.y() * kGridY / image_size.height), 0, kGridY - 1);
+      const int gy =
+          std::clamp(static_cast<int>(p.y() * kGridY / image_size.height), 0, kGridY - 1);
       ++cells[gy * kGridX + gx];
       points.emplace_back(static_cast<int>(p.x() * scale), static_cast<int>(p.y() * scale));
     }
@@ -215,8 +219,9 @@ void WriteCoveragePng(const std::filesystem::path& file, cv::Size image_size,
                           size.height / kGridY);
       const int n = cells[gy * kGridX + gx];
       const double share = static_cast<double>(n) / most;
-      const cv::Scalar colour = n == 0 ? cv::Scalar(90, 90, 230)
-                                       : cv::Scalar(255 - 155 * share, 255 - 40 * share, 255 - 155 * share);
+      const cv::Scalar colour =
+          n == 0 ? cv::Scalar(90, 90, 230)
+                 : cv::Scalar(255 - 155 * share, 255 - 40 * share, 255 - 155 * share);
       cv::rectangle(canvas, cell, colour, cv::FILLED);
       cv::rectangle(canvas, cell, cv::Scalar(160, 160, 160), 1);
     }
@@ -225,9 +230,10 @@ void WriteCoveragePng(const std::filesystem::path& file, cv::Size image_size,
   char text[160];
   std::snprintf(text, sizeof text, "%s: %zu views, %d/%d cells, rms %.2f px", result.camera.c_str(),
                 result.used.size(), result.covered_cells, result.coverage_cells, result.rms_px);
-  cv::putText(canvas, text, cv::Point(6, 18), cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1,
-              cv::LINE_AA);
-  if (!cv::imwrite(file.string(), canvas)) throw InputError(file.string() + ": cannot write the PNG");
+  cv::putText(canvas, text, cv::Point(6, 18), cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0),
+              1, cv::LINE_AA);
+  if (!cv::imwrite(file.string(), canvas))
+    throw InputError(file.string() + ": cannot write the PNG");
 }
 
 }  // namespace scanimate::calibration

@@ -4,11 +4,12 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <map>
 
+#include <spdlog/spdlog.h>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-#include <spdlog/spdlog.h>
 
 #include "file_text.h"
 #include "scanimate/core/error.h"
@@ -22,9 +23,15 @@ namespace {
 cv::Mat GreyFrame(const cv::Mat& image, PixelFormat format) {
   cv::Mat grey;
   switch (format) {
-    case PixelFormat::kBgr8: cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY); break;
-    case PixelFormat::kMono8: grey = image; break;
-    case PixelFormat::kBayerBggr8: cv::cvtColor(image, grey, cv::COLOR_BayerRG2GRAY); break;
+    case PixelFormat::kBgr8:
+      cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
+      break;
+    case PixelFormat::kMono8:
+      grey = image;
+      break;
+    case PixelFormat::kBayerBggr8:
+      cv::cvtColor(image, grey, cv::COLOR_BayerRG2GRAY);
+      break;
   }
   return grey;
 }
@@ -41,8 +48,9 @@ bool SessionCalibrationOptions::IsValid(std::string* why) const {
   if (!detection.IsValid(why) || !intrinsics.IsValid(why) || !rig.IsValid(why)) return false;
   if (frame_step < 1 || max_frames < 0 || max_intrinsic_views < intrinsics.min_views) {
     if (why) {
-      *why = "SessionCalibrationOptions: frame_step must be positive, max_frames not negative, "
-             "max_intrinsic_views at least min_views";
+      *why =
+          "SessionCalibrationOptions: frame_step must be positive, max_frames not negative, "
+          "max_intrinsic_views at least min_views";
     }
     return false;
   }
@@ -107,8 +115,8 @@ std::vector<std::string> ReportLines(const SessionCalibration& calibration) {
   const RigResult& rig = calibration.rig;
   lines.push_back("rig: " + std::to_string(calibration.names.size()) + " cameras, " +
                   std::to_string(rig.world_from_board.size()) + " board poses; reprojection " +
-                  Fixed(rig.mean_px, 3) + " px mean, " + Fixed(rig.p95_px, 3) + " px p95 (first guess " +
-                  Fixed(rig.initial_mean_px, 3) + " px)");
+                  Fixed(rig.mean_px, 3) + " px mean, " + Fixed(rig.p95_px, 3) +
+                  " px p95 (first guess " + Fixed(rig.initial_mean_px, 3) + " px)");
   lines.push_back("floor: " + rig.floor);
   lines.push_back("solver: " + rig.solver);
   for (std::size_t c = 0; c < calibration.names.size(); ++c) {
@@ -116,27 +124,31 @@ std::vector<std::string> ReportLines(const SessionCalibration& calibration) {
     std::size_t refused = 0;
     for (const BoardView& view : calibration.views[c]) refused += view.detection.accepted ? 0 : 1;
     lines.push_back(rig.cameras[c].verdict);
-    lines.push_back("  intrinsics: fx " + Fixed(in.intrinsics.fx, 2) + " fy " + Fixed(in.intrinsics.fy, 2) +
-                    " cx " + Fixed(in.intrinsics.cx, 2) + " cy " + Fixed(in.intrinsics.cy, 2) + ", rms " +
-                    Fixed(in.rms_px, 3) + " px over " + std::to_string(in.used.size()) + " views; " +
-                    std::to_string(refused) + " of " + std::to_string(calibration.views[c].size()) +
-                    " frames refused; coverage " + std::to_string(in.covered_cells) + "/" +
-                    std::to_string(in.coverage_cells) + " cells" +
+    lines.push_back("  intrinsics: fx " + Fixed(in.intrinsics.fx, 2) + " fy " +
+                    Fixed(in.intrinsics.fy, 2) + " cx " + Fixed(in.intrinsics.cx, 2) + " cy " +
+                    Fixed(in.intrinsics.cy, 2) + ", rms " + Fixed(in.rms_px, 3) + " px over " +
+                    std::to_string(in.used.size()) + " views; " + std::to_string(refused) + " of " +
+                    std::to_string(calibration.views[c].size()) + " frames refused; coverage " +
+                    std::to_string(in.covered_cells) + "/" + std::to_string(in.coverage_cells) +
+                    " cells" +
                     (in.empty_regions.empty() ? "" : " (no corners: " + in.empty_regions + ")"));
   }
   for (const ViewReprojection& view : rig.views) {
     if (view.outlier) {
-      lines.push_back("outlier view: " + view.camera + " frame " + std::to_string(view.frame_index) + ": " +
-                      Fixed(view.mean_px, 2) + " px mean, " + Fixed(view.p95_px, 2) + " px p95");
+      lines.push_back("outlier view: " + view.camera + " frame " +
+                      std::to_string(view.frame_index) + ": " + Fixed(view.mean_px, 2) +
+                      " px mean, " + Fixed(view.p95_px, 2) + " px p95");
     }
   }
   for (std::size_t c = 0; c < calibration.names.size(); ++c) {
     std::map<std::string, int> reasons;
     for (const BoardView& view : calibration.views[c]) {
-      if (!view.detection.accepted) ++reasons[view.detection.reason.substr(0, view.detection.reason.find(':'))];
+      if (!view.detection.accepted)
+        ++reasons[view.detection.reason.substr(0, view.detection.reason.find(':'))];
     }
     for (const auto& [reason, count] : reasons) {
-      lines.push_back("refused: " + calibration.names[c] + ": " + std::to_string(count) + " x " + reason);
+      lines.push_back("refused: " + calibration.names[c] + ": " + std::to_string(count) + " x " +
+                      reason);
     }
   }
   return lines;
@@ -169,12 +181,14 @@ void WriteLayoutPng(const fs::path& file, const RigResult& rig) {
     cv::arrowedLine(canvas, to_pixel(centre), to_pixel(centre + 0.5 * extent * forward), colour, 2,
                     cv::LINE_AA, 0, 0.2);
     cv::circle(canvas, to_pixel(centre), 5, colour, cv::FILLED);
-    cv::putText(canvas, camera.name, to_pixel(centre) + cv::Point(8, -8), cv::FONT_HERSHEY_SIMPLEX, 0.45,
-                cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+    cv::putText(canvas, camera.name, to_pixel(centre) + cv::Point(8, -8), cv::FONT_HERSHEY_SIMPLEX,
+                0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
   }
   cv::putText(canvas, "from above: x right, z down the page; 1 m = " + Fixed(scale, 0) + " px",
-              cv::Point(6, side - 10), cv::FONT_HERSHEY_SIMPLEX, 0.42, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
-  if (!cv::imwrite(file.string(), canvas)) throw InputError(file.string() + ": cannot write the PNG");
+              cv::Point(6, side - 10), cv::FONT_HERSHEY_SIMPLEX, 0.42, cv::Scalar(0, 0, 0), 1,
+              cv::LINE_AA);
+  if (!cv::imwrite(file.string(), canvas))
+    throw InputError(file.string() + ": cannot write the PNG");
 }
 
 void WriteReport(const fs::path& folder, const SessionCalibration& calibration) {
@@ -201,7 +215,8 @@ void WriteReport(const fs::path& folder, const SessionCalibration& calibration) 
                                {"covered_cells", in.covered_cells},
                                {"coverage_cells", in.coverage_cells}});
     WriteCoveragePng(folder / ("coverage_" + e.camera + ".png"),
-                     cv::Size(in.intrinsics.width, in.intrinsics.height), calibration.intrinsic_views[c], in);
+                     cv::Size(in.intrinsics.width, in.intrinsics.height),
+                     calibration.intrinsic_views[c], in);
   }
   for (const ViewReprojection& view : calibration.rig.views) {
     json["views"].push_back({{"camera", view.camera},

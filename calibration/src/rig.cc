@@ -56,7 +56,8 @@ struct ReprojectionCost {
 std::array<double, 6> ToParameters(const Pose& pose) {
   const Eigen::AngleAxisd aa(pose.linear());
   const Eigen::Vector3d r = aa.axis() * aa.angle();
-  return {r.x(), r.y(), r.z(), pose.translation().x(), pose.translation().y(), pose.translation().z()};
+  return {
+      r.x(), r.y(), r.z(), pose.translation().x(), pose.translation().y(), pose.translation().z()};
 }
 
 Pose FromParameters(const std::array<double, 6>& p) {
@@ -69,8 +70,15 @@ Pose FromParameters(const std::array<double, 6>& p) {
 }
 
 std::array<double, 9> ToParameters(const CameraIntrinsics& in) {
-  return {in.fx, in.fy, in.cx, in.cy, in.distortion[0], in.distortion[1],
-          in.distortion[2], in.distortion[3], in.distortion[4]};
+  return {in.fx,
+          in.fy,
+          in.cx,
+          in.cy,
+          in.distortion[0],
+          in.distortion[1],
+          in.distortion[2],
+          in.distortion[3],
+          in.distortion[4]};
 }
 
 Camera MakeCamera(const CameraIntrinsics& in, const Pose& cam_from_world) {
@@ -96,7 +104,8 @@ double ViewError(const CameraIntrinsics& in, const Pose& cam_from_board, const B
   return sum / static_cast<double>(std::max<std::size_t>(1, view.detection.ids.size()));
 }
 
-std::optional<Pose> SolvePnp(const CameraIntrinsics& in, const BoardView& view, const BoardSpec& board) {
+std::optional<Pose> SolvePnp(const CameraIntrinsics& in, const BoardView& view,
+                             const BoardSpec& board) {
   if (view.detection.ids.size() < 6) return std::nullopt;
   std::vector<cv::Point3d> object;
   std::vector<cv::Point2d> image;
@@ -156,7 +165,8 @@ RigResult CalibrateRig(const std::vector<std::string>& names,
   if (!board.IsValid(&why)) throw InputError(why);
   const int n = static_cast<int>(names.size());
   if (n < 2 || intrinsics.size() != names.size() || views.size() != names.size()) {
-    throw std::invalid_argument("CalibrateRig: names, intrinsics and views must be as many, at least 2");
+    throw std::invalid_argument(
+        "CalibrateRig: names, intrinsics and views must be as many, at least 2");
   }
   // Every accepted view's board pose from its camera alone.
   std::vector<Observation> observations;
@@ -203,7 +213,8 @@ RigResult CalibrateRig(const std::vector<std::string>& names,
         for (std::size_t j = 0; j < shared.size(); j += step) {
           const Observation& a_j = observations[by_frame[a][shared[j]]];
           const Observation& b_j = observations[by_frame[b][shared[j]]];
-          errors.push_back(ViewError(intrinsics[b], candidate * a_j.cam_from_board, *b_j.view, board));
+          errors.push_back(
+              ViewError(intrinsics[b], candidate * a_j.cam_from_board, *b_j.view, board));
         }
         const double score = internal::Percentile(errors, 0.5);
         if (score < best) {
@@ -238,7 +249,8 @@ RigResult CalibrateRig(const std::vector<std::string>& names,
       for (int c = 0; c < n; ++c) {
         if (!ref_from_cam[c]) lost += (lost.empty() ? "'" : ", '") + names[c] + "'";
       }
-      throw InputError("camera " + lost + " never sees the board together with the rest of the rig (at least " +
+      throw InputError("camera " + lost +
+                       " never sees the board together with the rest of the rig (at least " +
                        std::to_string(options.min_shared_views) +
                        " frames in common with a placed camera are needed): it cannot be placed");
     }
@@ -290,16 +302,18 @@ RigResult CalibrateRig(const std::vector<std::string>& names,
   ceres::Problem problem;
   for (const Observation& o : observations) {
     for (std::size_t k = 0; k < o.view->detection.ids.size(); ++k) {
-      auto* cost = new ceres::AutoDiffCostFunction<ReprojectionCost, 2, 6, 9, 6>(new ReprojectionCost(
-          board.corners[static_cast<std::size_t>(o.view->detection.ids[k])], o.view->detection.pixels[k]));
-      problem.AddResidualBlock(cost, new ceres::HuberLoss(options.huber_px),
-                               camera_parameters[o.camera].data(), intrinsic_parameters[o.camera].data(),
-                               board_parameters.at(o.frame).data());
+      auto* cost = new ceres::AutoDiffCostFunction<ReprojectionCost, 2, 6, 9, 6>(
+          new ReprojectionCost(board.corners[static_cast<std::size_t>(o.view->detection.ids[k])],
+                               o.view->detection.pixels[k]));
+      problem.AddResidualBlock(
+          cost, new ceres::HuberLoss(options.huber_px), camera_parameters[o.camera].data(),
+          intrinsic_parameters[o.camera].data(), board_parameters.at(o.frame).data());
     }
   }
   problem.SetParameterBlockConstant(camera_parameters[reference].data());
   for (int c = 0; c < n; ++c) {
-    if (!options.refine_intrinsics) problem.SetParameterBlockConstant(intrinsic_parameters[c].data());
+    if (!options.refine_intrinsics)
+      problem.SetParameterBlockConstant(intrinsic_parameters[c].data());
   }
   ceres::Solver::Options solver;
   solver.linear_solver_type = ceres::DENSE_SCHUR;
@@ -396,7 +410,8 @@ RigResult CalibrateRig(const std::vector<std::string>& names,
   result.p95_px = internal::Percentile(all, 0.95);
   std::vector<int> outliers(n, 0);
   for (ViewReprojection& view : result.views) {
-    const int c = static_cast<int>(std::find(names.begin(), names.end(), view.camera) - names.begin());
+    const int c =
+        static_cast<int>(std::find(names.begin(), names.end(), view.camera) - names.begin());
     const double median = internal::Percentile(view_means[c], 0.5);
     view.outlier = view.mean_px > options.outlier_view_px && view.mean_px > 3 * median;
     outliers[c] += view.outlier ? 1 : 0;
@@ -418,9 +433,10 @@ RigResult CalibrateRig(const std::vector<std::string>& names,
     } else {
       what = "good: ";
     }
-    error.verdict = names[c] + ": " + what +
-                    Format("%.2f px mean, %.2f px p95, %d views", error.mean_px, error.p95_px, error.views) +
-                    (outliers[c] > 0 ? ", " + std::to_string(outliers[c]) + " outlier views" : "");
+    error.verdict =
+        names[c] + ": " + what +
+        Format("%.2f px mean, %.2f px p95, %d views", error.mean_px, error.p95_px, error.views) +
+        (outliers[c] > 0 ? ", " + std::to_string(outliers[c]) + " outlier views" : "");
     result.cameras.push_back(error);
   }
   return result;

@@ -18,7 +18,8 @@ inline double Percentile(std::vector<double> values, double q) {
   if (values.empty()) return 0;
   const auto k = static_cast<std::size_t>(std::ceil(q * static_cast<double>(values.size()))) - 1;
   const std::size_t rank = std::min(values.size() - 1, k);
-  std::nth_element(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(rank), values.end());
+  std::nth_element(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(rank),
+                   values.end());
   return values[rank];
 }
 

@@ -1,5 +1,6 @@
 #include "toml_reader.h"
 
+#include <cctype>
 #include <cmath>
 #include <cstdlib>
 #include <set>
@@ -25,6 +26,7 @@ class Parser {
       SkipBlankAndComments();
       if (AtEnd()) break;
       if (Peek() == '[') {
+        const int header_line = line_;
         if (Peek(1) == '[') Fail("arrays of tables ([[...]]) are not supported");
         ++pos_;
         SkipSpaces();
@@ -39,10 +41,13 @@ class Parser {
         if (Peek() != ']') Fail("expected ']' to close the table header");
         ++pos_;
         EndOfLine();
-        if (!table_names.insert(name).second) Fail("table [" + name + "] appears twice");
+        if (!table_names.insert(name).second) {
+          line_ = header_line;
+          Fail("table [" + name + "] appears twice");
+        }
         document.tables.emplace_back();
         document.tables.back().name = name;
-        document.tables.back().line = line_;
+        document.tables.back().line = header_line;
         keys.clear();
         continue;
       }
@@ -134,14 +139,29 @@ class Parser {
       if (c == '\\' && quote == '"') {
         const char e = text_[pos_ < text_.size() ? pos_++ : pos_];
         switch (e) {
-          case '"': out += '"'; break;
-          case '\\': out += '\\'; break;
-          case 'n': out += '\n'; break;
-          case 't': out += '\t'; break;
-          case 'r': out += '\r'; break;
-          case 'b': out += '\b'; break;
-          case 'f': out += '\f'; break;
-          default: Fail(std::string("unsupported escape '\\") + e + "' in a string");
+          case '"':
+            out += '"';
+            break;
+          case '\\':
+            out += '\\';
+            break;
+          case 'n':
+            out += '\n';
+            break;
+          case 't':
+            out += '\t';
+            break;
+          case 'r':
+            out += '\r';
+            break;
+          case 'b':
+            out += '\b';
+            break;
+          case 'f':
+            out += '\f';
+            break;
+          default:
+            Fail(std::string("unsupported escape '\\") + e + "' in a string");
         }
         continue;
       }
@@ -208,8 +228,9 @@ class Parser {
         digits += word[i];
         continue;
       }
-      const bool between_digits = i > 0 && i + 1 < word.size() && std::isdigit(word[i - 1]) &&
-                                  std::isdigit(word[i + 1]);
+      const bool between_digits = i > 0 && i + 1 < word.size() &&
+                                  std::isdigit(static_cast<unsigned char>(word[i - 1])) &&
+                                  std::isdigit(static_cast<unsigned char>(word[i + 1]));
       if (!between_digits) Fail("'" + word + "' is not a number");
     }
     const std::string unsigned_part =
@@ -224,7 +245,8 @@ class Parser {
     const char* begin = digits.c_str();
     char* end = nullptr;
     value.number = std::strtod(begin, &end);
-    if (end != begin + digits.size() || digits.empty() || !std::isdigit(unsigned_part[0])) {
+    if (end != begin + digits.size() || digits.empty() ||
+        !std::isdigit(static_cast<unsigned char>(unsigned_part[0]))) {
       Fail("'" + word + "' is not a number, a string, a boolean or an array");
     }
     if (!std::isfinite(value.number)) Fail("'" + word + "' is out of range");

@@ -26,7 +26,7 @@ struct TomlTable {
   std::string name;  // "" for the keys before the first header
   int line = 0;      // of the header
   std::vector<std::pair<std::string, TomlValue>> entries;  // in file order
-  const TomlValue* Find(const std::string& key) const;    // null when absent
+  const TomlValue* Find(const std::string& key) const;     // null when absent
 };
 
 struct TomlDocument {

@@ -25,7 +25,9 @@ class Parser {
   char Peek(std::size_t ahead = 0) const {
     return pos_ + ahead < text_.size() ? text_[pos_ + ahead] : '\0';
   }
-  bool StartsWith(const char* s) const { return text_.compare(pos_, std::char_traits<char>::length(s), s) == 0; }
+  bool StartsWith(const char* s) const {
+    return text_.compare(pos_, std::char_traits<char>::length(s), s) == 0;
+  }
   [[noreturn]] void Fail(const std::string& what) const {
     throw InputError(file_ + ":" + std::to_string(line_) + ": " + what);
   }

@@ -1,6 +1,8 @@
 // The simulator's calibration footage (8 cameras, sensor noise) calibrated
 // end to end and scored against the true calibration it kept aside: a short
 // clip of small images, cheap enough for CI.
+#include <algorithm>
+
 #include <gtest/gtest.h>
 #include <Eigen/Geometry>
 
@@ -37,9 +39,11 @@ RigScore Score(const Calibration& estimate, const Calibration& truth) {
     const Eigen::Matrix3d r = estimate.cameras[c].rotation_cam_from_world * rotation.transpose();
     score.rotation_deg = std::max(
         score.rotation_deg,
-        Eigen::AngleAxisd(r * truth.cameras[c].rotation_cam_from_world.transpose()).angle() * 180 / M_PI);
+        Eigen::AngleAxisd(r * truth.cameras[c].rotation_cam_from_world.transpose()).angle() * 180 /
+            M_PI);
     const double fx = truth.cameras[c].intrinsics.fx;
-    score.focal_pct = std::max(score.focal_pct, 100 * std::abs(estimate.cameras[c].intrinsics.fx - fx) / fx);
+    score.focal_pct =
+        std::max(score.focal_pct, 100 * std::abs(estimate.cameras[c].intrinsics.fx - fx) / fx);
   }
   return score;
 }
@@ -85,7 +89,9 @@ INSTANTIATE_TEST_SUITE_P(Boards, FootageTest,
                          ::testing::Values(sim::CalibrationBoardKind::kCharuco,
                                            sim::CalibrationBoardKind::kCheckerboard),
                          [](const auto& info) {
-                           return info.param == sim::CalibrationBoardKind::kCharuco ? "Charuco" : "Checkerboard";
+                           return info.param == sim::CalibrationBoardKind::kCharuco
+                                      ? "Charuco"
+                                      : "Checkerboard";
                          });
 
 }  // namespace

@@ -1,6 +1,7 @@
 #include "scanimate/calibration/formats.h"
 
 #include <fstream>
+#include <map>
 
 #include <gtest/gtest.h>
 #include <Eigen/Geometry>
@@ -23,7 +24,12 @@ Calibration KnownRig() {
   for (int c = 0; c < 3; ++c) {
     Camera camera;
     camera.name = "cam" + std::to_string(c);
-    camera.intrinsics = {1088 + 16 * c, 1920 - 8 * c, 1681.3 + c, 1679.9 - c, 540.25 + c, 951.5 - c,
+    camera.intrinsics = {1088 + 16 * c,
+                         1920 - 8 * c,
+                         1681.3 + c,
+                         1679.9 - c,
+                         540.25 + c,
+                         951.5 - c,
                          {-0.047 + 0.001 * c, 0.137, 0.0006, -0.0005, 0.01 * c}};
     const double azimuth = 0.4 + 2.1 * c;
     const Eigen::Vector3d centre(3.5 * std::sin(azimuth), 1.9 + 0.1 * c, 3.5 * std::cos(azimuth));
@@ -33,8 +39,9 @@ Calibration KnownRig() {
     const Eigen::Vector3d y = z.cross(x);
     Eigen::Matrix3d world_from_cam;
     world_from_cam << x, y, z;
-    camera.rotation_cam_from_world = world_from_cam.transpose() *
-                                     Eigen::AngleAxisd(0.02 * c, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    camera.rotation_cam_from_world =
+        world_from_cam.transpose() *
+        Eigen::AngleAxisd(0.02 * c, Eigen::Vector3d::UnitZ()).toRotationMatrix();
     camera.translation_cam_from_world = -camera.rotation_cam_from_world * centre;
     rig.cameras.push_back(camera);
   }
@@ -74,9 +81,12 @@ TEST_P(RoundTrip, WriteThenReadGivesTheSameCamerasAndPixels) {
   TempFolder temp("calibration_formats");
   const CalibrationFormat format = GetParam();
   const std::map<CalibrationFormat, std::string> names = {
-      {CalibrationFormat::kScanimate, "calibration.yaml"}, {CalibrationFormat::kPose2Sim, "Calib.toml"},
-      {CalibrationFormat::kAnipose, "calibration.toml"},   {CalibrationFormat::kCaliscope, "camera_array.toml"},
-      {CalibrationFormat::kQualisys, "Calib.qca.txt"},     {CalibrationFormat::kEasyMocap, "easymocap"}};
+      {CalibrationFormat::kScanimate, "calibration.yaml"},
+      {CalibrationFormat::kPose2Sim, "Calib.toml"},
+      {CalibrationFormat::kAnipose, "calibration.toml"},
+      {CalibrationFormat::kCaliscope, "camera_array.toml"},
+      {CalibrationFormat::kQualisys, "Calib.qca.txt"},
+      {CalibrationFormat::kEasyMocap, "easymocap"}};
   const fs::path file = temp / names.at(format);
   const Calibration rig = KnownRig();
   ExportCalibration(file, rig, format);
@@ -90,7 +100,8 @@ TEST_P(RoundTrip, WriteThenReadGivesTheSameCamerasAndPixels) {
     const Camera& b = back.cameras[c];
     EXPECT_NEAR(a.intrinsics.fx, b.intrinsics.fx, 1e-9);
     EXPECT_NEAR(a.intrinsics.cy, b.intrinsics.cy, 1e-9);
-    for (int k = 0; k < 5; ++k) EXPECT_NEAR(a.intrinsics.distortion[k], b.intrinsics.distortion[k], 1e-12);
+    for (int k = 0; k < 5; ++k)
+      EXPECT_NEAR(a.intrinsics.distortion[k], b.intrinsics.distortion[k], 1e-12);
     EXPECT_LT((a.CentreInWorld() - b.CentreInWorld()).norm(), 1e-9);
     EXPECT_LT((a.rotation_cam_from_world - b.rotation_cam_from_world).norm(), 1e-12);
   }
@@ -101,11 +112,12 @@ TEST_P(RoundTrip, WriteThenReadGivesTheSameCamerasAndPixels) {
   ExpectSamePixels(back, third, 1e-9);
 }
 
-INSTANTIATE_TEST_SUITE_P(Formats, RoundTrip,
-                         ::testing::Values(CalibrationFormat::kScanimate, CalibrationFormat::kPose2Sim,
-                                           CalibrationFormat::kAnipose, CalibrationFormat::kCaliscope,
-                                           CalibrationFormat::kQualisys, CalibrationFormat::kEasyMocap),
-                         [](const auto& info) { return std::string(FormatName(info.param)); });
+INSTANTIATE_TEST_SUITE_P(
+    Formats, RoundTrip,
+    ::testing::Values(CalibrationFormat::kScanimate, CalibrationFormat::kPose2Sim,
+                      CalibrationFormat::kAnipose, CalibrationFormat::kCaliscope,
+                      CalibrationFormat::kQualisys, CalibrationFormat::kEasyMocap),
+    [](const auto& info) { return std::string(FormatName(info.param)); });
 
 // The conventions themselves, not only the round trip: a point projected by
 // OpenCV from what a Pose2Sim file holds (Rodrigues, metres, z up) lands
@@ -125,7 +137,8 @@ TEST(FormatsTest, Pose2SimFileProjectsThroughOpenCvInAZUpWorld) {
     for (const internal::TomlValue& v : cam.Find(key)->items) out.push_back(v.number);
     return out;
   };
-  const std::vector<double> r = numbers("rotation"), t = numbers("translation"), d = numbers("distortions");
+  const std::vector<double> r = numbers("rotation"), t = numbers("translation"),
+                            d = numbers("distortions");
   cv::Matx33d K;
   for (int i = 0; i < 3; ++i) {
     for (int j = 0; j < 3; ++j) K(i, j) = cam.Find("matrix")->items[i].items[j].number;
@@ -190,9 +203,10 @@ TEST(FormatsTest, TomlErrorsNameTheLine) {
   EXPECT_EQ(message("[a]\nx = nan\n"), "c.toml:2: 'nan' is not a finite number");
   EXPECT_EQ(message("[a]\nname = \"open\n"), "c.toml:2: unterminated string");
   EXPECT_EQ(message("[a]\n[a]\n"), "c.toml:2: table [a] appears twice");
-  EXPECT_EQ(message("[a]\nx = 1 2\n"), "c.toml:2: unexpected '2' after the value (one key = value a line)");
-  const internal::TomlDocument ok =
-      internal::ParseToml("# c\n[cam_1] # x\nm = [ [ 1.5, -2e-3,], [ 3, 4_000 ], ]\nb = true\n", "c.toml");
+  EXPECT_EQ(message("[a]\nx = 1 2\n"),
+            "c.toml:2: unexpected '2' after the value (one key = value a line)");
+  const internal::TomlDocument ok = internal::ParseToml(
+      "# c\n[cam_1] # x\nm = [ [ 1.5, -2e-3,], [ 3, 4_000 ], ]\nb = true\n", "c.toml");
   ASSERT_EQ(ok.tables.size(), 2u);
   const internal::TomlValue* m = ok.tables[1].Find("m");
   ASSERT_NE(m, nullptr);
@@ -213,7 +227,8 @@ TEST(FormatsTest, CalibrationFileErrorsNameTheFileTheCameraAndTheKey) {
     return std::string("no error");
   };
   const std::string file = (temp / "Calib.toml").string();
-  EXPECT_EQ(message("Calib.toml", "[cam_01]\nname = \"a\"\nsize = [ 10.0, 10.0,]\n", CalibrationFormat::kPose2Sim),
+  EXPECT_EQ(message("Calib.toml", "[cam_01]\nname = \"a\"\nsize = [ 10.0, 10.0,]\n",
+                    CalibrationFormat::kPose2Sim),
             file + ":1: [cam_01].matrix: missing");
   EXPECT_EQ(message("Calib.toml",
                     "[cam_01]\nsize = [ 10.5, 10.0,]\nmatrix = [[1,0,0],[0,1,0],[0,0,1]]\n"
@@ -226,14 +241,16 @@ TEST(FormatsTest, CalibrationFileErrorsNameTheFileTheCameraAndTheKey) {
                     CalibrationFormat::kPose2Sim),
             file + ":4: [cam_01].distortions: holds 3 values, expected 4 to 5");
   const std::string qca = (temp / "bad.qca.txt").string();
-  EXPECT_EQ(message("bad.qca.txt", "<calibration>\n<cameras>\n<camera serial='a'>\n</cameras>\n</calibration>\n",
+  EXPECT_EQ(message("bad.qca.txt",
+                    "<calibration>\n<cameras>\n<camera serial='a'>\n</cameras>\n</calibration>\n",
                     CalibrationFormat::kQualisys),
             qca + ":4: </cameras> closes <camera> (opened on line 3)");
-  EXPECT_EQ(message("bad.qca.txt",
-                    "<calibration><cameras>\n<camera serial='a'><fov_video left='0' top='0' right='9' "
-                    "bottom='x'/></camera></cameras></calibration>",
-                    CalibrationFormat::kQualisys),
-            qca + ":2: <fov_video> bottom=\"x\" is not a finite number");
+  EXPECT_EQ(
+      message("bad.qca.txt",
+              "<calibration><cameras>\n<camera serial='a'><fov_video left='0' top='0' right='9' "
+              "bottom='x'/></camera></cameras></calibration>",
+              CalibrationFormat::kQualisys),
+      qca + ":2: <fov_video> bottom=\"x\" is not a finite number");
 }
 
 TEST(FormatsTest, FormatsAreToldByNameAndUnknownNamesAreRefused) {
@@ -249,7 +266,8 @@ TEST(FormatsTest, FormatsAreToldByNameAndUnknownNamesAreRefused) {
     FAIL();
   } catch (const InputError& e) {
     EXPECT_EQ(std::string(e.what()),
-              "--from: 'vicon' is not one of scanimate, pose2sim, anipose, caliscope, qualisys, easymocap");
+              "--from: 'vicon' is not one of scanimate, pose2sim, anipose, caliscope, qualisys, "
+              "easymocap");
   }
 }
 

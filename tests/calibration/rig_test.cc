@@ -43,9 +43,12 @@ Footage MakeFootage(int cameras, int frames, double noise_px, unsigned seed = 1)
     r.col(2) = -outward;
     r.col(1) = -Eigen::Vector3d::UnitY();
     r.col(0) = r.col(1).cross(r.col(2));
-    world_from_board.linear() = r * Eigen::AngleAxisd(0.3 * std::sin(3.0 * f), Eigen::Vector3d::UnitX()).toRotationMatrix();
-    world_from_board.translation() = Eigen::Vector3d(0.4 * std::sin(0.7 * f), 1.0 + 0.3 * std::cos(0.5 * f), 0.3 * std::cos(0.9 * f)) -
-                                     world_from_board.linear() * Eigen::Vector3d(0.35, 0.25, 0);
+    world_from_board.linear() =
+        r * Eigen::AngleAxisd(0.3 * std::sin(3.0 * f), Eigen::Vector3d::UnitX()).toRotationMatrix();
+    world_from_board.translation() =
+        Eigen::Vector3d(0.4 * std::sin(0.7 * f), 1.0 + 0.3 * std::cos(0.5 * f),
+                        0.3 * std::cos(0.9 * f)) -
+        world_from_board.linear() * Eigen::Vector3d(0.35, 0.25, 0);
     for (int c = 0; c < cameras; ++c) {
       const Camera& camera = footage.truth.cameras[c];
       const Eigen::Vector3d normal = -world_from_board.linear().col(2);  // the printed face's
@@ -83,14 +86,16 @@ std::pair<double, double> RigError(const Calibration& estimate, const Calibratio
     const Eigen::Vector3d moved = rotation * a.col(c) + t.topRightCorner<3, 1>();
     centre = std::max(centre, (moved - b.col(c)).norm());
     const Eigen::Matrix3d r = estimate.cameras[c].rotation_cam_from_world * rotation.transpose();
-    angle = std::max(angle, Eigen::AngleAxisd(r * truth.cameras[c].rotation_cam_from_world.transpose()).angle());
+    angle = std::max(
+        angle, Eigen::AngleAxisd(r * truth.cameras[c].rotation_cam_from_world.transpose()).angle());
   }
   return {centre, angle * 180 / M_PI};
 }
 
 TEST(RigTest, BundleAdjustmentRecoversTheRig) {
   const Footage footage = MakeFootage(6, 60, 0.2);
-  const RigResult result = CalibrateRig(footage.names, footage.intrinsics, footage.views, footage.board);
+  const RigResult result =
+      CalibrateRig(footage.names, footage.intrinsics, footage.views, footage.board);
   const auto [centre_m, rotation_deg] = RigError(result.calibration, footage.truth);
   EXPECT_LT(centre_m, 0.003);
   EXPECT_LT(rotation_deg, 0.05);
@@ -103,7 +108,8 @@ TEST(RigTest, BundleAdjustmentRecoversTheRig) {
   // The floor from the cameras: up is y, the cameras all 2 m up in the truth,
   // so all at one height here too.
   for (const Camera& camera : result.calibration.cameras) {
-    EXPECT_NEAR(camera.CentreInWorld().y(), result.calibration.cameras[0].CentreInWorld().y(), 0.01);
+    EXPECT_NEAR(camera.CentreInWorld().y(), result.calibration.cameras[0].CentreInWorld().y(),
+                0.01);
   }
 }
 
@@ -117,7 +123,8 @@ TEST(RigTest, PerturbedIntrinsicsAreRefinedBackWhenAsked) {
   }
   RigOptions options;
   options.refine_intrinsics = true;
-  const RigResult result = CalibrateRig(footage.names, footage.intrinsics, footage.views, footage.board, options);
+  const RigResult result =
+      CalibrateRig(footage.names, footage.intrinsics, footage.views, footage.board, options);
   for (std::size_t c = 0; c < footage.truth.cameras.size(); ++c) {
     const CameraIntrinsics& truth = footage.truth.cameras[c].intrinsics;
     const CameraIntrinsics& got = result.calibration.cameras[c].intrinsics;
@@ -141,7 +148,8 @@ TEST(RigTest, ACameraThatNeverSeesTheBoardIsNamed) {
     CalibrateRig(footage.names, footage.intrinsics, footage.views, footage.board);
     FAIL() << "no error";
   } catch (const InputError& e) {
-    EXPECT_EQ(std::string(e.what()).rfind("camera 'cam2' never sees the board (", 0), 0u) << e.what();
+    EXPECT_EQ(std::string(e.what()).rfind("camera 'cam2' never sees the board (", 0), 0u)
+        << e.what();
   }
 }
 
@@ -153,7 +161,9 @@ TEST(RigTest, ACameraThatSeesTheBoardAloneIsNamed) {
     CalibrateRig(footage.names, footage.intrinsics, footage.views, footage.board);
     FAIL() << "no error";
   } catch (const InputError& e) {
-    EXPECT_EQ(std::string(e.what()).rfind("camera 'cam3' never sees the board together with the rest", 0), 0u)
+    EXPECT_EQ(
+        std::string(e.what()).rfind("camera 'cam3' never sees the board together with the rest", 0),
+        0u)
         << e.what();
   }
 }
@@ -162,10 +172,12 @@ TEST(RigTest, TheFloorFrameSetsTheWorld) {
   const Footage footage = MakeFootage(4, 40, 0.0);
   RigOptions options;
   options.floor_frame = footage.views[0].front().frame_index;
-  const RigResult result = CalibrateRig(footage.names, footage.intrinsics, footage.views, footage.board, options);
+  const RigResult result =
+      CalibrateRig(footage.names, footage.intrinsics, footage.views, footage.board, options);
   const Eigen::Isometry3d& board = result.world_from_board.at(*options.floor_frame);
   // That board's corners are on y = 0, its face up.
-  for (const Eigen::Vector3d& corner : footage.board.corners) EXPECT_NEAR((board * corner).y(), 0, 1e-9);
+  for (const Eigen::Vector3d& corner : footage.board.corners)
+    EXPECT_NEAR((board * corner).y(), 0, 1e-9);
   EXPECT_NEAR((-board.linear().col(2)).y(), 1, 1e-9);
 }
 

@@ -18,12 +18,12 @@ enum class BoardKind { kCheckerboard, kCharuco };
 
 struct BoardSpec {
   BoardKind kind = BoardKind::kCheckerboard;
-  int squares_x = 0;              // squares along x (columns); inner corners squares_x - 1
-  int squares_y = 0;              // and along y (rows)
-  double square_length_m = 0;     // side of one square
-  double marker_length_m = 0;     // ChArUco: side of a marker
-  int dictionary = 0;             // ChArUco: cv::aruco predefined dictionary (0 = DICT_4X4_50)
-  bool first_square_black = true; // checkerboard: the printed top-left square is black
+  int squares_x = 0;               // squares along x (columns); inner corners squares_x - 1
+  int squares_y = 0;               // and along y (rows)
+  double square_length_m = 0;      // side of one square
+  double marker_length_m = 0;      // ChArUco: side of a marker
+  int dictionary = 0;              // ChArUco: cv::aruco predefined dictionary (0 = DICT_4X4_50)
+  bool first_square_black = true;  // checkerboard: the printed top-left square is black
   // Inner corners in the board frame (metres), in detection order: ChArUco
   // corner id; checkerboard row by row, x fastest. Filled by the makers below.
   std::vector<Eigen::Vector3d> corners;
@@ -45,20 +45,20 @@ BoardSpec MakeCharucoSpec(int squares_x, int squares_y, double square_length_m,
 BoardSpec ReadBoardJson(const std::filesystem::path& file);
 
 struct DetectionOptions {
-  double max_edge_width_px = 4.0;     // blurred: a median edge wider than this is refused
-  double min_corner_fraction = 0.5;   // ChArUco partial: fewer of its corners are refused
-  double border_margin_px = 2.0;      // partial: a corner this near the image border
-  bool refuse_ambiguous = true;       // a symmetric checkerboard (its order unknown) is refused
-  int max_detection_side_px = 1280;   // the coarse search runs on an image scaled to this
+  double max_edge_width_px = 4.0;    // blurred: a median edge wider than this is refused
+  double min_corner_fraction = 0.5;  // ChArUco partial: fewer of its corners are refused
+  double border_margin_px = 2.0;     // partial: a corner this near the image border
+  bool refuse_ambiguous = true;      // a symmetric checkerboard (its order unknown) is refused
+  int max_detection_side_px = 1280;  // the coarse search runs on an image scaled to this
   bool IsValid(std::string* why) const;
 };
 
 struct BoardDetection {
   bool accepted = false;
-  std::string reason;  // why refused: "board not found", "blurred: ...", "partial: ..."
-  std::vector<int> ids;                  // indices into BoardSpec::corners
-  std::vector<Eigen::Vector2d> pixels;   // each corner's pixel (OpenCV's convention)
-  double edge_width_px = 0;              // median width of the board's edges (blur)
+  std::string reason;    // why refused: "board not found", "blurred: ...", "partial: ..."
+  std::vector<int> ids;  // indices into BoardSpec::corners
+  std::vector<Eigen::Vector2d> pixels;  // each corner's pixel (OpenCV's convention)
+  double edge_width_px = 0;             // median width of the board's edges (blur)
   bool turned = false;  // the detector's order was a half turn off; it was put right
 };
 
@@ -68,6 +68,7 @@ BoardDetection DetectBoard(const cv::Mat& image, const BoardSpec& board,
 
 // The median edge width (pixels, about 2.5 sigma of a Gaussian blur) around
 // `pixels` in a grey image: the contrast over the steepest gradient.
-double EdgeWidthPx(const cv::Mat& grey, const std::vector<Eigen::Vector2d>& pixels, double window_px);
+double EdgeWidthPx(const cv::Mat& grey, const std::vector<Eigen::Vector2d>& pixels,
+                   double window_px);
 
 }  // namespace scanimate::calibration

@@ -23,10 +23,11 @@ struct BoardView {
 };
 
 struct IntrinsicsOptions {
-  int min_views = 4;                // accepted views needed
-  bool fit_k3 = true;               // else k3 stays 0
-  bool fit_tangential = true;       // else p1 = p2 = 0
-  double outlier_view_px = 2.0;     // a view whose mean error exceeds this is dropped and refitted once
+  int min_views = 4;           // accepted views needed
+  bool fit_k3 = true;          // else k3 stays 0
+  bool fit_tangential = true;  // else p1 = p2 = 0
+  double outlier_view_px =
+      2.0;  // a view whose mean error exceeds this is dropped and refitted once
   bool IsValid(std::string* why) const;
 };
 
@@ -42,7 +43,7 @@ struct ViewError {
 struct IntrinsicsResult {
   std::string camera;
   CameraIntrinsics intrinsics;
-  double rms_px = 0;   // over every used corner
+  double rms_px = 0;  // over every used corner
   double mean_px = 0;
   double p95_px = 0;
   std::vector<ViewError> views;  // every view, in input order

@@ -30,9 +30,9 @@ struct SessionCalibrationOptions {
 
 struct SessionCalibration {
   std::vector<std::string> names;
-  std::vector<std::vector<BoardView>> views;  // per camera, every frame looked at
+  std::vector<std::vector<BoardView>> views;            // per camera, every frame looked at
   std::vector<std::vector<BoardView>> intrinsic_views;  // per camera, those the intrinsics saw
-  std::vector<IntrinsicsResult> intrinsics;   // per camera
+  std::vector<IntrinsicsResult> intrinsics;             // per camera
   RigResult rig;
 };
 

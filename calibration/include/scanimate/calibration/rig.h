@@ -19,12 +19,12 @@
 namespace scanimate::calibration {
 
 struct RigOptions {
-  bool refine_intrinsics = false;        // also adjust fx fy cx cy k1 k2 p1 p2 k3
-  double huber_px = 1.0;                 // the robust loss's scale
-  int max_iterations = 100;              // Ceres iterations
+  bool refine_intrinsics = false;           // also adjust fx fy cx cy k1 k2 p1 p2 k3
+  double huber_px = 1.0;                    // the robust loss's scale
+  int max_iterations = 100;                 // Ceres iterations
   std::optional<std::int64_t> floor_frame;  // the board lies on the floor in this frame
-  double outlier_view_px = 1.0;          // a view above this and 3x its camera's median is named
-  int min_shared_views = 2;              // to trust a pair of cameras' relative pose
+  double outlier_view_px = 1.0;             // a view above this and 3x its camera's median is named
+  int min_shared_views = 2;                 // to trust a pair of cameras' relative pose
   bool IsValid(std::string* why) const;
 };
 
@@ -47,15 +47,15 @@ struct ViewReprojection {
 };
 
 struct RigResult {
-  Calibration calibration;                 // world: metres, y up, floor y = 0
-  std::vector<CameraError> cameras;        // in camera order
-  std::vector<ViewReprojection> views;     // every view used
-  double mean_px = 0;                      // over every corner
+  Calibration calibration;              // world: metres, y up, floor y = 0
+  std::vector<CameraError> cameras;     // in camera order
+  std::vector<ViewReprojection> views;  // every view used
+  double mean_px = 0;                   // over every corner
   double p95_px = 0;
-  double initial_mean_px = 0;              // of the chained first guess
+  double initial_mean_px = 0;                                  // of the chained first guess
   std::map<std::int64_t, Eigen::Isometry3d> world_from_board;  // per frame used
-  std::string floor;                       // how the floor was found
-  std::string solver;                      // Ceres's one-line summary
+  std::string floor;                                           // how the floor was found
+  std::string solver;                                          // Ceres's one-line summary
 };
 
 // `views[c]`: camera c's board views with their frame index (the same index
