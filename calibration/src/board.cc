@@ -142,6 +142,19 @@ void DetectCharuco(const cv::Mat& grey, const BoardSpec& board, const DetectionO
     detection->reason = "board not found (markers but no chessboard corner)";
     return;
   }
+  // The interpolated corners refined on the image, in a window small enough
+  // to keep the markers' edges out.
+  double spacing = 1e9;
+  for (std::size_t a = 0; a < corners.size(); ++a) {
+    for (std::size_t b = a + 1; b < corners.size(); ++b) {
+      spacing = std::min(spacing, static_cast<double>(cv::norm(corners[a] - corners[b])));
+    }
+  }
+  const double margin =
+      (board.square_length_m - board.marker_length_m) / (2 * board.square_length_m);
+  const int window = std::clamp(static_cast<int>(0.8 * margin * spacing), 2, 10);
+  cv::cornerSubPix(grey, corners, cv::Size(window, window), cv::Size(-1, -1),
+                   cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 50, 1e-3));
   for (std::size_t k = 0; k < ids.size(); ++k) {
     detection->ids.push_back(ids[k]);
     detection->pixels.emplace_back(corners[k].x, corners[k].y);

@@ -90,7 +90,7 @@ Camera MakeCamera(const CameraIntrinsics& in, const Pose& cam_from_world) {
 }
 
 // Mean pixel error of a view's corners through `cam_from_board`.
-double ViewError(const CameraIntrinsics& in, const Pose& cam_from_board, const BoardView& view,
+double MeanViewError(const CameraIntrinsics& in, const Pose& cam_from_board, const BoardView& view,
                  const BoardSpec& board) {
   const Camera camera = MakeCamera(in, cam_from_board);
   double sum = 0;
@@ -175,7 +175,7 @@ RigResult CalibrateRig(const std::vector<std::string>& names,
     for (const BoardView& view : views[c]) {
       if (!view.detection.accepted) continue;
       const std::optional<Pose> pose = SolvePnp(intrinsics[c], view, board);
-      if (!pose || ViewError(intrinsics[c], *pose, view, board) > 20) continue;
+      if (!pose || MeanViewError(intrinsics[c], *pose, view, board) > 20) continue;
       by_frame[c][view.frame_index] = observations.size();
       observations.push_back({c, view.frame_index, &view, *pose});
     }
@@ -214,7 +214,7 @@ RigResult CalibrateRig(const std::vector<std::string>& names,
           const Observation& a_j = observations[by_frame[a][shared[j]]];
           const Observation& b_j = observations[by_frame[b][shared[j]]];
           errors.push_back(
-              ViewError(intrinsics[b], candidate * a_j.cam_from_board, *b_j.view, board));
+              MeanViewError(intrinsics[b], candidate * a_j.cam_from_board, *b_j.view, board));
         }
         const double score = internal::Percentile(errors, 0.5);
         if (score < best) {

@@ -35,7 +35,8 @@ class Parser {
         while (Peek() == '.') {
           ++pos_;
           SkipSpaces();
-          name += "." + ReadKey();
+          name += '.';
+          name += ReadKey();
           SkipSpaces();
         }
         if (Peek() != ']') Fail("expected ']' to close the table header");
