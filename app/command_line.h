@@ -141,7 +141,7 @@ struct CalibrateCommandOptions {
   double square_mm = 0;                       // square side
   double marker_mm = 0;                       // ChArUco marker side
   int dictionary = 0;                         // ChArUco cv::aruco dictionary
-  double max_edge_width_px = 4.0;             // blurred views refused
+  double max_edge_width_px = 6.0;             // blurred views refused
   std::filesystem::path report;               // folder for the report and PNGs
   std::int64_t floor_frame = -1;              // rig: the board lies on the floor (-1: fitted)
   bool refine_intrinsics = false;             // rig: intrinsics in the bundle adjustment

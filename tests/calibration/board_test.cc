@@ -149,7 +149,7 @@ TEST(BoardTest, BlurredPartialAndEmptyViewsAreRefusedWithAReason) {
   std::vector<Eigen::Vector2d> truth;
   const cv::Mat sharp = View(prop, prop.corners, {}, BoardPose(prop, 0.7, 0.1, 0.1, 0.05), &truth);
   cv::Mat blurred;
-  cv::GaussianBlur(sharp, blurred, cv::Size(0, 0), 2.5);
+  cv::GaussianBlur(sharp, blurred, cv::Size(0, 0), 4.0);
   const BoardDetection b = DetectBoard(blurred, board);
   EXPECT_FALSE(b.accepted);
   EXPECT_TRUE(b.reason.rfind("blurred: edges", 0) == 0 || b.reason.rfind("board not found", 0) == 0)

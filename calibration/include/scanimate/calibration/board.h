@@ -45,7 +45,7 @@ BoardSpec MakeCharucoSpec(int squares_x, int squares_y, double square_length_m,
 BoardSpec ReadBoardJson(const std::filesystem::path& file);
 
 struct DetectionOptions {
-  double max_edge_width_px = 4.0;    // blurred: a median edge wider than this is refused
+  double max_edge_width_px = 6.0;    // blurred: a median edge wider than this is refused
   double min_corner_fraction = 0.5;  // ChArUco partial: fewer of its corners are refused
   double border_margin_px = 2.0;     // partial: a corner this near the image border
   bool refuse_ambiguous = true;      // a symmetric checkerboard (its order unknown) is refused
