@@ -91,7 +91,14 @@ RigScore SimCase(const BenchOptions& o, sim::CalibrationBoardKind kind, const fs
   const BoardSpec board = ReadBoardJson(reader.GroundTruthPath("board.json"));
   SessionCalibrationOptions options;
   options.rig.refine_intrinsics = true;
-  const SessionCalibration result = CalibrateSession(session, board, options);
+  SessionCalibration result;
+  try {
+    result = CalibrateSession(session, board, options);
+  } catch (const InputError& e) {
+    std::printf("sim %s: failed: %s\n", name, e.what());
+    fs::remove_all(session);
+    return {};
+  }
   const auto done = std::chrono::steady_clock::now();
   for (const std::string& line : ReportLines(result))
     std::printf("sim %s: %s\n", name, line.c_str());

@@ -90,7 +90,8 @@ void DetectCheckerboard(const cv::Mat& grey, const BoardSpec& board,
   cv::Mat small = grey;
   if (scale < 1) cv::resize(grey, small, cv::Size(), scale, scale, cv::INTER_AREA);
   std::vector<cv::Point2f> corners;
-  const int flags = cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE;
+  const int flags =
+      cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_FAST_CHECK;
   if (!cv::findChessboardCorners(small, pattern, corners, flags)) {
     detection->reason = "board not found (" + std::to_string(pattern.width) + "x" +
                         std::to_string(pattern.height) + " inner corners)";
