@@ -18,6 +18,7 @@ void AddCommands(CLI::App& app, CommandLineOptions* options) {
   AddRecordOptions(app, &options->record);
   AddSessionOptions(app, &options->session);
   AddTrackOptions(app, &options->track);
+  AddStatusOptions(app, &options->status);
 }
 
 void ParseCommandLine(CLI::App& app, int argc, const char* const* argv) {

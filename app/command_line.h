@@ -17,6 +17,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 
@@ -30,8 +31,10 @@
 
 namespace scanimate::app {
 
-// `scanimate retarget`: a template motion onto a target scan, offline.
+// `scanimate retarget`: a template motion onto a target scan, offline, or
+// the retarget daemon (--config retarget.yaml).
 struct RetargetCommandOptions {
+  std::filesystem::path config;  // retarget.yaml: run the daemon
   retarget::OfflineRetargetJob job;
   bool quiet = false;
   bool profile = false;  // print the per-phase medians
@@ -123,6 +126,22 @@ struct SessionCommandOptions {
 void AddSessionOptions(CLI::App& app, SessionCommandOptions* o);
 int RunSession(const SessionCommandOptions& o);
 
+// `scanimate status`: every daemon's control socket, one screen or --json.
+struct StatusCommandOptions {
+  std::filesystem::path config_folder = "/etc/scanimate";  // the daemons' configs
+  bool config_folder_given = false;
+  std::vector<std::string> acquire;  // control endpoints given on the command line
+  std::vector<std::string> tracker;
+  std::vector<std::string> retarget;
+  std::filesystem::path client_key;  // CURVE: our .key_secret
+  bool json = false;                 // print once as JSON
+  double interval_s = 1.0;           // between refreshes
+  int count = 0;                     // refreshes, then exit; 0: until interrupted
+  int timeout_ms = 500;              // the most each round waits for the answers
+};
+void AddStatusOptions(CLI::App& app, StatusCommandOptions* o);
+int RunStatus(const StatusCommandOptions& o);
+
 // What a parse fills in: the options before the subcommand, and every
 // subcommand's (only the chosen one's are used).
 struct CommandLineOptions {
@@ -135,6 +154,7 @@ struct CommandLineOptions {
   RecordCommandOptions record;
   TrackCommandOptions track;
   SessionCommandOptions session;
+  StatusCommandOptions status;
 };
 
 // Adds every subcommand to `app` (which requires exactly one), writing into

@@ -50,6 +50,7 @@ int Main(int argc, char** argv) {
       {"record", [&] { return RunRecord(options.record); }},
       {"track", [&] { return RunTrack(options.track); }},
       {"session", [&] { return RunSession(options.session); }},
+      {"status", [&] { return RunStatus(options.status); }},
   };
   if (options.verbose) spdlog::set_level(spdlog::level::debug);
   for (const CLI::App* sub : app.get_subcommands()) {

@@ -14,6 +14,7 @@
 #include "scanimate/core/error.h"
 #include "scanimate/core/output_location.h"
 #include "scanimate/retarget/offline.h"
+#include "scanimate/retarget/retarget_daemon.h"
 
 namespace scanimate::app {
 namespace {
@@ -28,20 +29,83 @@ void RequestRetargetStop(int signal_number) {
   retarget_stop.store(true);
 }
 
-}  // namespace
-
-int RunRetarget(const RetargetCommandOptions& o) {
-  retarget::OfflineRetargetJob job = o.job;
-  std::string why;
-  if (!job.options.IsValid(&why)) throw InputError("retarget options: " + why);
-  CheckOutputLocation(job.output_folder, "--out");
-  job.show_progress = !o.quiet;
-
+void InstallRetargetStopHandlers() {
   struct sigaction action {};
   action.sa_handler = RequestRetargetStop;
   sigemptyset(&action.sa_mask);
   sigaction(SIGTERM, &action, nullptr);
   sigaction(SIGINT, &action, nullptr);
+}
+
+int RunRetargetDaemon(const std::filesystem::path& config_file) {
+  const retarget::RetargetDaemonConfig config = retarget::ReadRetargetDaemonConfig(config_file);
+  InstallRetargetStopHandlers();
+  spdlog::info("retarget: reading {} and factorising", config.target.string());
+  retarget::RetargetDaemon daemon(config);
+  const retarget::RetargetSetupSummary& setup = daemon.setup_summary();
+  if (!setup.warnings.empty()) spdlog::warn("target mesh: {}", setup.warnings);
+  spdlog::info(
+      "retarget: target {} vertices, {} triangles, {} markers; factorisation {:.2f} s; "
+      "start-up {:.2f} s",
+      setup.target_vertices, setup.target_triangles, setup.markers, setup.factor_seconds,
+      daemon.Status().startup_s);
+  if (!setup.frame_strategy.empty())
+    spdlog::info("retarget: per frame: {} ({})", setup.frame_strategy, setup.frame_strategy_reason);
+  std::string subscribed;
+  for (const std::string& endpoint : config.subscribe)
+    subscribed += (subscribed.empty() ? "" : ", ") + endpoint;
+  spdlog::info("retarget: subscribed to {}; publishing on {}, control on {}", subscribed,
+               daemon.publish_endpoint(), daemon.control_endpoint());
+  daemon.Run(
+      retarget_stop,
+      [] {
+        sd_notify(0, "READY=1\nSTATUS=retargeting");
+        spdlog::info("retarget: running");
+      },
+      [&daemon] {
+        sd_notify(0, "WATCHDOG=1");
+        const retarget::RetargetDaemonStatus s = daemon.Status();
+        spdlog::debug("retarget: {:.1f} fps, latency median {:.1f} ms, p95 {:.1f} ms, {} dropped",
+                      s.fps, s.latency.median_ms, s.latency.p95_ms, s.dropped);
+      });
+  sd_notify(0, "STOPPING=1");
+  const retarget::RetargetDaemonStatus s = daemon.Status();
+  spdlog::info(
+      "retarget: {} scans published from {} poses ({} skipped), {} dropped, {} frames recorded; "
+      "latency median {:.1f} ms, p95 {:.1f} ms",
+      s.frames_out, s.frames_in, s.skipped, s.dropped, s.recorded, s.latency.median_ms,
+      s.latency.p95_ms);
+  spdlog::info("retarget: stopped");
+  return kExitOk;
+}
+
+}  // namespace
+
+int RunRetarget(const RetargetCommandOptions& o) {
+  retarget::OfflineRetargetJob job = o.job;
+  if (!o.config.empty()) {
+    if (!job.template_reference.empty() || !job.template_poses.empty() || !job.target.empty() ||
+        !job.correspondences.empty() || !job.output_folder.empty()) {
+      throw InputError(
+          "retarget: --config runs the daemon (its inputs are in the config); give either it or "
+          "--template-ref, --template-poses, --target, --correspondences and --out");
+    }
+    return RunRetargetDaemon(o.config);
+  }
+  for (const auto& [value, name] :
+       {std::pair{&job.template_reference, "--template-ref"},
+        std::pair{&job.template_poses, "--template-poses"}, std::pair{&job.target, "--target"},
+        std::pair{&job.correspondences, "--correspondences"},
+        std::pair{&job.output_folder, "--out"}}) {
+    if (value->empty())
+      throw InputError(std::string("retarget: ") + name +
+                       " is required (or --config retarget.yaml for the daemon)");
+  }
+  std::string why;
+  if (!job.options.IsValid(&why)) throw InputError("retarget options: " + why);
+  CheckOutputLocation(job.output_folder, "--out");
+  job.show_progress = !o.quiet;
+  InstallRetargetStopHandlers();
   job.stop = &retarget_stop;
 
   retarget::OfflineRetargetResult result;

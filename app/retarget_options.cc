@@ -13,18 +13,20 @@ void AddRetargetOptions(CLI::App& app, RetargetCommandOptions* o) {
   using retarget::TranslationMode;
 
   CLI::App* sub = app.add_subcommand(
-      "retarget", "Transfer a template motion onto a target scan (paper section 4)");
+      "retarget",
+      "Transfer a template motion onto a target scan (paper section 4), or run the retarget "
+      "daemon (--config)");
   sub->add_option("--template-ref", job->template_reference,
-                  "Template in its reference pose (OBJ/PLY)")
-      ->required();
+                  "Template in its reference pose (OBJ/PLY)");
   sub->add_option("--template-poses", job->template_poses,
-                  "Posed template: folder of OBJ/PLY frames (sorted by name) or a PC2 file")
-      ->required();
-  sub->add_option("--target", job->target, "Target scan (OBJ/PLY)")->required();
+                  "Posed template: folder of OBJ/PLY frames (sorted by name) or a PC2 file");
+  sub->add_option("--target", job->target, "Target scan (OBJ/PLY)");
   sub->add_option("--correspondences", job->correspondences,
-                  "Marker pairs, JSON (docs/correspondences.md)")
-      ->required();
-  sub->add_option("--out", job->output_folder, "Output folder")->required();
+                  "Marker pairs, JSON (docs/correspondences.md)");
+  sub->add_option("--out", job->output_folder, "Output folder");
+  sub->add_option("--config", o->config,
+                  "Run the retarget daemon: retarget.yaml (docs/retargetd.md); the offline "
+                  "options are then not used");
   AddChoice(sub, "--format", job->format,
             {{"ply", FrameFormat::kPly}, {"obj", FrameFormat::kObj}, {"pc2", FrameFormat::kPc2}},
             "Output: obj | ply (one file per frame) | pc2; default ply");

@@ -109,3 +109,10 @@ if(SCANIMATE_BUILD_TESTS)
   set_tests_properties(bench_record_quick PROPERTIES TIMEOUT 300 LABELS gl
     PASS_REGULAR_EXPRESSION "\\{\"cases\": \\[\"[^]]*\\], \"frames\": \\[[0-9, ]+\\], \"dropped\": \\[[0-9, ]+\\], \"mb_per_s\": \\[[0-9., ]+\\], \"cores\": \\[[0-9., ]+\\], \"bytes_per_frame\": \\[[0-9, ]+\\]\\}")
 endif()
+
+# The retarget daemon's start-up time and per-frame latency on a 100 K scan
+# (docs/retargetd.md "Measured"); the inputs are bench_retarget's cache.
+add_executable(bench_retargetd retargetd_bench.cc retarget_workload.cc)
+target_link_libraries(bench_retargetd PRIVATE bench_cli scanimate::retarget_daemon scanimate::retarget
+  scanimate::sim scanimate::tracking scanimate::net scanimate::core nlohmann_json::nlohmann_json)
+target_compile_definitions(bench_retargetd PRIVATE SCANIMATE_SHARED_DATA="${SCANIMATE_SHARED_DATA}")

@@ -21,3 +21,11 @@ scanimate_add_library(net
   PUBLIC_DEPS scanimate::core Eigen3::Eigen opencv_core scanimate::zmq
   PRIVATE_DEPS opencv_imgcodecs opencv_imgproc flatbuffers::flatbuffers)
 target_include_directories(net PRIVATE ${SCANIMATE_WIRE_GENERATED_DIR})
+
+# `scanimate status`: every daemon's control socket asked at once, one screen
+# or one JSON document (docs/status.md).
+scanimate_add_library(studio_status
+  SOURCES src/studio_status.cc
+  PUBLIC_DEPS scanimate::core scanimate::net scanimate::zmq
+  PRIVATE_DEPS nlohmann_json::nlohmann_json
+  HEADERS include/scanimate/net/studio_status.h)

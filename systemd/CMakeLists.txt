@@ -12,12 +12,14 @@ set(SCANIMATE_SYSUSERS_DIR "lib/sysusers.d" CACHE PATH
 set(SCANIMATE_UNIT_PROGRAM "${CMAKE_INSTALL_FULL_BINDIR}/scanimate")
 configure_file(scanimate-acquire.service.in scanimate-acquire.service @ONLY)
 configure_file(scanimate-track.service.in scanimate-track.service @ONLY)
+configure_file(scanimate-retarget.service.in scanimate-retarget.service @ONLY)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/scanimate-acquire.service
-              ${CMAKE_CURRENT_BINARY_DIR}/scanimate-track.service scanimate.target
+              ${CMAKE_CURRENT_BINARY_DIR}/scanimate-track.service
+              ${CMAKE_CURRENT_BINARY_DIR}/scanimate-retarget.service scanimate.target
         DESTINATION ${SCANIMATE_SYSTEMD_UNIT_DIR})
 install(FILES sysusers.d/scanimate.conf DESTINATION ${SCANIMATE_SYSUSERS_DIR})
 # A config the operator has edited is never overwritten by a reinstall.
-foreach(config_name acquire.yaml track.yaml)
+foreach(config_name acquire.yaml track.yaml retarget.yaml)
   install(CODE "
     set(config \"\$ENV{DESTDIR}${SCANIMATE_CONFIG_DIR}/${config_name}\")
     if(EXISTS \"\${config}\")
@@ -34,7 +36,7 @@ if(SCANIMATE_BUILD_TESTS)
   set(SCANIMATE_UNIT_PROGRAM "$<TARGET_FILE:scanimate>")
   configure_file(scanimate.target check/scanimate.target COPYONLY)
   set(checked_units "")
-  foreach(daemon acquire track)
+  foreach(daemon acquire track retarget)
     configure_file(scanimate-${daemon}.service.in check/scanimate-${daemon}.service.in @ONLY)
     file(GENERATE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/check/scanimate-${daemon}.service
          INPUT ${CMAKE_CURRENT_BINARY_DIR}/check/scanimate-${daemon}.service.in)
