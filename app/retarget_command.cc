@@ -1,5 +1,11 @@
-// scanimate retarget: transfer a template motion onto a scan, offline (its
-// options: retarget_options.cc).
+// scanimate retarget: transfer a template motion onto a scan. Offline,
+// `retarget --template-ref ... --out DIR` (retarget/offline.h); live,
+// `retarget --config retarget.yaml` is the retarget daemon
+// (retarget/retarget_daemon.h): `pose` messages in, `scan` messages out,
+// status on its control socket, SIGTERM stops it, systemd's READY and
+// WATCHDOG notifications. Its options: retarget_options.cc.
+#include <systemd/sd-daemon.h>
+
 #include <atomic>
 #include <cstring>
 #include <memory>
