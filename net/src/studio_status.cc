@@ -317,10 +317,16 @@ std::string RenderStudioStatus(const std::vector<DaemonAnswer>& answers) {
                   std::to_string(Count(status, "dropped"));
         break;
     }
-    std::snprintf(row, sizeof(row), "%-9s %-24s %-14s %7.1f %10.1f  %s", kind.c_str(),
+    std::snprintf(row, sizeof(row), "%-9s %-24s %-14s %7.1f %10.1f", kind.c_str(),
                   Clip(answer.target.endpoint, 24).c_str(), Clip(state, 14).c_str(), fps,
-                  StageLatency(answer, status), details.c_str());
-    line(row);
+                  StageLatency(answer, status));
+    // The details beside the figures when they fit, else on a line of their own.
+    if (std::string(row).size() + 2 + details.size() <= 100) {
+      line(std::string(row) + "  " + details);
+    } else {
+      line(row);
+      line("    " + details);
+    }
     if (answer.target.kind == DaemonKind::kAcquire) {
       if (const auto c = status.find("cameras"); c != status.end() && c->is_array()) {
         for (const json& camera : *c) {

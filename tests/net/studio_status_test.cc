@@ -182,13 +182,13 @@ TEST_F(StudioTest, ARetargetDaemonGivesTheEndToEndLatency) {
   EXPECT_THAT(RenderStudioStatus(answers), HasSubstr("end to end 120.0 ms (p95 150.0)"));
 }
 
-struct Run {
+struct CommandResult {
   int exit_code = -1;
   std::string output;
 };
 
-Run RunCommand(const std::string& command) {
-  Run run;
+CommandResult RunCommand(const std::string& command) {
+  CommandResult run;
   FILE* pipe = popen((command + " 2>&1").c_str(), "r");
   if (pipe == nullptr) return run;
   char buffer[4096];
@@ -202,7 +202,7 @@ Run RunCommand(const std::string& command) {
 TEST_F(StudioTest, TheProgramPrintsJsonOnceAndRedrawsTheScreen) {
   const std::string program = std::string(SCANIMATE_EXE) + " status --config-dir " +
                               temp_.path().string() + " --timeout-ms 1500";
-  Run run = RunCommand("timeout 60 " + program + " --json");
+  CommandResult run = RunCommand("timeout 60 " + program + " --json");
   ASSERT_EQ(run.exit_code, 0) << run.output;
   const json status = json::parse(run.output, nullptr, false);
   ASSERT_TRUE(status.is_object()) << run.output;
