@@ -151,6 +151,7 @@ std::vector<StatusTarget> TargetsFromConfigFolder(const fs::path& folder,
       acquire.push_back(entry.path());
   }
   std::sort(acquire.begin(), acquire.end());
+  targets.reserve(acquire.size() + 2);
   for (const fs::path& file : acquire)
     targets.push_back(TargetFromConfig(DaemonKind::kAcquire, file, client_secret_key));
   for (const auto& [name, kind] : {std::pair{"track.yaml", DaemonKind::kTracker},
