@@ -33,6 +33,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
+using scanimate::bench::JsonNumber;
 
 struct Options {
   int triangles = 100000;
