@@ -19,6 +19,7 @@ void AddCommands(CLI::App& app, CommandLineOptions* options) {
   AddSessionOptions(app, &options->session);
   AddTrackOptions(app, &options->track);
   AddCalibrateOptions(app, &options->calibrate);
+  AddStatusOptions(app, &options->status);
 }
 
 void ParseCommandLine(CLI::App& app, int argc, const char* const* argv) {

@@ -51,6 +51,7 @@ int Main(int argc, char** argv) {
       {"track", [&] { return RunTrack(options.track); }},
       {"session", [&] { return RunSession(options.session); }},
       {"calibrate", [&] { return RunCalibrate(options.calibrate); }},
+      {"status", [&] { return RunStatus(options.status); }},
   };
   if (options.verbose) spdlog::set_level(spdlog::level::debug);
   for (const CLI::App* sub : app.get_subcommands()) {

@@ -121,3 +121,9 @@ if(SCANIMATE_BUILD_TESTS)
   set_tests_properties(bench_calibration_quick PROPERTIES TIMEOUT 300
     PASS_REGULAR_EXPRESSION "\\{\"sim_reproj_px\": null, \"sim_center_err_mm\": null, \"sim_rot_err_deg\": null, \"real_reproj_px\": ([0-9.]+|null), \"real_focal_diff_pct\": ([0-9.]+|null)\\}")
 endif()
+# The retarget daemon's start-up time and per-frame latency on a 100 K scan
+# (docs/retargetd.md "Measured"); the inputs are bench_retarget's cache.
+add_executable(bench_retargetd retargetd_bench.cc retarget_workload.cc)
+target_link_libraries(bench_retargetd PRIVATE bench_cli scanimate::retarget_daemon scanimate::retarget
+  scanimate::sim scanimate::tracking scanimate::net scanimate::core nlohmann_json::nlohmann_json)
+target_compile_definitions(bench_retargetd PRIVATE SCANIMATE_SHARED_DATA="${SCANIMATE_SHARED_DATA}")
