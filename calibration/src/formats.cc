@@ -414,8 +414,9 @@ Calibration ReadQualisys(const fs::path& path, const WorldChange& change) {
     Eigen::Matrix3d stored;
     for (int i = 0; i < 3; ++i) {
       for (int j = 0; j < 3; ++j) {
-        stored(i, j) =
-            Attribute(transform, std::string{'r', static_cast<char>('1' + i), static_cast<char>('1' + j)}, file);
+        stored(i, j) = Attribute(
+            transform, std::string{'r', static_cast<char>('1' + i), static_cast<char>('1' + j)},
+            file);
       }
     }
     // Pose2Sim's reading (calib_qca_to_toml): the rows of the stored matrix

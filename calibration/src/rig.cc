@@ -91,7 +91,7 @@ Camera MakeCamera(const CameraIntrinsics& in, const Pose& cam_from_world) {
 
 // Mean pixel error of a view's corners through `cam_from_board`.
 double MeanViewError(const CameraIntrinsics& in, const Pose& cam_from_board, const BoardView& view,
-                 const BoardSpec& board) {
+                     const BoardSpec& board) {
   const Camera camera = MakeCamera(in, cam_from_board);
   double sum = 0;
   for (std::size_t k = 0; k < view.detection.ids.size(); ++k) {
