@@ -61,6 +61,7 @@ add_subdirectory(calibration)
 add_subdirectory(sim)
 add_subdirectory(acquisition)
 add_subdirectory(retarget)
+add_subdirectory(live)
 add_subdirectory(app)
 # Which library may link which: the table in docs/conventions.md.
 scanimate_check_dependencies(TABLE ${CMAKE_SOURCE_DIR}/docs/conventions.md EXECUTABLE scanimate AS app)
