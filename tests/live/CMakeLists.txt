@@ -1,0 +1,1 @@
+# The live runner and its preview (live/).
