@@ -20,6 +20,7 @@ void AddCommands(CLI::App& app, CommandLineOptions* options) {
   AddTrackOptions(app, &options->track);
   AddCalibrateOptions(app, &options->calibrate);
   AddStatusOptions(app, &options->status);
+  AddLiveOptions(app, &options->live);
 }
 
 void ParseCommandLine(CLI::App& app, int argc, const char* const* argv) {

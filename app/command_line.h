@@ -22,6 +22,7 @@
 #include <CLI/CLI.hpp>
 
 #include "scanimate/acquisition/recorder.h"
+#include "scanimate/live/live.h"
 #include "scanimate/retarget/offline.h"
 #include "scanimate/sim/calibration_board.h"
 #include "scanimate/sim/faults.h"
@@ -168,6 +169,16 @@ struct StatusCommandOptions {
 void AddStatusOptions(CLI::App& app, StatusCommandOptions* o);
 int RunStatus(const StatusCommandOptions& o);
 
+// `scanimate live`: a recorded session through the real daemons, live
+// (live/live.h).
+struct LiveCommandOptions {
+  live::LiveOptions run;
+  std::string crash;  // "DAEMON@SECONDS" (parsed into run.crash when run)
+  bool json = false;  // print the report as one JSON line last
+};
+void AddLiveOptions(CLI::App& app, LiveCommandOptions* o);
+int RunLive(const LiveCommandOptions& o);
+
 // What a parse fills in: the options before the subcommand, and every
 // subcommand's (only the chosen one's are used).
 struct CommandLineOptions {
@@ -182,6 +193,7 @@ struct CommandLineOptions {
   SessionCommandOptions session;
   CalibrateCommandOptions calibrate;
   StatusCommandOptions status;
+  LiveCommandOptions live;
 };
 
 // Adds every subcommand to `app` (which requires exactly one), writing into

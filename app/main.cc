@@ -52,6 +52,7 @@ int Main(int argc, char** argv) {
       {"session", [&] { return RunSession(options.session); }},
       {"calibrate", [&] { return RunCalibrate(options.calibrate); }},
       {"status", [&] { return RunStatus(options.status); }},
+      {"live", [&] { return RunLive(options.live); }},
   };
   if (options.verbose) spdlog::set_level(spdlog::level::debug);
   for (const CLI::App* sub : app.get_subcommands()) {

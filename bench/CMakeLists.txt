@@ -127,3 +127,8 @@ add_executable(bench_retargetd retargetd_bench.cc retarget_workload.cc)
 target_link_libraries(bench_retargetd PRIVATE bench_cli scanimate::retarget_daemon scanimate::retarget
   scanimate::sim scanimate::tracking scanimate::net scanimate::core nlohmann_json::nlohmann_json)
 target_compile_definitions(bench_retargetd PRIVATE SCANIMATE_SHARED_DATA="${SCANIMATE_SHARED_DATA}")
+# The live chain on the demo's workload (docs/live.md "Measured"): the
+# daemons as processes, a 100 K and a 300 K scan.
+add_executable(bench_live live_bench.cc)
+target_link_libraries(bench_live PRIVATE bench_cli scanimate::live scanimate::core)
+add_dependencies(bench_live scanimate)

@@ -12,4 +12,5 @@ scanimate_add_library(live
   SOURCES src/live_run.cc src/live_configs.cc src/daemon_process.cc
   PUBLIC_DEPS scanimate::core
   PRIVATE_DEPS scanimate::live_preview scanimate::net scanimate::zmq scanimate::tracking
-               scanimate::studio_status nlohmann_json::nlohmann_json spdlog::spdlog)
+               scanimate::track_session scanimate::retarget scanimate::studio_status
+               nlohmann_json::nlohmann_json spdlog::spdlog)

@@ -1,9 +1,16 @@
-// replay:///SESSION?camera=K[&rate=recorded|fast][&loop=1]: a recorded
-// session (core/session.h) played back as a camera. K is a camera index or
-// name. Frames come in order with their recorded FrameStamp. A frame whose
+// replay:///SESSION?camera=K[&rate=recorded|fast][&loop=1][&epoch=NS]: a
+// recorded session (core/session.h) played back as a camera. K is a camera
+// index or name. Frames come in order with their recorded FrameStamp; with
+// `epoch` (CLOCK_REALTIME nanoseconds) the first frame is due at that moment
+// and every stamp is moved by the same amount, so that replays in several
+// processes given one epoch run in step and their stamps read as now (the
+// live chain's latency is measured from them). A frame whose
 // file is missing or unreadable stops the replay (kLost, last_error names
 // the file and frame): the session is broken, and no retry mends it.
+#include <cerrno>
+#include <cstdlib>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include <opencv2/imgproc.hpp>
@@ -41,9 +48,14 @@ class ReplayCamera final : public ReportingCameraSource {
     fast_ = rate == "fast";
     loop_ = uri.GetInt("loop", 0) != 0;
     for (const auto& [key, value] : uri.query) {
-      if (key != "camera" && key != "rate" && key != "loop") {
-        throw InputError(uri.text + ": unknown query key '" + key + "' (camera, rate, loop)");
+      if (key != "camera" && key != "rate" && key != "loop" && key != "epoch") {
+        throw InputError(uri.text + ": unknown query key '" + key +
+                         "' (camera, rate, loop, epoch)");
       }
+    }
+    if (uri.query.count("epoch")) {
+      if (fast_) throw InputError(uri.text + ": 'epoch' paces the replay; it needs rate=recorded");
+      epoch_ns_ = ParseEpoch(uri);
     }
     if (reader_.frames(session_camera_).empty()) {
       throw InputError(uri.text + ": no camera found (camera " + std::to_string(session_camera_) +
@@ -108,6 +120,11 @@ class ReplayCamera final : public ReportingCameraSource {
     stamp.frame_index += loops_ * span_frames;
     stamp.host_timestamp_ns += loops_ * span_ns;
     stamp.device_timestamp_ns += loops_ * span_ns;
+    if (epoch_ns_) {
+      const std::int64_t shift = *epoch_ns_ - first.host_timestamp_ns;
+      stamp.host_timestamp_ns += shift;
+      stamp.device_timestamp_ns += shift;
+    }
     if (!fast_) {
       double offset_s;
       if (settings_.frame_rate) {
@@ -115,8 +132,15 @@ class ReplayCamera final : public ReportingCameraSource {
       } else {
         offset_s = static_cast<double>(stamp.host_timestamp_ns - first.host_timestamp_ns) * 1e-9;
       }
-      const auto due = start_ + std::chrono::duration_cast<Clock::duration>(
-                                    std::chrono::duration<double>(offset_s));
+      auto due = start_ + std::chrono::duration_cast<Clock::duration>(
+                              std::chrono::duration<double>(offset_s));
+      if (epoch_ns_) {  // due on the wall clock, waited for on the steady one
+        const std::int64_t due_ns = *epoch_ns_ + static_cast<std::int64_t>(offset_s * 1e9);
+        const std::int64_t now_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                        std::chrono::system_clock::now().time_since_epoch())
+                                        .count();
+        due = Clock::now() + std::chrono::nanoseconds(due_ns - now_ns);
+      }
       const auto deadline = Clock::now() + timeout;
       if (due > deadline) {
         std::this_thread::sleep_until(deadline);
@@ -167,12 +191,28 @@ class ReplayCamera final : public ReportingCameraSource {
     }
   }
 
+  // The query's epoch: a count of nanoseconds, 0 .. about the year 2262.
+  static std::int64_t ParseEpoch(const CameraUri& uri) {
+    const std::string text = uri.Get("epoch", "");
+    char* end = nullptr;
+    errno = 0;
+    const long long value = std::strtoll(text.c_str(), &end, 10);
+    if (text.empty() || *end != '\0' || errno == ERANGE || value < 0) {
+      throw InputError(uri.text +
+                       ": query key 'epoch' must be CLOCK_REALTIME nanoseconds (a "
+                       "non-negative integer), not '" +
+                       text + "'");
+    }
+    return value;
+  }
+
   const CameraUri uri_;
   const int index_;
   SessionReader reader_;
   int session_camera_ = -1;
   bool fast_ = false;
   bool loop_ = false;
+  std::optional<std::int64_t> epoch_ns_;
   CameraSettings settings_;
   Clock::time_point start_;
   std::size_t next_ = 0;

@@ -5,8 +5,6 @@
 #include <algorithm>
 #include <cerrno>
 #include <chrono>
-#include <condition_variable>
-#include <cstdio>
 #include <deque>
 #include <mutex>
 #include <nlohmann/json.hpp>
@@ -18,12 +16,11 @@
 #include "scanimate/core/config.h"
 #include "scanimate/core/error.h"
 #include "scanimate/core/mesh_io.h"
-#include "scanimate/core/pc2.h"
-#include "scanimate/core/staging_folder.h"
 #include "scanimate/net/daemon_sockets.h"
 #include "scanimate/net/wire.h"
 #include "scanimate/net/wire_socket.h"
 #include "scanimate/retarget/correspondences.h"
+#include "scanimate/retarget/scan_recorder.h"
 
 namespace scanimate::retarget {
 namespace fs = std::filesystem;
@@ -33,8 +30,6 @@ using Clock = std::chrono::steady_clock;
 
 // Latency samples kept for the median and p95 (10 s at 25 fps).
 constexpr std::size_t kLatencySamples = 250;
-// Frames waiting for the recorder before new ones are refused (counted).
-constexpr std::size_t kRecordQueueFrames = 50;
 // Messages read from one socket per turn of the loop (the rest next turn).
 constexpr int kMaxMessagesPerTurn = 1000;
 
@@ -142,12 +137,6 @@ void Keep(std::deque<double>* samples, double value) {
   while (samples->size() > kLatencySamples) samples->pop_front();
 }
 
-std::string FrameFileName(std::int64_t frame_index) {
-  char name[32];
-  std::snprintf(name, sizeof(name), "%06lld.ply", static_cast<long long>(frame_index));
-  return name;
-}
-
 }  // namespace
 
 RetargetDaemonConfig ReadRetargetDaemonConfig(const fs::path& file) {
@@ -210,129 +199,13 @@ RetargetDaemonConfig ReadRetargetDaemonConfig(const fs::path& file) {
   return config;
 }
 
-// ---------------------------------------------------------- recorder ------
-
-// Writes the recorded frames on its own thread, so a slow disk never delays
-// a scan message: PLY frames into the staging folder, each moved into the
-// record folder once complete; the PC2 in the staging folder, moved into
-// place when the recording ends.
-class FrameRecorder {
- public:
-  FrameRecorder(const RetargetDaemonConfig& config, const Mesh& target)
-      : folder_(config.record_folder), ply_(config.record_ply), target_faces_(target.F) {
-    created_.emplace(folder_);
-    RemoveAbandonedStaging(folder_);
-    staging_.emplace(folder_);
-    if (config.record_pc2) {
-      WriteMesh(staging_->path() / "rest.obj", target, MeshFormat::kObj);
-      fs::rename(staging_->path() / "rest.obj", folder_ / "rest.obj");
-      pc2_.emplace(staging_->path() / "animation.pc2", static_cast<int>(target.V.rows()));
-    }
-    created_->Keep();
-    thread_ = std::thread([this] { Loop(); });
-  }
-  ~FrameRecorder() { Finish(); }
-  FrameRecorder(const FrameRecorder&) = delete;
-  FrameRecorder& operator=(const FrameRecorder&) = delete;
-
-  // False when the queue is full (the frame is not recorded).
-  bool Push(std::int64_t frame_index, const Vertices& vertices) {
-    std::lock_guard lock(mutex_);
-    if (queue_.size() >= kRecordQueueFrames) return false;
-    queue_.push_back({frame_index, vertices});
-    wake_.notify_one();
-    return true;
-  }
-
-  // Writes what is queued, completes the PC2 and moves it into place.
-  void Finish() {
-    {
-      std::lock_guard lock(mutex_);
-      if (done_) return;
-      done_ = true;
-      wake_.notify_one();
-    }
-    thread_.join();
-    if (pc2_) {
-      if (pc2_frames_ > 0) {
-        pc2_->Finish();
-        fs::rename(staging_->path() / "animation.pc2", folder_ / "animation.pc2");
-      }
-      pc2_.reset();
-    }
-    staging_.reset();
-  }
-
-  std::int64_t written() const {
-    std::lock_guard lock(mutex_);
-    return written_;
-  }
-  std::string TakeError() {
-    std::lock_guard lock(mutex_);
-    return std::exchange(error_, {});
-  }
-
- private:
-  struct Frame {
-    std::int64_t index;
-    Vertices vertices;
-  };
-
-  void Loop() {
-    Mesh mesh{Vertices(), target_faces_};
-    for (;;) {
-      Frame frame;
-      {
-        std::unique_lock lock(mutex_);
-        wake_.wait(lock, [this] { return done_ || !queue_.empty(); });
-        if (queue_.empty()) return;  // done and drained
-        frame = std::move(queue_.front());
-        queue_.pop_front();
-      }
-      try {
-        if (pc2_) {
-          pc2_->Append(frame.vertices);
-          ++pc2_frames_;
-        }
-        if (ply_) {
-          const std::string name = FrameFileName(frame.index);
-          mesh.V = std::move(frame.vertices);
-          WriteMesh(staging_->path() / name, mesh, MeshFormat::kPlyBinary);
-          fs::rename(staging_->path() / name, folder_ / name);
-        }
-        std::lock_guard lock(mutex_);
-        ++written_;
-      } catch (const std::exception& e) {
-        std::lock_guard lock(mutex_);
-        error_ = "recording frame " + std::to_string(frame.index) + ": " + e.what();
-      }
-    }
-  }
-
-  fs::path folder_;
-  bool ply_;
-  Triangles target_faces_;
-  std::optional<CreatedFolder> created_;
-  std::optional<StagingFolder> staging_;
-  std::optional<Pc2Writer> pc2_;  // written by the thread only, until it is joined
-  std::int64_t pc2_frames_ = 0;
-
-  mutable std::mutex mutex_;  // guards the members below
-  std::condition_variable wake_;
-  std::deque<Frame> queue_;
-  bool done_ = false;
-  std::int64_t written_ = 0;
-  std::string error_;
-  std::thread thread_;  // last: started once the rest is built
-};
-
 // ------------------------------------------------------------ daemon ------
 
 struct RetargetDaemon::Impl {
   RetargetDaemonConfig config;
   std::optional<Retargeter> retargeter;
   int template_vertices = 0;
-  std::unique_ptr<FrameRecorder> recorder;
+  std::unique_ptr<ScanRecorder> recorder;
 
   zmq::context_t context{1};
   std::unique_ptr<net::CurveAuthenticator> authenticator;
@@ -430,7 +303,7 @@ struct RetargetDaemon::Impl {
     if (!recorded) {
       status.last_error = "recording: frame " + std::to_string(pose.stamp.frame_index) +
                           " not written (the disk is behind by " +
-                          std::to_string(kRecordQueueFrames) + " frames)";
+                          std::to_string(ScanRecorder::kQueueFrames) + " frames)";
     }
   }
 };
@@ -480,7 +353,8 @@ RetargetDaemon::RetargetDaemon(const RetargetDaemonConfig& config)
   }
   if (!config.record_folder.empty()) {
     try {
-      impl.recorder = std::make_unique<FrameRecorder>(config, target);
+      impl.recorder = std::make_unique<ScanRecorder>(
+          ScanRecording{config.record_folder, config.record_ply, config.record_pc2}, target);
     } catch (const fs::filesystem_error& e) {
       throw InputError(config.source.string() + ": record.folder: " + e.what());
     }

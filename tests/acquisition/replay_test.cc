@@ -1,4 +1,5 @@
 // replay://: a recorded session played back as a camera.
+#include <chrono>
 #include <filesystem>
 #include <functional>
 
@@ -97,6 +98,47 @@ TEST(ReplayCameraTest, RecordedRateDeliversInOrderAndLoops) {
   }
 }
 
+std::int64_t RealtimeNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+TEST(ReplayCameraTest, EpochMovesEveryStampByTheSameAmount) {
+  TempFolder temp("replay");
+  const auto folder = WriteSession(temp, 40);
+  const SessionReader session(folder);
+  // An epoch in the past: every frame is due at once, stamped as if the
+  // first had gone out at that moment.
+  const std::int64_t epoch = RealtimeNs() - 3'000'000'000LL;
+  const auto camera =
+      OpenCamera("replay://" + folder.string() + "?camera=cam1&epoch=" + std::to_string(epoch), 1);
+  camera->Start();
+  CameraFrame frame;
+  const std::vector<FrameStamp>& recorded = session.frames(1);
+  for (const FrameStamp& expected : recorded) {
+    ASSERT_EQ(camera->Grab(&frame, kBound), GrabResult::kFrame);
+    EXPECT_EQ(frame.stamp.frame_index, expected.frame_index);
+    EXPECT_EQ(frame.stamp.host_timestamp_ns,
+              epoch + expected.host_timestamp_ns - recorded.front().host_timestamp_ns);
+    EXPECT_EQ(frame.stamp.device_timestamp_ns,
+              expected.device_timestamp_ns + epoch - recorded.front().host_timestamp_ns);
+  }
+  EXPECT_EQ(camera->Grab(&frame, kBound), GrabResult::kEnded);
+}
+
+TEST(ReplayCameraTest, EpochInTheFutureHoldsTheFirstFrame) {
+  TempFolder temp("replay");
+  const auto folder = WriteSession(temp, 40);
+  // An hour ahead: no stall of a loaded machine brings it due in the test.
+  const std::int64_t epoch = RealtimeNs() + 3600'000'000'000LL;
+  const auto camera =
+      OpenCamera("replay://" + folder.string() + "?camera=0&epoch=" + std::to_string(epoch), 0);
+  camera->Start();
+  CameraFrame frame;
+  EXPECT_EQ(camera->Grab(&frame, std::chrono::milliseconds(1)), GrabResult::kTimeout);
+}
+
 TEST(ReplayCameraTest, LoopContinuesTheFrameIndices) {
   TempFolder temp("replay");
   const auto folder = WriteSession(temp, 40);
@@ -160,6 +202,15 @@ TEST(ReplayCameraTest, BadUrisSayWhat) {
               HasSubstr("'rate' must be 'recorded' or 'fast'"));
   EXPECT_THAT(InputErrorOf([&] { OpenCamera("replay://" + folder.string() + "?cam=1", 0); }),
               HasSubstr("unknown query key 'cam'"));
+  EXPECT_THAT(
+      InputErrorOf([&] { OpenCamera("replay://" + folder.string() + "?camera=0&epoch=soon", 0); }),
+      HasSubstr("'epoch' must be CLOCK_REALTIME nanoseconds"));
+  EXPECT_THAT(
+      InputErrorOf([&] { OpenCamera("replay://" + folder.string() + "?camera=0&epoch=-5", 0); }),
+      HasSubstr("not '-5'"));
+  EXPECT_THAT(
+      InputErrorOf([&] { OpenCamera("replay://" + folder.string() + "?rate=fast&epoch=5", 0); }),
+      HasSubstr("it needs rate=recorded"));
   EXPECT_THAT(InputErrorOf([&] { OpenCamera("replay://" + (temp / "nothing").string(), 0); }),
               HasSubstr("no camera found"));
 }

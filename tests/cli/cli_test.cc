@@ -9,6 +9,8 @@
 #include <fstream>
 #include <string>
 
+#include <nlohmann/json.hpp>
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -455,24 +457,29 @@ TEST(ScanCommand, WritesAScanAndValidCorrespondencesFromASessionTemplate) {
 }
 
 // scripts/demo on its small case, as CI runs it, against this build: a
-// simulated session, the template tracked in it, a scan and the tracked
-// motion retargeted onto it.
-TEST(Demo, SmallCaseSimulatesAStudioAndRetargetsOntoAScan) {
+// simulated session, the performer's shape tracked on its first second, a
+// scan, and the session played live through the real daemons onto it.
+TEST(Demo, SmallCaseRunsTheSimulatedStudioLiveOntoAScan) {
   const test_support::TempFolder folder("demo");
   const fs::path out = folder.path();
   const RunResult r =
       RunCommand("SCANIMATE_BUILD_DIR='" + std::string(SCANIMATE_BINARY_DIR) + "' '" +
                  std::string(SCANIMATE_SOURCE_DIR) + "/scripts/demo' --small --out " + Quote(out));
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  EXPECT_THAT(r.output, AllOf(HasSubstr("demo output:"), HasSubstr("12 frame sets x 8 cameras"),
-                              HasSubstr("12 frames"), HasSubstr("ms per frame"),
-                              HasSubstr("joint error against the ground truth")));
+  EXPECT_THAT(r.output, AllOf(HasSubstr("demo live:"), HasSubstr("50 frame sets x 8 cameras"),
+                              HasSubstr("end-to-end latency"), HasSubstr("dropped"),
+                              HasSubstr("tracking error against the ground truth")));
   EXPECT_TRUE(fs::exists(out / "session" / "cam7" / "frames-000000.zst"));
-  EXPECT_TRUE(fs::exists(out / "tracked" / "template_poses.pc2"));
-  EXPECT_EQ(ReadPc2(out / "tracked" / "template_poses.pc2").frames.size(), 12u);
-  const PointCache cache = ReadPc2(out / "retargeted" / "animation.pc2");
+  EXPECT_TRUE(fs::exists(out / "tracked" / "shape.json"));
+  const fs::path live = out / "live";
+  std::ifstream report_file(live / "report.json");
+  const nlohmann::json report = nlohmann::json::parse(report_file);
+  EXPECT_EQ(report["frames"], 50);
+  const int scans = report["scans"];
+  EXPECT_GT(scans, 0);
+  const PointCache cache = ReadPc2(live / "scan" / "animation.pc2");
   const Mesh scan = ReadMesh(out / "scan" / "scan.ply");
-  ASSERT_EQ(cache.frames.size(), 12u);
+  ASSERT_EQ(static_cast<int>(cache.frames.size()), scans);
   ASSERT_EQ(cache.num_points, scan.V.rows());
   const double height = scan.V.col(1).maxCoeff() - scan.V.col(1).minCoeff();
   double largest_motion = 0;
@@ -484,6 +491,9 @@ TEST(Demo, SmallCaseSimulatesAStudioAndRetargetsOntoAScan) {
     EXPECT_NEAR(frame.col(1).minCoeff(), 0.0, 0.1);
   }
   EXPECT_GT(largest_motion, 0.05) << "the scan did not move";
+  EXPECT_TRUE(fs::exists(live / "tracked.bvh"));
+  EXPECT_TRUE(fs::exists(live / "preview.mp4")) << report["preview_note"];
+  EXPECT_TRUE(fs::exists(live / "contact_sheet.png"));
 }
 
 }  // namespace

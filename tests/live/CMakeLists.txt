@@ -1,1 +1,10 @@
 # The live runner and its preview (live/).
+# `scanimate live`: the real daemons as processes on a small simulated
+# session (rendering it needs an EGL display: label gl). Not under the
+# sanitizers: it times a chain of four processes.
+scanimate_add_test(live_tests SOURCES live_test.cc
+  DEPS scanimate::sim scanimate::tracking scanimate::core nlohmann_json::nlohmann_json
+       opencv_imgcodecs
+  LABELS cli gl live TIMEOUT 400)
+target_compile_definitions(live_tests PRIVATE SCANIMATE_EXE="$<TARGET_FILE:scanimate>")
+add_dependencies(live_tests scanimate)

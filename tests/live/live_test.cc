@@ -1,0 +1,230 @@
+// `scanimate live` as an operator runs it: a small simulated session played
+// through the real daemons (two acquire daemons, the tracker, the retarget
+// daemon), each its own process, over loopback ZeroMQ; then its outputs,
+// its crash test and its refusals.
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "scanimate/core/mesh_io.h"
+#include "scanimate/core/pc2.h"
+#include "scanimate/sim/renderer.h"
+#include "scanimate/sim/studio.h"
+#include "scanimate/tracking/bvh.h"
+#include "testing/temp_folder.h"
+
+namespace scanimate::live {
+namespace {
+
+namespace fs = std::filesystem;
+using test_support::TempFolder;
+using ::testing::HasSubstr;
+
+constexpr int kCameras = 4;
+constexpr int kFrames = 50;  // 2 s at 25 fps
+
+struct RunResult {
+  int exit_code = -1;
+  std::string output;  // stdout and stderr together
+};
+
+RunResult RunScanimate(const std::string& arguments) {
+  RunResult result;
+  FILE* pipe = popen((std::string(SCANIMATE_EXE) + " " + arguments + " 2>&1").c_str(), "r");
+  if (pipe == nullptr) return result;
+  std::array<char, 4096> buffer;
+  std::size_t got;
+  while ((got = fread(buffer.data(), 1, buffer.size(), pipe)) > 0)
+    result.output.append(buffer.data(), got);
+  const int status = pclose(pipe);
+  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return result;
+}
+
+std::string Quote(const fs::path& p) { return "'" + p.string() + "'"; }
+
+// Ports below the ephemeral range (where the other tests' free ports come
+// from), apart per process.
+int PortBase() { return 20000 + 40 * (getpid() % 200); }
+
+// What every test here starts from, made once per binary: a 2 s session of
+// a generated performer (4 cameras, 160x120, ground truth), its shape
+// tracked on the first frames, and a generated scan of someone else with
+// markers from the tracked template.
+struct Studio {
+  fs::path root, session, tracked, scan;
+};
+
+const Studio& Prepared() {
+  static const Studio studio = [] {
+    Studio s;
+    s.root = fs::temp_directory_path() / ("scanimate_live_" + std::to_string(getpid()));
+    fs::remove_all(s.root);
+    fs::create_directories(s.root);
+    s.session = s.root / "session";
+    s.tracked = s.root / "tracked";
+    s.scan = s.root / "scan";
+    sim::PersonOptions person;
+    person.target_triangles = 20000;
+    sim::WalkOptions walk;
+    walk.duration_s = 2;
+    sim::SimulationOptions options;
+    options.rig.num_cameras = kCameras;
+    options.rig.width = 160;
+    options.rig.height = 120;
+    options.num_frames = kFrames;
+    sim::StudioSimulation simulation(sim::GeneratePerson(person), sim::GenerateWalk(walk), options);
+    sim::WriteSimulatedSession(simulation, s.session);
+    const RunResult track = RunScanimate("track " + Quote(s.session) + " --out " +
+                                         Quote(s.tracked) + " --frames 10 --quiet");
+    EXPECT_EQ(track.exit_code, 0) << track.output;
+    const RunResult scan =
+        RunScanimate("scan --out " + Quote(s.scan) +
+                     " --performer tall_slim --triangles 5000 --template " + Quote(s.tracked));
+    EXPECT_EQ(scan.exit_code, 0) << scan.output;
+    return s;
+  }();
+  return studio;
+}
+
+struct Cleanup : ::testing::Environment {
+  void TearDown() override {
+    std::error_code ignored;
+    fs::remove_all(fs::temp_directory_path() / ("scanimate_live_" + std::to_string(getpid())),
+                   ignored);
+  }
+};
+const auto* const kCleanup = ::testing::AddGlobalTestEnvironment(new Cleanup);
+
+std::string LiveArguments(const Studio& s, const fs::path& out, int port_base) {
+  return "live " + Quote(s.session) + " --tracked " + Quote(s.tracked) + " --scan " +
+         Quote(s.scan / "scan.ply") + " --out " + Quote(out) + " --port-base " +
+         std::to_string(port_base);
+}
+
+nlohmann::json ReadJson(const fs::path& file) {
+  std::ifstream in(file);
+  return nlohmann::json::parse(in);
+}
+
+bool HaveOpenGl() {
+  std::string why;
+  return sim::HeadlessOpenGlAvailable(&why);
+}
+
+TEST(LiveTest, TheChainTurnsTheSessionIntoScanFramesWithEveryOutput) {
+  if (!HaveOpenGl()) GTEST_SKIP() << "no headless OpenGL here to render the session";
+  const Studio& s = Prepared();
+  TempFolder temp("live");
+  const fs::path out = temp.path() / "run";
+  const RunResult run = RunScanimate(LiveArguments(s, out, PortBase()) + " --json --quiet");
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  EXPECT_THAT(run.output, HasSubstr("end-to-end latency"));
+
+  const nlohmann::json report = ReadJson(out / "report.json");
+  EXPECT_EQ(report["frames"], kFrames);
+  const int scans = report["scans"];
+  // However loaded the machine, a 2 s walk at 160x120 gets through the
+  // chain; what the tracker skipped when behind counts as dropped.
+  EXPECT_GT(scans, kFrames / 4) << run.output;
+  EXPECT_EQ(report["dropped"].get<int>(), kFrames - scans);
+  EXPECT_GT(report["latency_median_ms"].get<double>(), 0.0);
+  EXPECT_LE(report["latency_median_ms"].get<double>(), report["latency_p95_ms"].get<double>());
+  EXPECT_LT(report["latency_p95_ms"].get<double>(), 30000.0);
+  EXPECT_GT(report["fps"].get<double>(), 0.0);
+  EXPECT_GT(report["retarget_startup_s"].get<double>(), 0.0);
+  const Mesh scan = ReadMesh(s.scan / "scan.ply");
+  EXPECT_EQ(report["scan_triangles"], scan.F.rows());
+  // The tracked motion follows the performer (the ground truth's joints).
+  ASSERT_TRUE(report["mpjpe_mm"].is_number()) << report.dump();
+  EXPECT_LT(report["mpjpe_mm"].get<double>(), 120.0);
+  EXPECT_TRUE(report["tracker_status"].is_object());
+  EXPECT_EQ(report["acquire_status"].size(), 2u);
+
+  // The scan stream, recorded: one PC2 frame and one PLY per scan frame,
+  // the scan's triangles, and the body moved (not the rest pose).
+  const PointCache cache = ReadPc2(out / "scan" / "animation.pc2");
+  EXPECT_EQ(static_cast<int>(cache.frames.size()), scans);
+  EXPECT_EQ(cache.num_points, scan.V.rows());
+  int plys = 0;
+  for (const auto& entry : fs::directory_iterator(out / "scan"))
+    plys += entry.path().extension() == ".ply";
+  EXPECT_EQ(plys, scans);
+  EXPECT_GT((cache.frames.back() - cache.frames.front()).cwiseAbs().maxCoeff(), 0.05)
+      << "the scan walks";
+  // The tracked BVH reads back with one frame per pose received.
+  const tracking::BvhMotion bvh = tracking::ReadBvh(out / "tracked.bvh");
+  EXPECT_EQ(static_cast<long long>(bvh.frames.size()), report["tracked_frames"].get<long long>());
+  // The daemons' configs are where `scanimate status` reads them.
+  for (const char* config : {"acquire-0.yaml", "acquire-1.yaml", "track.yaml", "retarget.yaml"})
+    EXPECT_TRUE(fs::exists(out / "config" / config)) << config;
+  // The preview: a video and a contact sheet that is not blank.
+  EXPECT_EQ(report["preview_note"], "") << report["preview_note"];
+  EXPECT_GT(fs::file_size(out / "preview.mp4"), 1000u);
+  const cv::Mat sheet = cv::imread((out / "contact_sheet.png").string());
+  ASSERT_FALSE(sheet.empty());
+  cv::Scalar mean, deviation;
+  cv::meanStdDev(sheet, mean, deviation);
+  EXPECT_GT(deviation[0] + deviation[1] + deviation[2], 10.0) << "the sheet is not one colour";
+
+  // The last line is the figures as one JSON object.
+  const std::string last = run.output.substr(run.output.rfind('{'));
+  const nlohmann::json line = nlohmann::json::parse(last);
+  for (const char* key : {"frames", "fps", "latency_median_ms", "latency_p95_ms", "dropped",
+                          "mpjpe_mm", "scan_triangles"})
+    EXPECT_TRUE(line.contains(key)) << key;
+}
+
+// The tracker killed half-way and started again, as systemd would: the
+// scans carry on after it.
+TEST(LiveTest, TheChainCarriesOnAfterTheTrackerIsKilled) {
+  if (!HaveOpenGl()) GTEST_SKIP() << "no headless OpenGL here to render the session";
+  const Studio& s = Prepared();
+  TempFolder temp("live_crash");
+  const fs::path out = temp.path() / "run";
+  const RunResult run = RunScanimate(LiveArguments(s, out, PortBase() + 25) +
+                                     " --crash tracker@0.8 --no-preview --no-ply --quiet");
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  const nlohmann::json report = ReadJson(out / "report.json");
+  EXPECT_EQ(report["restarts"], 1);
+  const PointCache cache = ReadPc2(out / "scan" / "animation.pc2");
+  EXPECT_EQ(static_cast<int>(cache.frames.size()), report["scans"].get<int>());
+  // Frames after the crash (0.8 s = frame 20) came out.
+  EXPECT_GT(report["tracker_status"]["published"].get<int>(), 0)
+      << "the restarted tracker published";
+  EXPECT_FALSE(fs::exists(out / "preview.mp4"));
+}
+
+TEST(LiveTest, BadInputExitsTwoNamingTheFile) {
+  if (!HaveOpenGl()) GTEST_SKIP() << "no headless OpenGL here to render the session";
+  const Studio& s = Prepared();
+  TempFolder temp("live_bad");
+  const RunResult no_shape =
+      RunScanimate("live " + Quote(s.session) + " --tracked " + Quote(temp.path()) + " --scan " +
+                   Quote(s.scan / "scan.ply") + " --out " + Quote(temp.path() / "a"));
+  EXPECT_EQ(no_shape.exit_code, 2) << no_shape.output;
+  EXPECT_THAT(no_shape.output, HasSubstr("shape.json"));
+  fs::create_directories(temp.path() / "full");
+  std::ofstream(temp.path() / "full" / "x") << "earlier";
+  const RunResult full = RunScanimate(LiveArguments(s, temp.path() / "full", PortBase() + 50));
+  EXPECT_EQ(full.exit_code, 2) << full.output;
+  EXPECT_THAT(full.output, HasSubstr("holds an earlier run"));
+  const RunResult crash =
+      RunScanimate(LiveArguments(s, temp.path() / "b", PortBase() + 50) + " --crash acquire@1");
+  EXPECT_EQ(crash.exit_code, 2) << crash.output;
+  EXPECT_THAT(crash.output, HasSubstr("tracker or retarget"));
+  EXPECT_FALSE(fs::exists(temp.path() / "b")) << "nothing is written for a refused run";
+}
+
+}  // namespace
+}  // namespace scanimate::live
