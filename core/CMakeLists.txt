@@ -11,12 +11,13 @@ scanimate_add_library(core
   PUBLIC_DEPS Eigen3::Eigen opencv_core
   PRIVATE_DEPS opencv_imgcodecs yaml-cpp spdlog::spdlog PkgConfig::ZSTD)
 
-# `scanimate session export --out FILE.mkv` (FFV1 in Matroska) when FFmpeg's
-# libraries are there (scripts/setup installs them); PNG export always.
+# `scanimate session export --out FILE.mkv` (FFV1 in Matroska) and
+# VideoWriter (core/video_writer.h: MP4, MKV) when FFmpeg's libraries are
+# there (scripts/setup installs them); PNG export always.
 pkg_check_modules(FFMPEG IMPORTED_TARGET libavcodec libavformat libavutil)
 if(FFMPEG_FOUND)
-  target_sources(core PRIVATE src/session_video.cc)
-  target_link_libraries(core PRIVATE PkgConfig::FFMPEG)
+  target_sources(core PRIVATE src/session_video.cc src/video_writer.cc src/video_encoder.cc)
+  target_link_libraries(core PRIVATE PkgConfig::FFMPEG opencv_imgproc)
 else()
   target_sources(core PRIVATE src/session_video_none.cc)
 endif()
