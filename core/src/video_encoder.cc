@@ -9,6 +9,7 @@
 
 extern "C" {
 #include <libavutil/dict.h>
+#include <libavutil/log.h>
 }
 
 #include "scanimate/core/error.h"
@@ -32,6 +33,9 @@ void VideoEncoder::Check(int code, const char* what) const {
 
 VideoEncoder::VideoEncoder(const fs::path& file, const VideoStreamSettings& settings)
     : file_(file) {
+  // Encoders chat at AV_LOG_INFO (libx264 prints its settings and statistics
+  // to stderr); the process's FFmpeg logging stays at warnings and errors.
+  if (av_log_get_level() > AV_LOG_WARNING) av_log_set_level(AV_LOG_WARNING);
   // The destructor does not run when the constructor throws: free as we go.
   try {
     Check(

@@ -44,7 +44,8 @@ class VideoEncoder {
  public:
   // Creates `file` and writes the container's header. Throws InputError
   // naming the file when it cannot be created, std::runtime_error naming it
-  // when FFmpeg lacks the muxer or encoder or refuses the settings.
+  // when FFmpeg lacks the muxer or encoder or refuses the settings. Lowers
+  // FFmpeg's (process-wide) log level to warnings.
   VideoEncoder(const std::filesystem::path& file, const VideoStreamSettings& settings);
   // Frees everything; a file not finished lacks its trailer.
   ~VideoEncoder();
