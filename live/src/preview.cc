@@ -189,7 +189,6 @@ PreviewWriter::PreviewWriter(const SessionReader& session, const Triangles& temp
                      std::to_string(scan_F.maxCoeff()) + "; it has " +
                      std::to_string(scan_rest.rows()));
   p.scan_vertices = scan_rest.rows();
-  p.options.overlay_colour[3] = 0;
 
   const int height = options.panel_height;
   p.panel_width = std::max(

@@ -49,8 +49,9 @@ struct PreviewSummary {
 
 class PreviewWriter {
  public:
-  // template_F: the tracked template's triangles; scan_F and scan_rest: the
-  // scan's triangles and rest vertices (the renderer's texture follows the
+  // `session` is borrowed: it outlives the writer. template_F: the tracked
+  // template's triangles (#F by 3); scan_F and scan_rest: the scan's
+  // triangles and rest vertices (#V by 3; the renderer's texture follows the
   // rest pose). Throws InputError on bad options, a camera the session or
   // its calibration lacks, or triangles indexing past the scan's vertices;
   // std::runtime_error when no headless OpenGL is available or the video
