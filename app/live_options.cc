@@ -32,6 +32,11 @@ void AddLiveOptions(CLI::App& app, LiveCommandOptions* o) {
   sub->add_option("--tracker-threads", run.tracker_threads, "The tracker daemon's threads")
       ->check(BoundedCount(1, 256))
       ->capture_default_str();
+  sub->add_option("--tracker-budget-ms", run.tracker_budget_ms,
+                  "The tracker's time per frame; 0: none (every frame solved fully, the sets "
+                  "that came meanwhile skipped)")
+      ->check(FiniteNumber(0, 60000))
+      ->capture_default_str();
   sub->add_option("--retarget-threads", run.retarget_threads,
                   "The retarget daemon's threads; 0: chosen by timing")
       ->check(BoundedCount(0, 256))

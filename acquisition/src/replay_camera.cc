@@ -120,11 +120,6 @@ class ReplayCamera final : public ReportingCameraSource {
     stamp.frame_index += loops_ * span_frames;
     stamp.host_timestamp_ns += loops_ * span_ns;
     stamp.device_timestamp_ns += loops_ * span_ns;
-    if (epoch_ns_) {
-      const std::int64_t shift = *epoch_ns_ - first.host_timestamp_ns;
-      stamp.host_timestamp_ns += shift;
-      stamp.device_timestamp_ns += shift;
-    }
     if (!fast_) {
       double offset_s;
       if (settings_.frame_rate) {
@@ -147,6 +142,11 @@ class ReplayCamera final : public ReportingCameraSource {
         return GrabResult::kTimeout;
       }
       std::this_thread::sleep_until(due);
+    }
+    if (epoch_ns_) {  // after the pacing, which reads the recorded stamps
+      const std::int64_t shift = *epoch_ns_ - first.host_timestamp_ns;
+      stamp.host_timestamp_ns += shift;
+      stamp.device_timestamp_ns += shift;
     }
     cv::Mat image;
     try {

@@ -57,7 +57,7 @@ std::string AcquireConfigText(const AcquireHost& host, const fs::path& session,
 }
 
 std::string TrackConfigText(const TrackerPorts& ports, const fs::path& calibration,
-                            const fs::path& shape, double fps, int threads) {
+                            const fs::path& shape, double fps, int threads, double budget_ms) {
   std::string text = "# Written by scanimate live: the tracker daemon of the run.\n";
   text += "subscribe:\n";
   for (const int port : ports.subscribe) text += "  - " + LoopbackEndpoint(port) + "\n";
@@ -70,6 +70,8 @@ std::string TrackConfigText(const TrackerPorts& ports, const fs::path& calibrati
   std::snprintf(rate, sizeof(rate), "%.17g", fps);
   text += std::string("sync:\n  fps: ") + rate + "\n";
   text += "tracker:\n  threads: " + std::to_string(threads) + "\n";
+  std::snprintf(rate, sizeof(rate), "%.17g", budget_ms);
+  text += std::string("  frame_budget_ms: ") + rate + "\n";
   return text;
 }
 

@@ -34,7 +34,8 @@ struct TrackerPorts {
   int control_port = 0;
 };
 std::string TrackConfigText(const TrackerPorts& ports, const std::filesystem::path& calibration,
-                            const std::filesystem::path& shape, double fps, int threads);
+                            const std::filesystem::path& shape, double fps, int threads,
+                            double budget_ms);
 
 struct RetargetInputs {
   int subscribe_port = 0;  // the tracker's publish port

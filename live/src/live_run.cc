@@ -139,9 +139,12 @@ bool LiveOptions::IsValid(std::string* why) const {
   if (!(lead_s >= 0.5 && lead_s <= 4.0))
     return fail("lead_s must be 0.5..4 (the acquire daemons wait 5 s for a first frame)");
   if (tracker_threads < 1 || tracker_threads > 256) return fail("tracker_threads must be 1..256");
+  if (!(tracker_budget_ms >= 0 && tracker_budget_ms <= 60000))
+    return fail("tracker_budget_ms must be 0..60000");
   if (retarget_threads < 0 || retarget_threads > 256)
     return fail("retarget_threads must be 0..256");
   if (preview_camera < 0) return fail("preview_camera must not be negative");
+  if (!(drain_s > 0 && drain_s <= 600)) return fail("drain_s must be in (0, 600]");
   if (!(startup_timeout_s > 0 && startup_timeout_s <= 3600))
     return fail("startup_timeout_s must be in (0, 3600]");
   if (!crash.daemon.empty()) {
@@ -247,7 +250,8 @@ LiveReport RunLive(const LiveOptions& o, const std::atomic<bool>* stop) {
   const fs::path config = o.out / "config";
   internal::WriteTextFile(config / "track.yaml",
                           internal::TrackConfigText(tracker_ports, session.calibration_file(),
-                                                    shape_file, info.fps, o.tracker_threads));
+                                                    shape_file, info.fps, o.tracker_threads,
+                                                    o.tracker_budget_ms));
   internal::WriteTextFile(
       config / "retarget.yaml",
       internal::RetargetConfigText({tracker_publish, retarget_publish, retarget_control,
@@ -369,13 +373,14 @@ LiveReport RunLive(const LiveOptions& o, const std::atomic<bool>* stop) {
     }
     if (stopped()) break;
     // Done once the replay is over and the last frame's scan is in, or
-    // nothing has come for a while after it (what is still missing was
-    // dropped on the way).
+    // nothing has come for drain_s after it (what is still missing was
+    // dropped on the way; the tracker's first frame, a global search, may
+    // take seconds on a loaded machine).
     const double after_end_s = static_cast<double>(now_ns - end_due_ns) * 1e-9;
     const bool last_in = !scan_frames.empty() && scan_frames.back() >= last_frame;
     const double quiet_s = static_cast<double>(now_ns - std::max(last_scan_ns, end_due_ns)) * 1e-9;
-    if (after_end_s > period_s && (last_in || quiet_s > 3.0)) break;
-    if (after_end_s > 60.0) break;  // a chain that stalled entirely
+    if (after_end_s > period_s && (last_in || quiet_s > o.drain_s)) break;
+    if (after_end_s > o.drain_s + 60.0) break;  // a chain that stalled entirely
   }
 
   // ---- the daemons' last figures, then stop them
@@ -399,7 +404,7 @@ LiveReport RunLive(const LiveOptions& o, const std::atomic<bool>* stop) {
     report.fps = static_cast<double>(report.scans - 1) /
                  (static_cast<double>(last_scan_ns - first_scan_ns) * 1e-9);
   }
-  report.wall_s = static_cast<double>(last_scan_ns - epoch_ns) * 1e-9;
+  if (report.scans > 0) report.wall_s = static_cast<double>(last_scan_ns - epoch_ns) * 1e-9;
   report.latency_median_ms = Percentile(latencies_ms, 0.5);
   report.latency_p95_ms = Percentile(latencies_ms, 0.95);
   report.latency_max_ms = Percentile(latencies_ms, 1.0);

@@ -44,11 +44,19 @@ struct LiveOptions {
   int port_base = 5550;
   double lead_s = 2.0;       // from every daemon being ready to the replay's first frame
   int tracker_threads = 1;   // the tracker daemon's solver threads
+  // The tracker's time budget per frame (ms); 0: none. A frame over the
+  // budget stops its solve (a poor fit, and a lost track when the machine
+  // is loaded); with none, every frame is solved fully and the sets that
+  // came meanwhile are skipped (counted as dropped): accuracy first.
+  double tracker_budget_ms = 0;
   int retarget_threads = 0;  // the retarget daemon's; 0: chosen by timing (docs/retarget.md)
   bool record_ply = true;    // OUT/scan/NNNNNN.ply per frame (the PC2 is always written)
   bool preview = true;       // OUT/preview.mp4 and OUT/contact_sheet.png
   int preview_camera = 0;
   double startup_timeout_s = 300;  // for the retarget daemon's factorisation, say
+  // After the replay's end, how long the run waits for a scan frame before
+  // it counts the rest as dropped.
+  double drain_s = 10;
   CrashTest crash;
   bool quiet = false;  // no progress line
   bool IsValid(std::string* why) const;
@@ -69,7 +77,7 @@ struct LiveReport {
   int scan_vertices = 0;
   int scan_triangles = 0;
   double retarget_startup_s = 0;  // the retarget daemon's reading and factorising
-  double wall_s = 0;              // the replay's first frame to the last scan
+  double wall_s = 0;              // the replay's first frame to the last scan (0: none came)
   int restarts = 0;               // daemons started again (the crash test)
   // The daemons' last status answers (JSON text; "" when none came).
   std::string tracker_status;
