@@ -16,7 +16,10 @@
 namespace scanimate::retarget {
 namespace {
 
-constexpr int kFormatVersion = 1;
+// Version 1: pairs only; version 2 adds "fixed_components". Both are read;
+// version 1 is written when nothing is fixed.
+constexpr int kOldestVersion = 1;
+constexpr int kFormatVersion = 2;
 
 // An error lists this many problems, then says how many more there are.
 constexpr std::size_t kProblemsListed = 10;
@@ -44,6 +47,22 @@ int ReadIndex(const nlohmann::json& pair, const char* key, const std::string& wh
 std::string PairName(std::size_t k, const CorrespondencePair& pair) {
   std::string name = "pair " + std::to_string(k);
   if (!pair.name.empty()) name += " (\"" + pair.name + "\")";
+  return name;
+}
+
+std::string FixedName(std::size_t k, const FixedComponent& fixed) {
+  std::string name = "fixed_components[" + std::to_string(k) + "]";
+  if (!fixed.name.empty()) name += " (\"" + fixed.name + "\")";
+  return name;
+}
+
+// The optional "name" of an entry; appended to `where` so that every later
+// message about the entry names it.
+std::string ReadName(const nlohmann::json& entry, std::string* where) {
+  if (!entry.contains("name")) return "";
+  if (!entry["name"].is_string()) throw InputError(*where + ": \"name\" must be a string");
+  std::string name = entry["name"].get<std::string>();
+  *where += " (\"" + name + "\")";
   return name;
 }
 
@@ -78,9 +97,13 @@ Correspondences ReadCorrespondences(const std::filesystem::path& path) {
   }
   if (!root.is_object()) throw InputError(file + ": top level must be a JSON object");
   if (!root.contains("version")) throw InputError(file + ": missing key \"version\"");
-  if (!root["version"].is_number_integer() || root["version"].get<int>() != kFormatVersion) {
-    throw InputError(file + ": unsupported \"version\" " + root["version"].dump() +
-                     " (this build reads version " + std::to_string(kFormatVersion) + ")");
+  const auto& version_value = root["version"];
+  const long long version =
+      version_value.is_number_integer() ? version_value.get<long long>() : kOldestVersion - 1;
+  if (version < kOldestVersion || version > kFormatVersion) {
+    throw InputError(file + ": unsupported \"version\" " + version_value.dump() +
+                     " (this build reads versions " + std::to_string(kOldestVersion) + " and " +
+                     std::to_string(kFormatVersion) + ")");
   }
   if (!root.contains("pairs") || !root["pairs"].is_array()) {
     throw InputError(file + ": missing array \"pairs\"");
@@ -98,26 +121,51 @@ Correspondences ReadCorrespondences(const std::filesystem::path& path) {
     if (!entry.is_object()) throw InputError(where + ": must be an object");
     CorrespondencePair pair;
     // The name first, so that every later message about this pair names it.
-    if (entry.contains("name")) {
-      if (!entry["name"].is_string()) throw InputError(where + ": \"name\" must be a string");
-      pair.name = entry["name"].get<std::string>();
-      where += " (\"" + pair.name + "\")";
-    }
+    pair.name = ReadName(entry, &where);
     pair.template_triangle = ReadIndex(entry, "template", where);
     pair.target_triangle = ReadIndex(entry, "target", where);
     result.pairs.push_back(std::move(pair));
+  }
+  if (!root.contains("fixed_components")) return result;
+  if (version < 2) {
+    throw InputError(file + ": \"fixed_components\" needs \"version\": 2 (this file says " +
+                     version_value.dump() + ")");
+  }
+  const auto& fixed = root["fixed_components"];
+  if (!fixed.is_array()) throw InputError(file + ": \"fixed_components\" must be an array");
+  if (fixed.size() > FixedComponent::kMaxFixedComponents) {
+    throw InputError(file + ": " + std::to_string(fixed.size()) +
+                     " fixed components, more than the " +
+                     std::to_string(FixedComponent::kMaxFixedComponents) + " allowed");
+  }
+  for (std::size_t k = 0; k < fixed.size(); ++k) {
+    std::string where = file + ": fixed_components[" + std::to_string(k) + "]";
+    const auto& entry = fixed[k];
+    if (!entry.is_object()) throw InputError(where + ": must be an object");
+    FixedComponent component;
+    component.name = ReadName(entry, &where);
+    component.target_triangle = ReadIndex(entry, "triangle", where);
+    result.fixed_components.push_back(std::move(component));
   }
   return result;
 }
 
 void WriteCorrespondences(const std::filesystem::path& path, const Correspondences& c) {
   nlohmann::json root;
-  root["version"] = kFormatVersion;
+  root["version"] = c.fixed_components.empty() ? kOldestVersion : kFormatVersion;
   root["pairs"] = nlohmann::json::array();
   for (const auto& pair : c.pairs) {
     nlohmann::json entry{{"template", pair.template_triangle}, {"target", pair.target_triangle}};
     if (!pair.name.empty()) entry["name"] = pair.name;
     root["pairs"].push_back(entry);
+  }
+  if (!c.fixed_components.empty()) {
+    root["fixed_components"] = nlohmann::json::array();
+    for (const auto& fixed : c.fixed_components) {
+      nlohmann::json entry{{"triangle", fixed.target_triangle}};
+      if (!fixed.name.empty()) entry["name"] = fixed.name;
+      root["fixed_components"].push_back(entry);
+    }
   }
   const auto temporary = std::filesystem::path(path.string() + ".tmp");
   {
@@ -165,11 +213,13 @@ void ValidateCorrespondences(const Correspondences& c, const Mesh& template_refe
   std::vector<char> degenerate(num_target, 0), template_degenerate(num_template, 0);
   for (int t : report.degenerate_triangles) degenerate[t] = 1;
   for (int t : template_report.degenerate_triangles) template_degenerate[t] = 1;
-  std::vector<char> component_marked(report.num_components, 0);
+  // Per component: the first pair marking it, or -1.
+  std::vector<long> component_marker(report.num_components, -1);
   for (std::size_t k = 0; k < c.pairs.size(); ++k) {
     const auto& pair = c.pairs[k];
     if (pair.target_triangle >= 0 && pair.target_triangle < num_target) {
-      component_marked[report.vertex_component[target.F(pair.target_triangle, 0)]] = 1;
+      long& marker = component_marker[report.vertex_component[target.F(pair.target_triangle, 0)]];
+      if (marker < 0) marker = static_cast<long>(k);
       if (degenerate[pair.target_triangle]) {
         problems.push_back(PairName(k, pair) + ": target triangle " +
                            std::to_string(pair.target_triangle) + " is degenerate (zero area)");
@@ -190,14 +240,43 @@ void ValidateCorrespondences(const Correspondences& c, const Mesh& template_refe
     component_has_triangles[comp] = 1;
     if (component_example[comp] < 0) component_example[comp] = t;
   }
+  // Fixed components: each named once, by a triangle in range, and not marked.
+  std::vector<long> component_fixed(report.num_components, -1);
+  for (std::size_t k = 0; k < c.fixed_components.size(); ++k) {
+    const int t = c.fixed_components[k].target_triangle;
+    const std::string name = FixedName(k, c.fixed_components[k]);
+    if (t < 0 || t >= num_target) {
+      problems.push_back(name + ": target triangle " + std::to_string(t) +
+                         " out of range (target has " + std::to_string(num_target) + " triangles)");
+      ++out_of_range;
+      continue;
+    }
+    const int comp = report.vertex_component[target.F(t, 0)];
+    const std::string component = "target component " + std::to_string(comp) +
+                                  " (containing triangle " + std::to_string(t) + ")";
+    if (component_fixed[comp] >= 0) {
+      problems.push_back(name + ": " + component + " is already fixed by fixed_components[" +
+                         std::to_string(component_fixed[comp]) + "]");
+      continue;
+    }
+    component_fixed[comp] = static_cast<long>(k);
+    if (component_marker[comp] >= 0) {
+      const auto marker = static_cast<std::size_t>(component_marker[comp]);
+      problems.push_back(name + ": " + component + " also has a marker (" +
+                         PairName(marker, c.pairs[marker]) +
+                         "): a component is either fixed or moved by its markers");
+    }
+  }
   int surface_components = 0, unmarked_components = 0;
   for (int comp = 0; comp < report.num_components; ++comp) {
     surface_components += component_has_triangles[comp];
-    if (component_has_triangles[comp] && !component_marked[comp] && c.pairs.size() > 0) {
+    if (component_has_triangles[comp] && component_marker[comp] < 0 && component_fixed[comp] < 0 &&
+        c.pairs.size() > 0) {
       ++unmarked_components;
       problems.push_back("target component " + std::to_string(comp) + " (containing triangle " +
                          std::to_string(component_example[comp]) +
-                         ") has no marker: every connected component needs at least one");
+                         ") has no marker: every connected component needs at least one, or an "
+                         "entry in \"fixed_components\" to keep it at rest");
     }
   }
   if (!problems.empty()) {

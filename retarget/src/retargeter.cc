@@ -124,6 +124,13 @@ struct Retargeter::Impl {
   std::vector<Eigen::Vector3d> component_rest_anchor;
   std::vector<int> unreferenced_vertices;
   std::vector<char> referenced;  // per vertex: used by a triangle
+  // Components listed in Correspondences::fixed_components stay at rest:
+  // their vertices are in neither system (a component has no edge to
+  // another, so removing it leaves the others' matrices as they were) and
+  // Output leaves them at target_rest.
+  std::vector<char> component_fixed;  // per component
+  std::vector<char> solved;           // per vertex: referenced and not fixed
+  int num_moving_components = 0;
 
   // Harmonic fields: constrained vertices (of marked target triangles) take
   // the average of their markers' quaternions; the free ones solve
@@ -292,6 +299,21 @@ Mesh Retargeter::Impl::ValidateAndRenumber(const Mesh& original_target,
   component_vertices.assign(num_components, {});
   for (int v = 0; v < n; ++v)
     if (vertex_component[v] >= 0) component_vertices[vertex_component[v]].push_back(v);
+  component_fixed.assign(num_components, 0);
+  for (const auto& fixed : correspondences.fixed_components) {
+    const int t = locality.triangle_index[fixed.target_triangle];
+    component_fixed[vertex_component[target.F(t, 0)]] = 1;
+  }
+  solved.assign(n, 0);
+  for (int v = 0; v < n; ++v) solved[v] = referenced[v] && !component_fixed[vertex_component[v]];
+  for (int comp = 0; comp < num_components; ++comp) {
+    if (component_fixed[comp]) {
+      ++summary.fixed_components;
+      summary.fixed_vertices += static_cast<int>(component_vertices[comp].size());
+    } else {
+      ++num_moving_components;
+    }
+  }
 
   for (int m = 0; m < num_markers; ++m) {
     const auto& pair = correspondences.pairs[m];
@@ -308,13 +330,27 @@ Mesh Retargeter::Impl::ValidateAndRenumber(const Mesh& original_target,
   }
   component_rest_anchor.assign(num_components, Eigen::Vector3d::Zero());
   for (int comp = 0; comp < num_components; ++comp) {
+    if (component_fixed[comp]) continue;  // no markers: it is not moved
     for (int m : component_markers[comp])
       component_rest_anchor[comp] += TriangleCentroid(target.V, target.F, marker_target[m]);
     component_rest_anchor[comp] /= static_cast<double>(component_markers[comp].size());
   }
+  // The body's size: a fixed component (a pedestal) does not move and must
+  // not scale the motion.
+  double moving_diagonal = target_diagonal;
+  if (summary.fixed_components > 0) {
+    Eigen::RowVector3d low = Eigen::RowVector3d::Constant(std::numeric_limits<double>::infinity());
+    Eigen::RowVector3d high = -low;
+    for (int v = 0; v < n; ++v) {
+      if (!solved[v]) continue;
+      low = low.cwiseMin(target.V.row(v));
+      high = high.cwiseMax(target.V.row(v));
+    }
+    moving_diagonal = (high - low).norm();
+  }
   summary.body_scale = options.body_scale > 0
                            ? options.body_scale
-                           : target_diagonal / BoundingBoxDiagonal(template_reference.V);
+                           : moving_diagonal / BoundingBoxDiagonal(template_reference.V);
   return std::move(locality.mesh);
 }
 
@@ -365,7 +401,7 @@ void Retargeter::Impl::PrecomputeHarmonic(const Mesh& target,
   }
   std::vector<int> harmonic_index(n, -1);
   for (int v = 0; v < n; ++v) {
-    if (referenced[v] && constrained_index[v] < 0) {
+    if (solved[v] && constrained_index[v] < 0) {
       harmonic_index[v] = static_cast<int>(harmonic_free.size());
       harmonic_free.push_back(v);
     }
@@ -390,7 +426,7 @@ void Retargeter::Impl::PrecomputeAttachments(const Mesh& target,
   double diagonal_sum = 0;
   int diagonal_count = 0;
   for (int v = 0; v < L.rows(); ++v) {
-    if (!referenced[v]) continue;
+    if (!solved[v]) continue;
     diagonal_sum += L.coeff(v, v);
     ++diagonal_count;
   }
@@ -399,6 +435,7 @@ void Retargeter::Impl::PrecomputeAttachments(const Mesh& target,
   std::vector<Eigen::Vector3d> template_origin(num_components, Eigen::Vector3d::Zero());
   component_attach_origin.assign(num_components, Eigen::Vector3d::Zero());
   for (int comp = 0; comp < num_components; ++comp) {
+    if (component_fixed[comp]) continue;
     for (int m : component_markers[comp]) template_origin[comp] += marker_rest_centroid[m];
     template_origin[comp] /= static_cast<double>(component_markers[comp].size());
     component_attach_origin[comp] = component_rest_anchor[comp] - s * template_origin[comp];
@@ -434,12 +471,13 @@ Eigen::SparseMatrix<double> Retargeter::Impl::PrecomputePoisson(
   std::vector<int> poisson_index(n, -1), pinned_index(n, -1);
   std::vector<int> pinned;
   for (int comp = 0; comp < num_components && !attach; ++comp) {
+    if (component_fixed[comp]) continue;
     const int v = target.F(marker_target[component_markers[comp][0]], 0);
     pinned_index[v] = static_cast<int>(pinned.size());
     pinned.push_back(v);
   }
   for (int v = 0; v < n; ++v) {
-    if (referenced[v] && pinned_index[v] < 0) {
+    if (solved[v] && pinned_index[v] < 0) {
       poisson_index[v] = static_cast<int>(poisson_free.size());
       poisson_free.push_back(v);
     }
@@ -811,11 +849,13 @@ void Retargeter::Impl::MeasureFloatSolveError() {
 void Retargeter::Impl::Output(const Vertices& posed, const std::optional<Eigen::Vector3d>& root,
                               Vertices* caller_out) {
   Vertices* out = &internal_output;
-  *out = target_rest;  // pinned and unreferenced vertices start at rest
+  // Pinned, unreferenced and fixed vertices start at rest (fixed ones stay).
+  *out = target_rest;
   for (size_t k = 0; k < poisson_free.size(); ++k) out->row(poisson_free[k]) = poisson_state.row(k);
 
   Eigen::Vector3d overall = Eigen::Vector3d::Zero();
   for (int comp = 0; comp < num_components; ++comp) {
+    if (component_fixed[comp]) continue;
     Eigen::Vector3d displacement = Eigen::Vector3d::Zero();
     if (options.translation == TranslationMode::kRoot && !attach) {
       displacement = *root;
@@ -836,7 +876,7 @@ void Retargeter::Impl::Output(const Vertices& posed, const std::optional<Eigen::
     for (int v : component_vertices[comp]) out->row(v) += shift;
   }
   // Unreferenced vertices carry no surface: they follow the mean translation.
-  if (num_components > 0) overall /= num_components;
+  if (num_moving_components > 0) overall /= num_moving_components;
   for (int v : unreferenced_vertices)
     out->row(v) = target_rest.row(v) + summary.body_scale * overall.transpose();
 

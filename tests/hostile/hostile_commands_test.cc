@@ -150,8 +150,8 @@ std::vector<Case> RetargetCases() {
   };
   add("CorrespondencesTruncated", {{"--correspondences", "cut.json"}}, {"cut.json"},
       {{"cut.json", "{\"version\": 1, \"pairs\": [{\"template\": 1, \"tar"}});
-  add("CorrespondencesWrongVersion", {{"--correspondences", "v2.json"}}, {"v2.json", "version"},
-      {{"v2.json", "{\"version\": 2, \"pairs\": []}"}});
+  add("CorrespondencesWrongVersion", {{"--correspondences", "v3.json"}}, {"v3.json", "version"},
+      {{"v3.json", "{\"version\": 3, \"pairs\": []}"}});
   add("CorrespondencesNoPairs", {{"--correspondences", "none.json"}}, {"none.json"},
       {{"none.json", json("")}});
   add("CorrespondencesIndexOverflow", {{"--correspondences", "big.json"}}, {"big.json"},

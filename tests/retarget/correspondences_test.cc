@@ -62,7 +62,7 @@ TEST_F(CorrespondencesFileTest, MalformedFilesNameTheProblem) {
   EXPECT_THAT(ErrorOf("{\"version\": 1,\n \"pairs\": [\n {\"template\": 1,, }]}"),
               AllOf(HasSubstr("c.json"), HasSubstr("line 3"), HasSubstr("invalid JSON")));
   EXPECT_THAT(ErrorOf(R"({"pairs": []})"), HasSubstr("missing key \"version\""));
-  EXPECT_THAT(ErrorOf(R"({"version": 2, "pairs": []})"), HasSubstr("unsupported \"version\" 2"));
+  EXPECT_THAT(ErrorOf(R"({"version": 3, "pairs": []})"), HasSubstr("unsupported \"version\" 3"));
   EXPECT_THAT(ErrorOf(R"({"version": 1})"), HasSubstr("missing array \"pairs\""));
   EXPECT_THAT(ErrorOf(R"({"version": 1, "pairs": [{"template": 1}]})"),
               AllOf(HasSubstr("pairs[0]"), HasSubstr("missing key \"target\"")));

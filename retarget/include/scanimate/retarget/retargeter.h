@@ -73,7 +73,8 @@ struct RetargetOptions {
   FillReducingOrdering ordering = FillReducingOrdering::kAuto;
   TranslationMode translation = TranslationMode::kMarkerCentroid;
   // Target displacement = body_scale * template displacement. 0 means
-  // automatic: target bounding-box diagonal / template bounding-box diagonal.
+  // automatic: target bounding-box diagonal / template bounding-box diagonal
+  // (the target's without its fixed components).
   double body_scale = 0;
   PositionConstraints constraints = PositionConstraints::kMarkers;
   // Weight of each constrained vertex's attachment, relative to the mean
@@ -102,6 +103,10 @@ struct RetargetSetupSummary {
   int target_triangles = 0;
   int markers = 0;
   int constrained_vertices = 0;
+  // Components kept at rest (Correspondences::fixed_components) and their
+  // vertices: in neither system, left at their rest positions every frame.
+  int fixed_components = 0;
+  int fixed_vertices = 0;
   std::string ordering;          // "AMD" or "METIS" as selected
   std::string orderings_tried;   // each ordering analysed with its factor's nonzeros
   double factor_nonzeros = 0;    // of the Poisson factor
@@ -139,7 +144,9 @@ struct RetargetFrameTimings {
 class Retargeter {
  public:
   // target: the scan (V #Vt by 3, F #Ft by 3); template_reference: the template
-  // in its reference pose, roughly aligned with the target's. Throws
+  // in its reference pose, roughly aligned with the target's. Components of
+  // the target listed in correspondences.fixed_components stay at rest in
+  // every frame (both methods; nothing is factored per frame). Throws
   // InputError when the options are invalid or the correspondences do not fit
   // the meshes (see ValidateCorrespondences).
   Retargeter(const Mesh& target, const Mesh& template_reference,

@@ -48,4 +48,38 @@ Correspondences SuggestLabelledCorrespondences(const LabelledMesh& template_refe
                                                const std::vector<int>& template_triangles,
                                                const std::string& output);
 
+// What a scan's connected component is taken for (`scanimate scan
+// --performer FILE`): the largest is the body; another is not body, and is
+// kept at rest (Correspondences::fixed_components), when it lies below the
+// body's feet, apart from the body, or is a small fragment (see
+// docs/correspondences.md); otherwise it is a body part and gets markers.
+struct ScanComponent {
+  int component = 0;  // as ValidateCorrespondences numbers them (CheckMesh)
+  int triangles = 0;
+  int example_triangle = 0;     // its first triangle
+  double size = 0;              // bounding-box diagonal, metres
+  double height = 0;            // bounding-box extent along y, metres
+  double distance_to_body = 0;  // nearest vertex to the body's, metres (0 for the body)
+  bool body = false;            // the body or a part of it: needs markers
+  std::string what;             // e.g. "the body", "below the feet"
+};
+
+// The components of `scan` (y up), the largest first. Components without
+// triangles (unreferenced vertices) are left out.
+std::vector<ScanComponent> ClassifyScanComponents(const Mesh& scan);
+
+// SuggestLabelledCorrespondences for a scan that may hold more than a body:
+// the components ClassifyScanComponents finds not body, and body parts on
+// which no suggested marker landed, are listed in fixed_components (named
+// after what they are), the rest get markers as SuggestLabelledCorrespondences
+// gives them; `notes` gets one line per component saying what was done with
+// it ("component 1 (12 triangles, 1 mm across, 9 mm from the body): a loose
+// fragment: fixed (kept at rest)"). Throws what SuggestLabelledCorrespondences
+// throws.
+Correspondences SuggestScanCorrespondences(const LabelledMesh& template_reference,
+                                           const LabelledMesh& target,
+                                           const std::vector<int>& template_triangles,
+                                           const std::string& output,
+                                           std::vector<std::string>* notes);
+
 }  // namespace scanimate::retarget
