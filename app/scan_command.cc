@@ -1,7 +1,11 @@
 // scanimate scan: writes a generated (or MakeHuman) body scan, the target of
 // retargeting, and optionally suggested correspondences from a simulated
-// session's template onto it. Its options: scan_options.cc.
+// session's template onto it. Its options: scan_options.cc. Parts of a scan
+// that are not body (a pedestal, a loose fragment) are kept at rest
+// ("fixed_components", docs/correspondences.md), each said on stderr.
 #include <optional>
+#include <string>
+#include <vector>
 
 #include <spdlog/spdlog.h>
 
@@ -55,15 +59,17 @@ int RunScan(const ScanCommandOptions& o) {
   std::optional<retarget::Correspondences> correspondences;
   if (!reference_file.empty()) {
     const std::vector<int> scan_labels = sim::TriangleBones(scan);
-    // Size checked by SuggestLabelledCorrespondences before the markers are
+    // Size checked by SuggestScanCorrespondences before the markers are
     // picked from the labels.
     const std::vector<int> markers = labels.size() == static_cast<std::size_t>(reference.F.rows())
                                          ? TemplateMarkerTriangles(labels, o.markers_per_segment)
                                          : std::vector<int>{};
-    correspondences = retarget::SuggestLabelledCorrespondences(
+    std::vector<std::string> notes;
+    correspondences = retarget::SuggestScanCorrespondences(
         {&reference, &labels, reference_file.string(), labels_file.string()},
         {&scan.rest_mesh, &scan_labels, scan_file.string(), "the scan's bone labels"}, markers,
-        correspondences_file.string());
+        correspondences_file.string(), &notes);
+    for (const auto& note : notes) spdlog::info("scan: {}", note);
   }
 
   std::filesystem::create_directories(o.output_folder);
@@ -72,9 +78,13 @@ int RunScan(const ScanCommandOptions& o) {
                scan.rest_mesh.F.rows(), scan_file.string());
   if (!correspondences) return kExitOk;
   retarget::WriteCorrespondences(correspondences_file, *correspondences);
-  spdlog::info("scan: {} correspondences from the template of {} written to {}",
-               correspondences->pairs.size(), o.template_session.string(),
-               correspondences_file.string());
+  spdlog::info(
+      "scan: {} correspondences from the template of {}{} written to {}",
+      correspondences->pairs.size(), o.template_session.string(),
+      correspondences->fixed_components.empty()
+          ? ""
+          : ", " + std::to_string(correspondences->fixed_components.size()) + " fixed component(s)",
+      correspondences_file.string());
   return kExitOk;
 }
 

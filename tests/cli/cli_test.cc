@@ -3,17 +3,20 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "scanimate/core/mesh_check.h"
 #include "scanimate/core/mesh_io.h"
 #include "scanimate/core/pc2.h"
 #include "scanimate/retarget/correspondences.h"
@@ -454,6 +457,128 @@ TEST(ScanCommand, WritesAScanAndValidCorrespondencesFromASessionTemplate) {
                  Quote(folder.path() / "nowhere") + " --out " + Quote(folder.path() / "scan2"));
   EXPECT_EQ(missing.exit_code, 2);
   EXPECT_THAT(missing.output, HasSubstr("nowhere"));
+}
+
+// A scan with more than a body, through `scanimate scan --performer FILE`
+// and then `scanimate retarget` on a few frames of the session: what is not
+// body is listed in fixed_components, said on stderr, and kept exactly at
+// rest (to PC2's float32) while the body moves.
+struct ScanWithParts {
+  fs::path session, scan_folder;
+  RunResult scan;
+  Mesh mesh;  // scan.ply
+  retarget::Correspondences correspondences;
+  PointCache motion;
+};
+
+ScanWithParts ScanAndRetarget(const fs::path& folder, const fs::path& performer_file) {
+  ScanWithParts r;
+  r.session = folder / "session";
+  const RunResult session = RunCommand(std::string(SCANIMATE_EXE) +
+                                       " sim --quiet --width 160 --height 120 --triangles 20000 "
+                                       "--duration 1 --frames 3 --out " +
+                                       Quote(r.session));
+  EXPECT_EQ(session.exit_code, 0) << session.output;
+  r.scan_folder = folder / "scan";
+  r.scan = RunCommand(std::string(SCANIMATE_EXE) + " scan --performer " + Quote(performer_file) +
+                      " --template " + Quote(r.session) + " --out " + Quote(r.scan_folder));
+  if (r.scan.exit_code != 0) return r;
+  r.mesh = ReadMesh(r.scan_folder / "scan.ply");
+  r.correspondences = retarget::ReadCorrespondences(r.scan_folder / "correspondences.json");
+  const RunResult retarget = RunCommand(
+      std::string(SCANIMATE_EXE) + " retarget --quiet --format pc2 --template-ref " +
+      Quote(r.session / "groundtruth" / "template_reference.obj") + " --template-poses " +
+      Quote(r.session / "groundtruth" / "template_poses.pc2") + " --target " +
+      Quote(r.scan_folder / "scan.ply") + " --correspondences " +
+      Quote(r.scan_folder / "correspondences.json") + " --out " + Quote(folder / "retargeted"));
+  EXPECT_EQ(retarget.exit_code, 0) << retarget.output;
+  if (retarget.exit_code == 0) r.motion = ReadPc2(folder / "retargeted" / "animation.pc2");
+  return r;
+}
+
+// Vertices of the scan's components that hold the given triangles.
+std::vector<int> ComponentVertices(const Mesh& mesh, const std::vector<int>& triangles) {
+  const MeshReport report = CheckMesh(mesh);
+  std::vector<char> wanted(report.num_components, 0);
+  for (int t : triangles) wanted[report.vertex_component[mesh.F(t, 0)]] = 1;
+  std::vector<int> vertices;
+  for (int v = 0; v < mesh.V.rows(); ++v)
+    if (wanted[report.vertex_component[v]]) vertices.push_back(v);
+  return vertices;
+}
+
+void ExpectFixedAtRestAndTheBodyMoving(const ScanWithParts& r) {
+  ASSERT_FALSE(r.correspondences.fixed_components.empty());
+  ASSERT_GT(r.motion.frames.size(), 0u);
+  ASSERT_EQ(r.motion.num_points, r.mesh.V.rows());
+  std::vector<int> fixed_triangles;
+  for (const auto& fixed : r.correspondences.fixed_components)
+    fixed_triangles.push_back(fixed.target_triangle);
+  const std::vector<int> fixed = ComponentVertices(r.mesh, fixed_triangles);
+  ASSERT_FALSE(fixed.empty());
+  double body_moved = 0;
+  for (const auto& frame : r.motion.frames) {
+    ASSERT_TRUE(frame.allFinite());
+    for (int v : fixed) {
+      // PC2 stores float32.
+      EXPECT_LT((frame.row(v) - r.mesh.V.row(v)).norm(), 1e-6) << "vertex " << v;
+    }
+    body_moved = std::max(body_moved, (frame - r.mesh.V).rowwise().norm().maxCoeff());
+  }
+  EXPECT_GT(body_moved, 0.01) << "the body did not move";
+}
+
+TEST(ScanCommand, APedestalBelowTheFeetIsFixedAndKeptAtRestByTheRetarget) {
+  // A generated body standing on a box that does not touch it (its own
+  // component), written as the performer file.
+  const test_support::TempFolder folder("scan_pedestal");
+  const RunResult body =
+      RunCommand(std::string(SCANIMATE_EXE) + " scan --performer average --triangles 20000 --out " +
+                 Quote(folder.path() / "body"));
+  ASSERT_EQ(body.exit_code, 0) << body.output;
+  const Mesh person = ReadMesh(folder.path() / "body" / "scan.ply");
+  Mesh box;
+  box.V.resize(8, 3);
+  for (int k = 0; k < 8; ++k)
+    box.V.row(k) << (k & 1 ? 0.4 : -0.4), (k & 2 ? -0.01 : -0.15), (k & 4 ? 0.4 : -0.4);
+  box.F.resize(12, 3);
+  box.F << 0, 2, 1, 1, 2, 3, 4, 5, 6, 5, 7, 6, 0, 1, 4, 1, 5, 4, 2, 6, 3, 3, 6, 7, 0, 4, 2, 2, 4, 6,
+      1, 3, 5, 3, 7, 5;
+  Mesh both;
+  const auto n = person.V.rows();
+  both.V.resize(n + 8, 3);
+  both.V << person.V, box.V;
+  both.F.resize(person.F.rows() + 12, 3);
+  both.F << person.F, (box.F.array() + static_cast<int>(n)).matrix();
+  const fs::path file = folder.path() / "on_a_box.ply";
+  WriteMesh(file, both);
+
+  const ScanWithParts r = ScanAndRetarget(folder.path(), file);
+  ASSERT_EQ(r.scan.exit_code, 0) << r.scan.output;
+  EXPECT_THAT(r.scan.output,
+              AllOf(HasSubstr("component 1 (12 triangles"), HasSubstr("below the feet: fixed"),
+                    HasSubstr("): the body: "), HasSubstr("1 fixed component")));
+  ASSERT_EQ(r.correspondences.fixed_components.size(), 1u);
+  EXPECT_EQ(r.correspondences.fixed_components[0].target_triangle, person.F.rows());
+  EXPECT_EQ(r.correspondences.fixed_components[0].name, "below the feet");
+  ExpectFixedAtRestAndTheBodyMoving(r);
+}
+
+TEST(ScanCommand, TheDancingGirlsLooseFragmentNoLongerBlocksTheScan) {
+  const fs::path path = SCANIMATE_SHARED_DATA "/scans/DancingGirl.obj";
+  if (!fs::exists(path)) GTEST_SKIP() << "shared data absent: " << path;
+  const test_support::TempFolder folder("scan_dancing_girl");
+  const ScanWithParts r = ScanAndRetarget(folder.path(), path);
+  ASSERT_EQ(r.scan.exit_code, 0) << r.scan.output;
+  // The statue and its base are one welded component; the other is a
+  // fragment of 12 triangles, 9 mm from the statue's surface.
+  EXPECT_THAT(r.scan.output,
+              AllOf(HasSubstr("component 1 (12 triangles"), HasSubstr("containing triangle 3350"),
+                    HasSubstr("a loose fragment: fixed (kept at rest)"),
+                    HasSubstr("component 0 (19,282 triangles")));
+  ASSERT_EQ(r.correspondences.fixed_components.size(), 1u);
+  EXPECT_EQ(r.correspondences.fixed_components[0].target_triangle, 3350);
+  ExpectFixedAtRestAndTheBodyMoving(r);
 }
 
 // scripts/demo on its small case, as CI runs it, against this build: a
