@@ -152,6 +152,15 @@ std::vector<Case> RetargetCases() {
       {{"cut.json", "{\"version\": 1, \"pairs\": [{\"template\": 1, \"tar"}});
   add("CorrespondencesWrongVersion", {{"--correspondences", "v3.json"}}, {"v3.json", "version"},
       {{"v3.json", "{\"version\": 3, \"pairs\": []}"}});
+  // Version 2: fixed components (a pedestal kept at rest).
+  add("CorrespondencesFixedOutOfRange", {{"--correspondences", "fixed.json"}},
+      {"fixed.json", "fixed_components[0] (\"pedestal\")", "99999999", "out of range"},
+      {{"fixed.json",
+        "{\"version\": 2, \"pairs\": [{\"template\": 0, \"target\": 0}], "
+        "\"fixed_components\": [{\"triangle\": 99999999, \"name\": \"pedestal\"}]}"}});
+  add("CorrespondencesFixedInVersion1", {{"--correspondences", "fixed1.json"}},
+      {"fixed1.json", "\"fixed_components\" needs \"version\": 2"},
+      {{"fixed1.json", "{\"version\": 1, \"pairs\": [], \"fixed_components\": []}"}});
   add("CorrespondencesNoPairs", {{"--correspondences", "none.json"}}, {"none.json"},
       {{"none.json", json("")}});
   add("CorrespondencesIndexOverflow", {{"--correspondences", "big.json"}}, {"big.json"},
