@@ -75,6 +75,37 @@ TEST(RetargeterAllocation, DeformAllocatesNothingPerFrame) {
   }
 }
 
+TEST(RetargeterAllocation, AFixedComponentAllocatesNothingPerFrameEither) {
+  // The tube and a pedestal under it kept at rest (fixed_components).
+  const auto chain = sim::MakeChainTemplate(4, 1.0, 0.1, 6, 12);
+  const Mesh body = sim::MakeTubeWithTriangles(0.15, 4.2, 8000);
+  Mesh pedestal = sim::MakeTube(0.4, 1.0, 6, 16);
+  pedestal.V.col(1).array() -= 1.0;
+  Mesh target;
+  target.V.resize(body.V.rows() + pedestal.V.rows(), 3);
+  target.V << body.V, pedestal.V;
+  target.F.resize(body.F.rows() + pedestal.F.rows(), 3);
+  target.F << body.F, (pedestal.F.array() + static_cast<int>(body.V.rows())).matrix();
+  auto correspondences =
+      NearestTriangleCorrespondences(chain.mesh, body, sim::ChainMarkerTriangles(chain, 8));
+  correspondences.fixed_components = {{static_cast<int>(body.F.rows()), "pedestal"}};
+  std::vector<Vertices> frames;
+  for (const auto& pose : sim::GenerateChainMotion(4, 8, 25.0, 0.7, 3))
+    frames.push_back(sim::PoseChain(chain, pose));
+  for (RetargetMethod method : {RetargetMethod::kDirect, RetargetMethod::kFast}) {
+    RetargetOptions options;
+    options.method = method;
+    Retargeter retargeter(target, chain.mesh, correspondences, options);
+    Vertices out;
+    retargeter.Deform(frames[0], &out);
+    retargeter.Deform(frames[1], &out);
+    const long before = allocations.load();
+    for (size_t k = 2; k < frames.size(); ++k) retargeter.Deform(frames[k], &out);
+    EXPECT_EQ(allocations.load() - before, 0)
+        << (method == RetargetMethod::kFast ? "fast" : "direct") << " method allocated";
+  }
+}
+
 // Runs this binary's per-frame test in a child with OPENBLAS_CORETYPE=core.
 int RunWithCoreType(const char* core) {
   const pid_t child = fork();

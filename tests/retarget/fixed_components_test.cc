@@ -12,6 +12,8 @@
 #include <Eigen/Geometry>
 
 #include "scanimate/core/error.h"
+#include "scanimate/core/mesh_check.h"
+#include "scanimate/core/mesh_io.h"
 #include "scanimate/retarget/correspondences.h"
 #include "scanimate/retarget/retargeter.h"
 #include "scanimate/retarget/suggest_markers.h"
@@ -203,6 +205,47 @@ TEST(ClassifyScanComponents, TellsTheBodyFromAPedestalAFarObjectAFragmentAndABod
   EXPECT_TRUE(parts[4].body);
   EXPECT_LT(parts[4].distance_to_body, 0.02);
   for (int k = 0; k < 5; ++k) EXPECT_EQ(parts[k].component, k);
+}
+
+TEST(FixedComponents, TheDancingGirlsFragmentStaysAtRestAndFastEqualsDirect) {
+  const std::filesystem::path path = SCANIMATE_SHARED_DATA "/scans/DancingGirl.obj";
+  if (!std::filesystem::exists(path)) GTEST_SKIP() << "shared data absent: " << path;
+  // The statue (with its welded base) drives itself through a smooth warp,
+  // 40 markers spread over it; its second component (a 12-triangle
+  // fragment holding triangle 3350) is fixed.
+  const Mesh scan = ReadMesh(path);
+  const MeshReport report = CheckMesh(scan);
+  ASSERT_EQ(report.num_components, 2);
+  const int fragment = report.vertex_component[scan.F(3350, 0)];
+  std::vector<int> spread;
+  for (int k = 0; k < 41 && spread.size() < 40; ++k) {
+    const int t = static_cast<int>((k * scan.F.rows()) / 41);
+    if (report.vertex_component[scan.F(t, 0)] != fragment) spread.push_back(t);
+  }
+  Correspondences c = NearestTriangleCorrespondences(scan, scan, spread);
+  c.fixed_components = {{3350, "fragment"}};
+  RetargetOptions direct_options, fast_options;
+  direct_options.method = RetargetMethod::kDirect;
+  fast_options.method = RetargetMethod::kFast;
+  Retargeter direct(scan, scan, c, direct_options);
+  Retargeter fast(scan, scan, c, fast_options);
+  EXPECT_EQ(direct.setup_summary().fixed_components, 1);
+  Vertices a, b;
+  double deviation = 0, moved = 0;
+  for (int k = 0; k <= 10; ++k) {
+    const Vertices frame = sim::SmoothWarp(scan.V, k / 10.0);
+    direct.Deform(frame, &a);
+    fast.Deform(frame, &b);
+    for (int v = 0; v < scan.V.rows(); ++v) {
+      if (report.vertex_component[v] != fragment) continue;
+      EXPECT_TRUE(a.row(v) == scan.V.row(v)) << "vertex " << v;
+      EXPECT_TRUE(b.row(v) == scan.V.row(v)) << "vertex " << v;
+    }
+    deviation = std::max(deviation, (a - b).rowwise().norm().maxCoeff());
+    moved = std::max(moved, (a - scan.V).rowwise().norm().maxCoeff());
+  }
+  EXPECT_GT(moved, 0.01);
+  EXPECT_LT(deviation, 1e-5 * BoundingBoxDiagonal(scan.V));
 }
 
 class FixedComponentsFileTest : public ::testing::Test {

@@ -277,7 +277,8 @@ void ExpectAgreementOnRealMesh(const Mesh& scan) {
 TEST(RetargeterAgreement, FastMatchesDirectOnARealScan) {
   const std::filesystem::path path = SCANIMATE_SHARED_DATA "/scans/DancingGirl.obj";
   if (!std::filesystem::exists(path)) GTEST_SKIP() << "shared data absent: " << path;
-  // Two components (figure and base): each gets markers from the even spread.
+  // Two components (the figure with its welded base, and a 12-triangle
+  // fragment): each gets markers from the even spread.
   ExpectAgreementOnRealMesh(ReadMesh(path));
 }
 
