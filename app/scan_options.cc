@@ -19,7 +19,8 @@ void AddScanOptions(CLI::App& app, ScanCommandOptions* o) {
   AddPerformerOptions(sub, &o->performer);
   sub->add_option("--template", o->template_session,
                   "A simulated session, or the output folder of scanimate track: suggest "
-                  "correspondences from its template onto the scan");
+                  "correspondences from its template onto the scan (parts that are not body, "
+                  "e.g. a pedestal, are kept at rest: docs/correspondences.md)");
   sub->add_option("--markers-per-segment", o->markers_per_segment,
                   "Marker triangles per template segment")
       ->check(BoundedCount(1, kMaxMarkersPerSegment))
