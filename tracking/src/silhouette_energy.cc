@@ -1,6 +1,7 @@
 #include "silhouette_energy.h"
 
 #include <algorithm>
+#include <cassert>
 #include <cmath>
 #include <limits>
 
@@ -43,13 +44,18 @@ bool ProjectWithJacobian(const Camera& camera, const Eigen::Vector3d& x, Eigen::
 
 // Fills the residuals (and, when jacobian is not null, the row-major
 // residuals x N Jacobian) from the active points' positions x and their
-// Jacobians J: inside points first (slots 0..num_inside-1, each seen by every
-// view), then one slot per contour match.
+// Jacobians J: inside points first (slots 0..num_inside-1; view v's rows
+// from row_begin[v], one per point of terms.inside_rows[v] or per point when
+// that is empty), then one slot per contour match.
 template <int N>
-void FillResiduals(const std::vector<const ViewFrame*>& views, int num_inside,
-                   const std::vector<ContourMatch>& matches, const EnergyWeights& weights,
-                   int threads, const std::vector<Eigen::Vector3d>& x,
-                   const std::vector<PointJacobian<N>>* J, double* residuals, double* jacobian) {
+void FillResiduals(const SilhouetteTerms& terms, const std::vector<int>& row_begin,
+                   const std::vector<Eigen::Vector3d>& x, const std::vector<PointJacobian<N>>* J,
+                   double* residuals, double* jacobian) {
+  const std::vector<const ViewFrame*>& views = terms.views;
+  const std::vector<ContourMatch>& matches = terms.matches;
+  const EnergyWeights& weights = terms.weights;
+  const int threads = terms.threads;
+  const int num_inside = static_cast<int>(terms.inside_vertices.size());
   const int num_views = static_cast<int>(views.size());
   std::vector<int> matches_per_view(num_views, 0);
   for (const ContourMatch& m : matches) ++matches_per_view[m.view];
@@ -58,15 +64,17 @@ void FillResiduals(const std::vector<const ViewFrame*>& views, int num_inside,
     residuals[r] = 0.0;
     if (jacobian) std::fill(jacobian + r * N, jacobian + (r + 1) * N, 0.0);
   };
-  // Rows of view v's inside points: v * num_inside + k; the views are
-  // independent, so they are filled in parallel.
+  // The views' rows are independent, so they are filled in parallel.
 #pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1)
   for (int v = 0; v < num_views; ++v) {
     const ViewFrame& view = *views[v];
+    const std::vector<int>* rows = terms.inside_rows.empty() ? nullptr : &terms.inside_rows[v];
+    const int count = rows ? static_cast<int>(rows->size()) : num_inside;
     Eigen::Vector2d uv;
     Eigen::Matrix<double, 2, 3> dproj;
-    for (int k = 0; k < num_inside; ++k) {
-      const int row = v * num_inside + k;
+    for (int i = 0; i < count; ++i) {
+      const int k = rows ? (*rows)[i] : i;
+      const int row = row_begin[v] + i;
       if (!view.camera().Project(x[k], &uv) || !view.InImage(uv.x(), uv.y())) {
         zero_row(row);
         continue;
@@ -86,7 +94,7 @@ void FillResiduals(const std::vector<const ViewFrame*>& views, int num_inside,
       Eigen::Map<Eigen::Matrix<double, 1, N>>(jacobian + row * N) = g * (*J)[k];
     }
   }
-  const int first_contour_row = num_views * num_inside;
+  const int first_contour_row = row_begin[num_views];
   const int num_matches = static_cast<int>(matches.size());
 #pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1)
   for (int m = 0; m < num_matches; ++m) {
@@ -169,24 +177,36 @@ SilhouetteCostBase::SilhouetteCostBase(const TemplateBody& body, SilhouetteTerms
     : body_(body),
       terms_(std::move(terms)),
       active_(ActiveVertices(terms_.inside_vertices, terms_.matches)) {
-  set_num_residuals(NumSilhouetteResiduals(static_cast<int>(terms_.views.size()),
-                                           static_cast<int>(terms_.inside_vertices.size()),
-                                           static_cast<int>(terms_.matches.size())));
+  const int num_views = static_cast<int>(terms_.views.size());
+  const int num_inside = static_cast<int>(terms_.inside_vertices.size());
+  assert(terms_.inside_rows.empty() || static_cast<int>(terms_.inside_rows.size()) == num_views);
+  inside_row_begin_.assign(num_views + 1, 0);
+  slot_used_.assign(active_.size(), 1);
+  if (!terms_.inside_rows.empty())
+    std::fill(slot_used_.begin(), slot_used_.begin() + num_inside, 0);
+  for (int v = 0; v < num_views; ++v) {
+    int count = num_inside;
+    if (!terms_.inside_rows.empty()) {
+      count = static_cast<int>(terms_.inside_rows[v].size());
+      for (int k : terms_.inside_rows[v]) slot_used_[k] = 1;
+    }
+    inside_row_begin_[v + 1] = inside_row_begin_[v] + count;
+  }
+  set_num_residuals(inside_row_begin_[num_views] + 2 * static_cast<int>(terms_.matches.size()));
   for (int size : parameter_block_sizes) mutable_parameter_block_sizes()->push_back(size);
 }
 
 bool PoseSilhouetteCost::Evaluate(double const* const* parameters, double* residuals,
                                   double** jacobians) const {
   const double* pose = parameters[0];
-  const int num_inside = static_cast<int>(terms_.inside_vertices.size());
   std::vector<Eigen::Vector3d> x(active_.size());
   if (jacobians == nullptr || jacobians[0] == nullptr) {
     std::array<RigidTransform<double>, kNumBones> world_from_bone;
     ComputeWorldFromBone<double>(body_.skeleton().offsets(), pose, &world_from_bone);
-    for (std::size_t i = 0; i < active_.size(); ++i)
-      x[i] = body_.PoseVertex<double>(active_[i], world_from_bone);
-    FillResiduals<kNumDofs>(terms_.views, num_inside, terms_.matches, terms_.weights,
-                            terms_.threads, x, nullptr, residuals, nullptr);
+    for (std::size_t i = 0; i < active_.size(); ++i) {
+      if (slot_used_[i]) x[i] = body_.PoseVertex<double>(active_[i], world_from_bone);
+    }
+    FillResiduals<kNumDofs>(terms_, inside_row_begin_, x, nullptr, residuals, nullptr);
     return true;
   }
   // A rotation degree of freedom turns every point x of its bone and the
@@ -225,6 +245,7 @@ bool PoseSilhouetteCost::Evaluate(double const* const* parameters, double* resid
   }
   std::vector<PointJacobian<kNumDofs>> J(active_.size());
   for (std::size_t i = 0; i < active_.size(); ++i) {
+    if (!slot_used_[i]) continue;
     const int bone = body_.vertex_bone()[active_[i]];
     x[i] = body_.PoseVertex<double>(active_[i], world_from_bone);
     J[i].setZero();
@@ -235,8 +256,7 @@ bool PoseSilhouetteCost::Evaluate(double const* const* parameters, double* resid
       }
     }
   }
-  FillResiduals<kNumDofs>(terms_.views, num_inside, terms_.matches, terms_.weights, terms_.threads,
-                          x, &J, residuals, jacobians[0]);
+  FillResiduals<kNumDofs>(terms_, inside_row_begin_, x, &J, residuals, jacobians[0]);
   return true;
 }
 
@@ -271,7 +291,6 @@ bool ShapeSilhouetteCost::Evaluate(double const* const* parameters, double* resi
   std::array<RigidTransform<Jet>, kNumBones> world_from_bone;
   ComputeWorldFromBone<Jet>(body_.ScaledBoneOffsets<Jet>(length.data(), girth.data()),
                             pose_jets.data(), &world_from_bone);
-  const int num_inside = static_cast<int>(terms_.inside_vertices.size());
   std::vector<Eigen::Vector3d> x(active_.size());
   std::vector<PointJacobian<N>> J(active_.size());
   for (std::size_t i = 0; i < active_.size(); ++i) {
@@ -286,13 +305,11 @@ bool ShapeSilhouetteCost::Evaluate(double const* const* parameters, double* resi
   }
   const bool want = jacobians != nullptr && (jacobians[0] != nullptr || jacobians[1] != nullptr);
   if (!want) {
-    FillResiduals<N>(terms_.views, num_inside, terms_.matches, terms_.weights, terms_.threads, x,
-                     nullptr, residuals, nullptr);
+    FillResiduals<N>(terms_, inside_row_begin_, x, nullptr, residuals, nullptr);
     return true;
   }
   std::vector<double> full(static_cast<std::size_t>(num_residuals()) * N);
-  FillResiduals<N>(terms_.views, num_inside, terms_.matches, terms_.weights, terms_.threads, x, &J,
-                   residuals, full.data());
+  FillResiduals<N>(terms_, inside_row_begin_, x, &J, residuals, full.data());
   for (int r = 0; r < num_residuals(); ++r) {
     const double* row = full.data() + static_cast<std::size_t>(r) * N;
     if (jacobians[0]) std::copy(row, row + kNumDofs, jacobians[0] + r * kNumDofs);
@@ -451,6 +468,27 @@ std::vector<ContourMatch> MatchContours(const Vertices& posed, const Vertices& n
   for (const auto& view_matches : per_view)
     matches.insert(matches.end(), view_matches.begin(), view_matches.end());
   return matches;
+}
+
+std::vector<std::vector<int>> InsideRowsNearTheOutline(const std::vector<int>& inside_vertices,
+                                                       const ModelViews& model,
+                                                       const std::vector<const ViewFrame*>& views,
+                                                       double margin_px) {
+  std::vector<std::vector<int>> rows(views.size());
+  for (std::size_t i = 0; i < views.size(); ++i) {
+    const ViewFrame& view = *views[i];
+    rows[i].reserve(inside_vertices.size());
+    for (int k = 0; k < static_cast<int>(inside_vertices.size()); ++k) {
+      const int v = inside_vertices[k];
+      // Kept: a point not projected (behind the camera), and one outside the
+      // image (its depth is 0), which costs nothing but may come in.
+      if (view.used() && model.in_front[i][v] &&
+          view.InsideDepth(model.pixels[i][v].x(), model.pixels[i][v].y()) > margin_px)
+        continue;
+      rows[i].push_back(k);
+    }
+  }
+  return rows;
 }
 
 }  // namespace scanimate::tracking::internal

@@ -66,6 +66,13 @@ class ViewFrame {
   // Distance (full-resolution pixels) from (u, v) to the silhouette, 0
   // inside; with its derivatives when dd_du is not null.
   void OutsideDistance(double u, double v, double* d, double* dd_du, double* dd_dv) const;
+  // How deep (u, v) lies inside the silhouette, full-resolution pixels, at
+  // the distance grid's nearest cell (chessboard distance to the nearest
+  // outside cell: every cell nearer than that is inside); 0
+  // outside the silhouette or the image. From 4 distance cells
+  // (4 * distance_scale pixels) on, OutsideDistance is exactly 0 there with
+  // a zero gradient (its bicubic window is all inside).
+  double InsideDepth(double u, double v) const;
 
   // Contour samples (full-resolution pixels), none on the image border.
   const std::vector<Eigen::Vector2d>& contour() const { return contour_; }
@@ -75,8 +82,9 @@ class ViewFrame {
   const cv::Mat& low_mask() const { return low_mask_; }
   int overlap_scale() const { return options_.overlap_scale; }
   double coverage() const { return coverage_; }
-  // Silhouette centroid (full-resolution pixels).
-  const Eigen::Vector2d& centroid() const { return centroid_; }
+  // Silhouette centroid (full-resolution pixels), computed on each call
+  // (only a global search needs it).
+  Eigen::Vector2d centroid() const;
 
  private:
   const Camera* camera_;
@@ -84,10 +92,11 @@ class ViewFrame {
   bool used_ = false;
   std::string why_unused_;
   double coverage_ = 0.0;
-  Eigen::Vector2d centroid_ = Eigen::Vector2d::Zero();
+  cv::Mat mask_;                 // the full-resolution mask (shared, not copied) of a used view
   std::vector<float> distance_;  // rows x cols at 1/distance_scale
   std::unique_ptr<ceres::Grid2D<float, 1>> grid_;
   std::unique_ptr<ceres::BiCubicInterpolator<ceres::Grid2D<float, 1>>> interpolator_;
+  cv::Mat depth_;  // CV_32F at 1/distance_scale: InsideDepth in grid cells
   std::vector<Eigen::Vector2d> contour_;
   std::vector<Eigen::Vector2d> contour_normals_;
   cv::Mat low_mask_;
