@@ -19,8 +19,7 @@
 //
 //   bench_track [--quick] [--clips LIST] [--performers LIST] [--seconds S]
 //               [--cache DIR] [--width W --height H] [--cameras N] [--no-one-view-off]
-//               [--drop-rate P --jitter-ms MS] [--overlays DIR] [--threads N]
-//               [--max-iterations N] [--inside-margin-px PX]
+//               [--drop-rate P --jitter-ms MS] [--overlays DIR]
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -71,7 +70,6 @@ struct BenchOptions {
   double jitter_ms = 0.0;
   int threads = 1;                                       // the tracker's (TrackerOptions::threads)
   int max_iterations = TrackerOptions{}.max_iterations;  // the tracker's
-  double inside_margin_px = TrackerOptions{}.inside_margin_px;  // the tracker's
 };
 
 struct CaseResult {
@@ -237,7 +235,6 @@ TrackSessionResult TrackCase(const BenchOptions& o, const fs::path& session, con
   TrackSessionJob job;
   job.tracker.threads = o.threads;
   job.tracker.max_iterations = o.max_iterations;
-  job.tracker.inside_margin_px = o.inside_margin_px;
   job.session = session;
   job.output_folder = out;
   job.cameras = cameras;
@@ -360,10 +357,6 @@ int main(int argc, char** argv) {
   cli.add_option("--max-iterations", o.max_iterations,
                  "The tracker's solver iterations per frame (rounds of 8: TrackerOptions)")
       ->check(BoundedCount(1, 1000))
-      ->capture_default_str();
-  cli.add_option("--inside-margin-px", o.inside_margin_px,
-                 "The tracker's inside_margin_px (TrackerOptions; 0: every model point's row)")
-      ->check(FiniteNumber(0.0, 1000.0))
       ->capture_default_str();
   cli.add_option("--overlays", o.overlays,
                  "Write the fitted template over the true silhouettes (PNG) into this folder");

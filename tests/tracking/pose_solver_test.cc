@@ -83,11 +83,11 @@ struct Views {
   std::vector<ViewFrame> frames;
   std::vector<const ViewFrame*> used;
 };
-Views MakeViews(const SimulatedClip& clip, const ViewOptions& options = {}) {
+Views MakeViews(const SimulatedClip& clip) {
   Views views;
   views.frames.reserve(clip.calibration.cameras.size());
   for (std::size_t i = 0; i < clip.calibration.cameras.size(); ++i)
-    views.frames.emplace_back(clip.frames[0].masks[i], clip.calibration.cameras[i], options);
+    views.frames.emplace_back(clip.frames[0].masks[i], clip.calibration.cameras[i], ViewOptions{});
   for (const auto& v : views.frames) views.used.push_back(&v);
   return views;
 }
@@ -109,21 +109,17 @@ TEST(PoseSolverTest, ThreadsGiveTheSamePose) {
   const PerformerShape shape = TrueShape(clip.performer);
   TemplateBody body(shape.skeleton, shape.girths);
   const Views views = MakeViews(clip);
-  // Every point's row, and only the rows near the outline (as the tracker
-  // does; 8 px: 4 distance cells at this size, the least that is exact).
-  for (double margin : {0.0, 8.0}) {
-    std::vector<PoseVector> poses;
-    for (int threads : {1, 2}) {
-      PoseSolver solver(body, 12, EnergyWeights{}, 20.0);
-      solver.set_threads(threads);
-      PoseVector pose = Perturbed(clip.poses[0]);
-      solver.Solve(views.used, {{{}, 2, 5, margin}}, PosePrior{}, false, {}, &pose);
-      poses.push_back(pose);
-      EXPECT_EQ(solver.Overlaps(views.used, pose),
-                PoseSolver(body, 12, EnergyWeights{}, 20.0).Overlaps(views.used, pose));
-    }
-    EXPECT_EQ(poses[0], poses[1]) << "inside margin " << margin;
+  std::vector<PoseVector> poses;
+  for (int threads : {1, 2}) {
+    PoseSolver solver(body, 12, EnergyWeights{}, 20.0);
+    solver.set_threads(threads);
+    PoseVector pose = Perturbed(clip.poses[0]);
+    solver.Solve(views.used, {{{}, 2, 5}}, PosePrior{}, false, {}, &pose);
+    poses.push_back(pose);
+    EXPECT_EQ(solver.Overlaps(views.used, pose),
+              PoseSolver(body, 12, EnergyWeights{}, 20.0).Overlaps(views.used, pose));
   }
+  EXPECT_EQ(poses[0], poses[1]);
 }
 
 // ceres::GradientChecker's Ridders differences start at 1 % of each
@@ -144,9 +140,9 @@ struct Probe {
   PoseVector pose;
   SilhouetteTerms terms;
 };
-Probe MakeProbe(const TemplateBody& body, int points_per_segment, const ViewOptions& options = {}) {
+Probe MakeProbe(const TemplateBody& body, int points_per_segment) {
   const SimulatedClip& clip = Clip();
-  Probe probe{MakeViews(clip, options), Perturbed(clip.poses[0]), {}};
+  Probe probe{MakeViews(clip), Perturbed(clip.poses[0]), {}};
   const PoseSolver solver(body, points_per_segment, EnergyWeights{}, 20.0);
   const Mesh posed = solver.PosedMesh(probe.pose);
   probe.terms.views = probe.views.used;
@@ -177,60 +173,31 @@ TEST(PoseSolverTest, PoseCostPassesTheGradientChecker) {
   EXPECT_TRUE(checker.Probe(parameters, 5e-3, &results)) << results.error_log.substr(0, 3000);
 }
 
-// Leaving out the rows of points deep inside a silhouette changes nothing at
-// the round's pose: the cost and its gradient are the full cost's, with
-// fewer rows; and the cost with fewer rows passes the gradient checker.
-TEST(PoseSolverTest, RowsNearTheOutlineGiveTheFullCostAtTheRoundsPose) {
+// The cost answers a repeated evaluation (Ceres's line search, then its
+// candidate, at the same parameters) from its cache: the same residuals as
+// a fresh evaluation, and a different pose is evaluated anew.
+TEST(PoseSolverTest, RepeatedEvaluationsGiveTheSameResiduals) {
   std::string why;
   if (OpenGlMissing(&why)) GTEST_SKIP() << why;
   const PerformerShape shape = TrueShape(Clip().performer);
   TemplateBody body(shape.skeleton, shape.girths);
-  // The tracker's views at this size: distance and overlap at full
-  // resolution; 6 px from the outline, 2 more than the exact minimum.
-  ViewOptions options;
-  options.distance_scale = 1;
-  options.overlap_scale = 1;
-  const Probe probe = MakeProbe(body, 12, options);
-  const PoseSolver solver(body, 12, EnergyWeights{}, 20.0);
-  const ModelViews model = RenderModel(solver.PosedMesh(probe.pose), probe.views.used);
-  SilhouetteTerms near = probe.terms;
-  near.inside_rows = InsideRowsNearTheOutline(near.inside_vertices, model, near.views, 6.0);
-  const PoseSilhouetteCost full_cost(body, probe.terms);
-  const PoseSilhouetteCost near_cost(body, near);
-  const int inside_rows =
-      static_cast<int>(probe.views.used.size() * probe.terms.inside_vertices.size());
-  const int contour_rows = 2 * static_cast<int>(probe.terms.matches.size());
-  std::printf("inside rows: %d of %d kept\n", near_cost.num_residuals() - contour_rows,
-              inside_rows);
-  // Thin at this size (limbs about 8 px across): only the torso's points
-  // lie that deep (measured 1370 of 1536 rows kept).
-  EXPECT_LT(near_cost.num_residuals() - contour_rows, inside_rows - 100);
-  EXPECT_GT(near_cost.num_residuals() - contour_rows, 0);
-
-  // The cost and its gradient (J^T r).
-  auto evaluate = [&](const PoseSilhouetteCost& cost, Eigen::VectorXd* gradient) {
-    const double* parameters[] = {probe.pose.data()};
+  const Probe probe = MakeProbe(body, 12);
+  PoseVector other = probe.pose;
+  other[0] += 0.02;
+  other[10] -= 0.05;
+  auto evaluate = [](const PoseSilhouetteCost& cost, const PoseVector& pose) {
+    const double* parameters[] = {pose.data()};
     std::vector<double> residuals(cost.num_residuals());
-    std::vector<double> jacobian(static_cast<std::size_t>(cost.num_residuals()) * kNumDofs);
-    double* jacobians[] = {jacobian.data()};
-    EXPECT_TRUE(cost.Evaluate(parameters, residuals.data(), jacobians));
-    const Eigen::Map<const Eigen::VectorXd> r(residuals.data(), cost.num_residuals());
-    const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, kNumDofs, Eigen::RowMajor>> J(
-        jacobian.data(), cost.num_residuals(), kNumDofs);
-    *gradient = J.transpose() * r;
-    return r.squaredNorm();
+    EXPECT_TRUE(cost.Evaluate(parameters, residuals.data(), nullptr));
+    return residuals;
   };
-  Eigen::VectorXd full_gradient, near_gradient;
-  const double full = evaluate(full_cost, &full_gradient);
-  const double kept = evaluate(near_cost, &near_gradient);
-  EXPECT_GT(full, 0.0);
-  EXPECT_NEAR(kept, full, 1e-12 * full);
-  EXPECT_LT((near_gradient - full_gradient).norm(), 1e-12 * full_gradient.norm());
-
-  const ceres::GradientChecker checker(&near_cost, kNoManifolds, SmallSteps());
-  const double* parameters[] = {probe.pose.data()};
-  ceres::GradientChecker::ProbeResults results;
-  EXPECT_TRUE(checker.Probe(parameters, 5e-3, &results)) << results.error_log.substr(0, 3000);
+  const PoseSilhouetteCost cost(body, probe.terms);
+  const std::vector<double> first = evaluate(cost, probe.pose);
+  EXPECT_EQ(evaluate(cost, probe.pose), first);
+  const std::vector<double> moved = evaluate(cost, other);
+  EXPECT_NE(moved, first);
+  EXPECT_EQ(moved, evaluate(PoseSilhouetteCost(body, probe.terms), other));
+  EXPECT_EQ(evaluate(cost, probe.pose), first);
 }
 
 TEST(PoseSolverTest, ShapeCostPassesTheGradientChecker) {

@@ -102,14 +102,11 @@ SolveResult PoseSolver::Solve(const std::vector<const ViewFrame*>& views,
       std::vector<ContourMatch> matches =
           MatchContours(posed.V, PosedNormals(*pose), model, views, robust_px_, threads_);
 
-      SilhouetteTerms terms{views, inside_, std::move(matches), weights_, threads_, {}};
-      if (stage.inside_margin_px > 0.0)
-        terms.inside_rows = InsideRowsNearTheOutline(inside_, model, views, stage.inside_margin_px);
-
       ceres::Problem::Options problem_options;
       ceres::Problem problem(problem_options);
-      problem.AddResidualBlock(new PoseSilhouetteCost(body_, std::move(terms)), nullptr,
-                               pose->data());
+      problem.AddResidualBlock(
+          new PoseSilhouetteCost(body_, {views, inside_, std::move(matches), weights_, threads_}),
+          nullptr, pose->data());
       if (prior.active) {
         const Eigen::MatrixXd A = prior.inverse_sigma.asDiagonal();
         const Eigen::VectorXd b = prior.mean;
@@ -137,12 +134,15 @@ SolveResult PoseSolver::Solve(const std::vector<const ViewFrame*>& views,
       options.minimizer_progress_to_stdout = false;
       options.num_threads = 1;
       // With bounds, every step goes through Ceres's projected Armijo line
-      // search; its default cubic interpolation evaluates the gradient (the
-      // whole Jacobian) at the full step, which the candidate's evaluation
-      // then repeats. Quadratic interpolation needs only the cost there (the
-      // same step whenever the full step is taken; measured in
-      // docs/tracking.md).
+      // search. Its default cubic interpolation evaluates the gradient (the
+      // whole Jacobian) at the full step, and its backtracking took 3-6 cost
+      // evaluations per iteration on the walks; evaluating the full step
+      // only (quadratic: the cost alone), which the candidate's evaluation
+      // then repeats (answered from PoseSilhouetteCost's cache), leaves the
+      // trust region to shorten bad steps: the same joint error within
+      // 1 mm (docs/tracking.md).
       options.line_search_interpolation_type = ceres::QUADRATIC;
+      options.max_num_line_search_step_size_iterations = 1;
       DeadlineCallback callback(deadline);
       if (has_deadline) options.callbacks.push_back(&callback);
       ceres::Solver::Summary summary;

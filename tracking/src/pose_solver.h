@@ -14,10 +14,6 @@ struct SolveStage {
   std::vector<int> free_bones;  // bones whose degrees of freedom move; empty: all
   int rounds = 1;               // contour matchings
   int iterations = 5;           // solver iterations per round
-  // Inside points deeper than this (full-resolution pixels) inside a
-  // silhouette at the start of a round get no row in that view for the round
-  // (InsideRowsNearTheOutline); 0: every point in every view.
-  double inside_margin_px = 0.0;
 };
 
 struct PosePrior {

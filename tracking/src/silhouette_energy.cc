@@ -1,9 +1,10 @@
 #include "silhouette_energy.h"
 
 #include <algorithm>
-#include <cassert>
 #include <cmath>
+#include <cstring>
 #include <limits>
+#include <numeric>
 
 #include <ceres/jet.h>
 #include <Eigen/Geometry>
@@ -44,18 +45,13 @@ bool ProjectWithJacobian(const Camera& camera, const Eigen::Vector3d& x, Eigen::
 
 // Fills the residuals (and, when jacobian is not null, the row-major
 // residuals x N Jacobian) from the active points' positions x and their
-// Jacobians J: inside points first (slots 0..num_inside-1; view v's rows
-// from row_begin[v], one per point of terms.inside_rows[v] or per point when
-// that is empty), then one slot per contour match.
+// Jacobians J: inside points first (slots 0..num_inside-1, each seen by every
+// view), then one slot per contour match.
 template <int N>
-void FillResiduals(const SilhouetteTerms& terms, const std::vector<int>& row_begin,
-                   const std::vector<Eigen::Vector3d>& x, const std::vector<PointJacobian<N>>* J,
-                   double* residuals, double* jacobian) {
-  const std::vector<const ViewFrame*>& views = terms.views;
-  const std::vector<ContourMatch>& matches = terms.matches;
-  const EnergyWeights& weights = terms.weights;
-  const int threads = terms.threads;
-  const int num_inside = static_cast<int>(terms.inside_vertices.size());
+void FillResiduals(const std::vector<const ViewFrame*>& views, int num_inside,
+                   const std::vector<ContourMatch>& matches, const EnergyWeights& weights,
+                   int threads, const std::vector<Eigen::Vector3d>& x,
+                   const std::vector<PointJacobian<N>>* J, double* residuals, double* jacobian) {
   const int num_views = static_cast<int>(views.size());
   std::vector<int> matches_per_view(num_views, 0);
   for (const ContourMatch& m : matches) ++matches_per_view[m.view];
@@ -64,17 +60,15 @@ void FillResiduals(const SilhouetteTerms& terms, const std::vector<int>& row_beg
     residuals[r] = 0.0;
     if (jacobian) std::fill(jacobian + r * N, jacobian + (r + 1) * N, 0.0);
   };
-  // The views' rows are independent, so they are filled in parallel.
+  // Rows of view v's inside points: v * num_inside + k; the views are
+  // independent, so they are filled in parallel.
 #pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1)
   for (int v = 0; v < num_views; ++v) {
     const ViewFrame& view = *views[v];
-    const std::vector<int>* rows = terms.inside_rows.empty() ? nullptr : &terms.inside_rows[v];
-    const int count = rows ? static_cast<int>(rows->size()) : num_inside;
     Eigen::Vector2d uv;
     Eigen::Matrix<double, 2, 3> dproj;
-    for (int i = 0; i < count; ++i) {
-      const int k = rows ? (*rows)[i] : i;
-      const int row = row_begin[v] + i;
+    for (int k = 0; k < num_inside; ++k) {
+      const int row = v * num_inside + k;
       if (!view.camera().Project(x[k], &uv) || !view.InImage(uv.x(), uv.y())) {
         zero_row(row);
         continue;
@@ -94,7 +88,7 @@ void FillResiduals(const SilhouetteTerms& terms, const std::vector<int>& row_beg
       Eigen::Map<Eigen::Matrix<double, 1, N>>(jacobian + row * N) = g * (*J)[k];
     }
   }
-  const int first_contour_row = row_begin[num_views];
+  const int first_contour_row = num_views * num_inside;
   const int num_matches = static_cast<int>(matches.size());
 #pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1)
   for (int m = 0; m < num_matches; ++m) {
@@ -177,36 +171,31 @@ SilhouetteCostBase::SilhouetteCostBase(const TemplateBody& body, SilhouetteTerms
     : body_(body),
       terms_(std::move(terms)),
       active_(ActiveVertices(terms_.inside_vertices, terms_.matches)) {
-  const int num_views = static_cast<int>(terms_.views.size());
-  const int num_inside = static_cast<int>(terms_.inside_vertices.size());
-  assert(terms_.inside_rows.empty() || static_cast<int>(terms_.inside_rows.size()) == num_views);
-  inside_row_begin_.assign(num_views + 1, 0);
-  slot_used_.assign(active_.size(), 1);
-  if (!terms_.inside_rows.empty())
-    std::fill(slot_used_.begin(), slot_used_.begin() + num_inside, 0);
-  for (int v = 0; v < num_views; ++v) {
-    int count = num_inside;
-    if (!terms_.inside_rows.empty()) {
-      count = static_cast<int>(terms_.inside_rows[v].size());
-      for (int k : terms_.inside_rows[v]) slot_used_[k] = 1;
-    }
-    inside_row_begin_[v + 1] = inside_row_begin_[v] + count;
-  }
-  set_num_residuals(inside_row_begin_[num_views] + 2 * static_cast<int>(terms_.matches.size()));
+  set_num_residuals(NumSilhouetteResiduals(static_cast<int>(terms_.views.size()),
+                                           static_cast<int>(terms_.inside_vertices.size()),
+                                           static_cast<int>(terms_.matches.size())));
   for (int size : parameter_block_sizes) mutable_parameter_block_sizes()->push_back(size);
 }
 
 bool PoseSilhouetteCost::Evaluate(double const* const* parameters, double* residuals,
                                   double** jacobians) const {
   const double* pose = parameters[0];
+  const int num_inside = static_cast<int>(terms_.inside_vertices.size());
   std::vector<Eigen::Vector3d> x(active_.size());
   if (jacobians == nullptr || jacobians[0] == nullptr) {
+    if (!cached_residuals_.empty() &&
+        std::memcmp(pose, cached_pose_.data(), sizeof(double) * kNumDofs) == 0) {
+      std::copy(cached_residuals_.begin(), cached_residuals_.end(), residuals);
+      return true;
+    }
     std::array<RigidTransform<double>, kNumBones> world_from_bone;
     ComputeWorldFromBone<double>(body_.skeleton().offsets(), pose, &world_from_bone);
-    for (std::size_t i = 0; i < active_.size(); ++i) {
-      if (slot_used_[i]) x[i] = body_.PoseVertex<double>(active_[i], world_from_bone);
-    }
-    FillResiduals<kNumDofs>(terms_, inside_row_begin_, x, nullptr, residuals, nullptr);
+    for (std::size_t i = 0; i < active_.size(); ++i)
+      x[i] = body_.PoseVertex<double>(active_[i], world_from_bone);
+    FillResiduals<kNumDofs>(terms_.views, num_inside, terms_.matches, terms_.weights,
+                            terms_.threads, x, nullptr, residuals, nullptr);
+    std::copy(pose, pose + kNumDofs, cached_pose_.data());
+    cached_residuals_.assign(residuals, residuals + num_residuals());
     return true;
   }
   // A rotation degree of freedom turns every point x of its bone and the
@@ -245,7 +234,6 @@ bool PoseSilhouetteCost::Evaluate(double const* const* parameters, double* resid
   }
   std::vector<PointJacobian<kNumDofs>> J(active_.size());
   for (std::size_t i = 0; i < active_.size(); ++i) {
-    if (!slot_used_[i]) continue;
     const int bone = body_.vertex_bone()[active_[i]];
     x[i] = body_.PoseVertex<double>(active_[i], world_from_bone);
     J[i].setZero();
@@ -256,7 +244,8 @@ bool PoseSilhouetteCost::Evaluate(double const* const* parameters, double* resid
       }
     }
   }
-  FillResiduals<kNumDofs>(terms_, inside_row_begin_, x, &J, residuals, jacobians[0]);
+  FillResiduals<kNumDofs>(terms_.views, num_inside, terms_.matches, terms_.weights, terms_.threads,
+                          x, &J, residuals, jacobians[0]);
   return true;
 }
 
@@ -291,6 +280,7 @@ bool ShapeSilhouetteCost::Evaluate(double const* const* parameters, double* resi
   std::array<RigidTransform<Jet>, kNumBones> world_from_bone;
   ComputeWorldFromBone<Jet>(body_.ScaledBoneOffsets<Jet>(length.data(), girth.data()),
                             pose_jets.data(), &world_from_bone);
+  const int num_inside = static_cast<int>(terms_.inside_vertices.size());
   std::vector<Eigen::Vector3d> x(active_.size());
   std::vector<PointJacobian<N>> J(active_.size());
   for (std::size_t i = 0; i < active_.size(); ++i) {
@@ -305,11 +295,13 @@ bool ShapeSilhouetteCost::Evaluate(double const* const* parameters, double* resi
   }
   const bool want = jacobians != nullptr && (jacobians[0] != nullptr || jacobians[1] != nullptr);
   if (!want) {
-    FillResiduals<N>(terms_, inside_row_begin_, x, nullptr, residuals, nullptr);
+    FillResiduals<N>(terms_.views, num_inside, terms_.matches, terms_.weights, terms_.threads, x,
+                     nullptr, residuals, nullptr);
     return true;
   }
   std::vector<double> full(static_cast<std::size_t>(num_residuals()) * N);
-  FillResiduals<N>(terms_, inside_row_begin_, x, &J, residuals, full.data());
+  FillResiduals<N>(terms_.views, num_inside, terms_.matches, terms_.weights, terms_.threads, x, &J,
+                   residuals, full.data());
   for (int r = 0; r < num_residuals(); ++r) {
     const double* row = full.data() + static_cast<std::size_t>(r) * N;
     if (jacobians[0]) std::copy(row, row + kNumDofs, jacobians[0] + r * kNumDofs);
@@ -420,9 +412,9 @@ std::vector<ContourMatch> MatchContours(const Vertices& posed, const Vertices& n
     for (int v = 0; v < posed.rows(); ++v) {
       const Eigen::Vector3d p = posed.row(v).transpose();
       const Eigen::Vector3d n = normals.row(v).transpose();
+      if (!model.in_front[i][v]) continue;
       const Eigen::Vector3d ray = (p - centre).normalized();
       if (std::abs(n.dot(ray)) > 0.5) continue;
-      if (!model.in_front[i][v]) continue;
       const Eigen::Vector2d& uv = model.pixels[i][v];
       const int x = static_cast<int>(std::lround((uv.x() + 0.5) / o - 0.5));
       const int y = static_cast<int>(std::lround((uv.y() + 0.5) / o - 0.5));
@@ -443,24 +435,47 @@ std::vector<ContourMatch> MatchContours(const Vertices& posed, const Vertices& n
       candidates.push_back({uv, normal.normalized(), v});
     }
     if (candidates.empty()) continue;
+    // The nearest candidate of each sample by a sweep outwards from the
+    // sample's row through the candidates sorted by row, stopped where the
+    // row distance alone exceeds the best so far; ties go to the first
+    // candidate in vertex order, as a plain scan of them all would.
+    const int num_candidates = static_cast<int>(candidates.size());
+    std::vector<int> by_row(num_candidates);
+    std::iota(by_row.begin(), by_row.end(), 0);
+    std::stable_sort(by_row.begin(), by_row.end(),
+                     [&](int a, int b) { return candidates[a].uv.y() < candidates[b].uv.y(); });
+    std::vector<double> rows(num_candidates);
+    for (int k = 0; k < num_candidates; ++k) rows[k] = candidates[by_row[k]].uv.y();
     for (std::size_t s = 0; s < view.contour().size(); ++s) {
       const Eigen::Vector2d& sample = view.contour()[s];
       const Eigen::Vector2d& sample_normal = view.contour_normals()[s];
       double best = std::numeric_limits<double>::infinity();
-      int best_vertex = -1;
-      for (const Candidate& c : candidates) {
+      int best_candidate = -1;
+      // False once this candidate and all further ones are too far.
+      auto visit = [&](int k) {
+        const double dy = rows[k] - sample.y();
+        if (dy * dy > best) return false;
+        const int index = by_row[k];
+        const Candidate& c = candidates[index];
         // Only outlines facing the same way: the front edge of one leg is
         // not the back edge of the other.
-        if (c.normal.dot(sample_normal) < 0.3) continue;
+        if (c.normal.dot(sample_normal) < 0.3) return true;
         const double d = (c.uv - sample).squaredNorm();
-        if (d < best) {
+        if (d < best || (d == best && index < best_candidate)) {
           best = d;
-          best_vertex = c.vertex;
+          best_candidate = index;
         }
+        return true;
+      };
+      const int start =
+          static_cast<int>(std::lower_bound(rows.begin(), rows.end(), sample.y()) - rows.begin());
+      for (int k = start; k < num_candidates && visit(k); ++k) {
       }
-      if (best_vertex < 0) continue;
+      for (int k = start - 1; k >= 0 && visit(k); --k) {
+      }
+      if (best_candidate < 0) continue;
       const double distance = std::sqrt(best);
-      matches.push_back({i, best_vertex, sample,
+      matches.push_back({i, candidates[best_candidate].vertex, sample,
                          1.0 / std::sqrt(1.0 + (distance / robust_px) * (distance / robust_px))});
     }
   }
@@ -468,27 +483,6 @@ std::vector<ContourMatch> MatchContours(const Vertices& posed, const Vertices& n
   for (const auto& view_matches : per_view)
     matches.insert(matches.end(), view_matches.begin(), view_matches.end());
   return matches;
-}
-
-std::vector<std::vector<int>> InsideRowsNearTheOutline(const std::vector<int>& inside_vertices,
-                                                       const ModelViews& model,
-                                                       const std::vector<const ViewFrame*>& views,
-                                                       double margin_px) {
-  std::vector<std::vector<int>> rows(views.size());
-  for (std::size_t i = 0; i < views.size(); ++i) {
-    const ViewFrame& view = *views[i];
-    rows[i].reserve(inside_vertices.size());
-    for (int k = 0; k < static_cast<int>(inside_vertices.size()); ++k) {
-      const int v = inside_vertices[k];
-      // Kept: a point not projected (behind the camera), and one outside the
-      // image (its depth is 0), which costs nothing but may come in.
-      if (view.used() && model.in_front[i][v] &&
-          view.InsideDepth(model.pixels[i][v].x(), model.pixels[i][v].y()) > margin_px)
-        continue;
-      rows[i].push_back(k);
-    }
-  }
-  return rows;
 }
 
 }  // namespace scanimate::tracking::internal

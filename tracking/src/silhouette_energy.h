@@ -53,11 +53,6 @@ struct SilhouetteTerms {
   std::vector<ContourMatch> matches;
   EnergyWeights weights;
   int threads = 1;  // the residuals of the views are filled in parallel
-  // Per view, the inside points (indices into inside_vertices, ascending)
-  // that have a residual row; empty: every point in every view. A point left
-  // out of a view counts as zero there (InsideRowsNearTheOutline); the
-  // inside term's scale stays 1 / #inside_vertices either way.
-  std::vector<std::vector<int>> inside_rows = {};
 };
 
 // What the pose and the shape costs share: the terms and the residual count.
@@ -69,12 +64,6 @@ class SilhouetteCostBase : public ceres::CostFunction {
   const TemplateBody& body_;
   SilhouetteTerms terms_;
   std::vector<int> active_;  // inside vertices, then the matched vertices
-  // Per view, its first inside row (views + 1 entries: the last is the first
-  // contour row).
-  std::vector<int> inside_row_begin_;
-  // Per active slot: whether any row reads its position (inside points left
-  // out of every view are not posed).
-  std::vector<char> slot_used_;
 };
 
 // The energy of one frame as a function of the 39 pose parameters.
@@ -84,6 +73,15 @@ class PoseSilhouetteCost : public SilhouetteCostBase {
       : SilhouetteCostBase(body, std::move(terms), {kNumDofs}) {}
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
+
+ private:
+  // The last residuals evaluated without a Jacobian, and their pose: with
+  // bounds, Ceres's projected line search evaluates the cost at the step
+  // that its candidate evaluation then repeats (the same parameters to the
+  // bit), which is answered from here. Ceres evaluates a cost from one
+  // thread at a time (the solver's num_threads is 1).
+  mutable PoseVector cached_pose_ = PoseVector::Zero();
+  mutable std::vector<double> cached_residuals_;
 };
 
 // Shape parameters: a length and a girth scale per bone, left and right
@@ -130,15 +128,5 @@ std::vector<ContourMatch> MatchContours(const Vertices& posed, const Vertices& n
                                         const ModelViews& model,
                                         const std::vector<const ViewFrame*>& views,
                                         double robust_px, int threads = 1);
-
-// Per view, the inside points worth a row this round: all but those whose
-// projection at the round's pose (model) lies deeper than margin_px inside
-// the silhouette. Their rows are exactly zero and stay so while they move
-// less than margin_px - 4 distance cells (ViewFrame::InsideDepth), so the
-// cost is the full one as long as the pose moves that little in the round.
-std::vector<std::vector<int>> InsideRowsNearTheOutline(const std::vector<int>& inside_vertices,
-                                                       const ModelViews& model,
-                                                       const std::vector<const ViewFrame*>& views,
-                                                       double margin_px);
 
 }  // namespace scanimate::tracking::internal

@@ -69,9 +69,6 @@ ViewFrame::ViewFrame(const cv::Mat& mask, const Camera& camera, const ViewOption
   grid_ = std::make_unique<ceres::Grid2D<float, 1>>(distance_.data(), 0, distance.rows, 0,
                                                     distance.cols);
   interpolator_ = std::make_unique<ceres::BiCubicInterpolator<ceres::Grid2D<float, 1>>>(*grid_);
-  // Depth inside, for leaving out model points whose rows are exactly zero
-  // (a 3x3 chessboard transform: two passes, cheap).
-  cv::distanceTransform(small >= 128, depth_, cv::DIST_C, 3, CV_32F);
 
   // Contour samples; the image border is where the view ends, not the body.
   std::vector<std::vector<cv::Point>> contours;
@@ -114,6 +111,12 @@ ViewFrame::ViewFrame(const cv::Mat& mask, const Camera& camera, const ViewOption
   low_mask_ /= 255;
 }
 
+Eigen::Vector2d ViewFrame::centroid() const {
+  if (mask_.empty()) return Eigen::Vector2d::Zero();
+  const cv::Moments moments = cv::moments(mask_, true);
+  return Eigen::Vector2d(moments.m10 / moments.m00, moments.m01 / moments.m00);
+}
+
 void ViewFrame::OutsideDistance(double u, double v, double* d, double* dd_du, double* dd_dv) const {
   const double s = options_.distance_scale;
   const double c = (u + 0.5) / s - 0.5;
@@ -122,21 +125,6 @@ void ViewFrame::OutsideDistance(double u, double v, double* d, double* dd_du, do
   interpolator_->Evaluate(r, c, d, &dfdr, &dfdc);
   if (dd_du) *dd_du = dfdc / s;
   if (dd_dv) *dd_dv = dfdr / s;
-}
-
-Eigen::Vector2d ViewFrame::centroid() const {
-  if (mask_.empty()) return Eigen::Vector2d::Zero();
-  const cv::Moments moments = cv::moments(mask_, true);
-  return Eigen::Vector2d(moments.m10 / moments.m00, moments.m01 / moments.m00);
-}
-
-double ViewFrame::InsideDepth(double u, double v) const {
-  if (depth_.empty()) return 0.0;
-  const double s = options_.distance_scale;
-  const int c = static_cast<int>(std::lround((u + 0.5) / s - 0.5));
-  const int r = static_cast<int>(std::lround((v + 0.5) / s - 0.5));
-  if (c < 0 || r < 0 || c >= depth_.cols || r >= depth_.rows) return 0.0;
-  return s * depth_.at<float>(r, c);
 }
 
 }  // namespace scanimate::tracking::internal

@@ -66,13 +66,6 @@ class ViewFrame {
   // Distance (full-resolution pixels) from (u, v) to the silhouette, 0
   // inside; with its derivatives when dd_du is not null.
   void OutsideDistance(double u, double v, double* d, double* dd_du, double* dd_dv) const;
-  // How deep (u, v) lies inside the silhouette, full-resolution pixels, at
-  // the distance grid's nearest cell (chessboard distance to the nearest
-  // outside cell: every cell nearer than that is inside); 0
-  // outside the silhouette or the image. From 4 distance cells
-  // (4 * distance_scale pixels) on, OutsideDistance is exactly 0 there with
-  // a zero gradient (its bicubic window is all inside).
-  double InsideDepth(double u, double v) const;
 
   // Contour samples (full-resolution pixels), none on the image border.
   const std::vector<Eigen::Vector2d>& contour() const { return contour_; }
@@ -96,7 +89,6 @@ class ViewFrame {
   std::vector<float> distance_;  // rows x cols at 1/distance_scale
   std::unique_ptr<ceres::Grid2D<float, 1>> grid_;
   std::unique_ptr<ceres::BiCubicInterpolator<ceres::Grid2D<float, 1>>> interpolator_;
-  cv::Mat depth_;  // CV_32F at 1/distance_scale: InsideDepth in grid cells
   std::vector<Eigen::Vector2d> contour_;
   std::vector<Eigen::Vector2d> contour_normals_;
   cv::Mat low_mask_;

@@ -37,8 +37,6 @@ bool TrackerOptions::IsValid(std::string* why) const {
     return fail("need 0 <= min_view_coverage < max_view_coverage <= 1");
   if (threads < 1 || threads > 256) return fail("threads must be in 1..256");
   if (leg_restarts < 0 || leg_restarts > 4) return fail("leg_restarts must be in 0..4");
-  if (!(inside_margin_px >= 0.0 && inside_margin_px <= 1000.0))
-    return fail("inside_margin_px must be in [0, 1000]");
   return true;
 }
 
@@ -279,7 +277,7 @@ FrameReport Tracker::Track(const TrackingFrame& frame) {
     const PoseVector prediction = impl.Predict();
     pose = prediction;
     const int rounds = std::max(1, impl.options.max_iterations / 8);
-    const std::vector<SolveStage> stages = {{{}, rounds, 8, impl.options.inside_margin_px}};
+    const std::vector<SolveStage> stages = {{{}, rounds, 8}};
     const auto result = impl.solver.Solve(used, stages, impl.TemporalPrior(prediction),
                                           has_deadline, deadline, &pose);
     report.iterations += result.iterations;
@@ -295,7 +293,7 @@ FrameReport Tracker::Track(const TrackingFrame& frame) {
     // and knees kicked by 0.6 rad in four patterns, each refitted, the best
     // overlap kept. Measured on the walk: mean joint error 96 -> 17.5 mm
     // (docs/tracking.md).
-    const std::vector<SolveStage> refit = {{{}, 2, 6, impl.options.inside_margin_px}};
+    const std::vector<SolveStage> refit = {{{}, 2, 6}};
     const int lh = FirstDof(static_cast<int>(Bone::kLeftThigh));
     const int lk = FirstDof(static_cast<int>(Bone::kLeftShank));
     const int rh = FirstDof(static_cast<int>(Bone::kRightThigh));

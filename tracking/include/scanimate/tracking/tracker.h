@@ -66,12 +66,6 @@ struct TrackerOptions {
   // many restarts of the legs from kicked hips and knees (0..4), the best
   // overlap kept; 0 is far less accurate on a walk (docs/tracking.md).
   int leg_restarts = 4;
-  // Speed: a model point lying deeper than this (pixels) inside a
-  // silhouette when a round of contour matching starts gets no residual in
-  // that view for the round (it is exactly zero there and stays so unless
-  // the round moves it that far); 0: every point in every view, as before.
-  // Tracking rounds and leg restarts; the global search uses every point.
-  double inside_margin_px = 16.0;
   bool IsValid(std::string* why) const;
 };
 
