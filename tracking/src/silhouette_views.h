@@ -49,7 +49,9 @@ struct ViewOptions {
 class ViewFrame {
  public:
   // An empty mask (camera delivered nothing) or an implausible one leaves
-  // the view unused, with the reason in why_unused().
+  // the view unused, with the reason in why_unused(). The view keeps a
+  // reference to the mask's pixels (centroid()): they must not change while
+  // the view is in use.
   ViewFrame(const cv::Mat& mask, const Camera& camera, const ViewOptions& options);
   ViewFrame(ViewFrame&&) noexcept = default;
   ViewFrame& operator=(ViewFrame&&) noexcept = default;
