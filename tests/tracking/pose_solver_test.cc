@@ -173,6 +173,33 @@ TEST(PoseSolverTest, PoseCostPassesTheGradientChecker) {
   EXPECT_TRUE(checker.Probe(parameters, 5e-3, &results)) << results.error_log.substr(0, 3000);
 }
 
+// The cost answers a repeated evaluation (Ceres's line search, then its
+// candidate, at the same parameters) from its cache: the same residuals as
+// a fresh evaluation, and a different pose is evaluated anew.
+TEST(PoseSolverTest, RepeatedEvaluationsGiveTheSameResiduals) {
+  std::string why;
+  if (OpenGlMissing(&why)) GTEST_SKIP() << why;
+  const PerformerShape shape = TrueShape(Clip().performer);
+  TemplateBody body(shape.skeleton, shape.girths);
+  const Probe probe = MakeProbe(body, 12);
+  PoseVector other = probe.pose;
+  other[0] += 0.02;
+  other[10] -= 0.05;
+  auto evaluate = [](const PoseSilhouetteCost& cost, const PoseVector& pose) {
+    const double* parameters[] = {pose.data()};
+    std::vector<double> residuals(cost.num_residuals());
+    EXPECT_TRUE(cost.Evaluate(parameters, residuals.data(), nullptr));
+    return residuals;
+  };
+  const PoseSilhouetteCost cost(body, probe.terms);
+  const std::vector<double> first = evaluate(cost, probe.pose);
+  EXPECT_EQ(evaluate(cost, probe.pose), first);
+  const std::vector<double> moved = evaluate(cost, other);
+  EXPECT_NE(moved, first);
+  EXPECT_EQ(moved, evaluate(PoseSilhouetteCost(body, probe.terms), other));
+  EXPECT_EQ(evaluate(cost, probe.pose), first);
+}
+
 TEST(PoseSolverTest, ShapeCostPassesTheGradientChecker) {
   std::string why;
   if (OpenGlMissing(&why)) GTEST_SKIP() << why;

@@ -133,6 +133,16 @@ SolveResult PoseSolver::Solve(const std::vector<const ViewFrame*>& views,
       options.logging_type = ceres::SILENT;
       options.minimizer_progress_to_stdout = false;
       options.num_threads = 1;
+      // With bounds, every step goes through Ceres's projected Armijo line
+      // search. Its default cubic interpolation evaluates the gradient (the
+      // whole Jacobian) at the full step, and its backtracking took 3-6 cost
+      // evaluations per iteration on the walks; evaluating the full step
+      // only (quadratic: the cost alone), which the candidate's evaluation
+      // then repeats (answered from PoseSilhouetteCost's cache), leaves the
+      // trust region to shorten bad steps: the same joint error within
+      // 1 mm (docs/tracking.md).
+      options.line_search_interpolation_type = ceres::QUADRATIC;
+      options.max_num_line_search_step_size_iterations = 1;
       DeadlineCallback callback(deadline);
       if (has_deadline) options.callbacks.push_back(&callback);
       ceres::Solver::Summary summary;

@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
+#include <numeric>
 
 #include <ceres/jet.h>
 #include <Eigen/Geometry>
@@ -181,12 +183,19 @@ bool PoseSilhouetteCost::Evaluate(double const* const* parameters, double* resid
   const int num_inside = static_cast<int>(terms_.inside_vertices.size());
   std::vector<Eigen::Vector3d> x(active_.size());
   if (jacobians == nullptr || jacobians[0] == nullptr) {
+    if (!cached_residuals_.empty() &&
+        std::memcmp(pose, cached_pose_.data(), sizeof(double) * kNumDofs) == 0) {
+      std::copy(cached_residuals_.begin(), cached_residuals_.end(), residuals);
+      return true;
+    }
     std::array<RigidTransform<double>, kNumBones> world_from_bone;
     ComputeWorldFromBone<double>(body_.skeleton().offsets(), pose, &world_from_bone);
     for (std::size_t i = 0; i < active_.size(); ++i)
       x[i] = body_.PoseVertex<double>(active_[i], world_from_bone);
     FillResiduals<kNumDofs>(terms_.views, num_inside, terms_.matches, terms_.weights,
                             terms_.threads, x, nullptr, residuals, nullptr);
+    std::copy(pose, pose + kNumDofs, cached_pose_.data());
+    cached_residuals_.assign(residuals, residuals + num_residuals());
     return true;
   }
   // A rotation degree of freedom turns every point x of its bone and the
@@ -403,9 +412,9 @@ std::vector<ContourMatch> MatchContours(const Vertices& posed, const Vertices& n
     for (int v = 0; v < posed.rows(); ++v) {
       const Eigen::Vector3d p = posed.row(v).transpose();
       const Eigen::Vector3d n = normals.row(v).transpose();
+      if (!model.in_front[i][v]) continue;
       const Eigen::Vector3d ray = (p - centre).normalized();
       if (std::abs(n.dot(ray)) > 0.5) continue;
-      if (!model.in_front[i][v]) continue;
       const Eigen::Vector2d& uv = model.pixels[i][v];
       const int x = static_cast<int>(std::lround((uv.x() + 0.5) / o - 0.5));
       const int y = static_cast<int>(std::lround((uv.y() + 0.5) / o - 0.5));
@@ -426,24 +435,47 @@ std::vector<ContourMatch> MatchContours(const Vertices& posed, const Vertices& n
       candidates.push_back({uv, normal.normalized(), v});
     }
     if (candidates.empty()) continue;
+    // The nearest candidate of each sample by a sweep outwards from the
+    // sample's row through the candidates sorted by row, stopped where the
+    // row distance alone exceeds the best so far; ties go to the first
+    // candidate in vertex order, as a plain scan of them all would.
+    const int num_candidates = static_cast<int>(candidates.size());
+    std::vector<int> by_row(num_candidates);
+    std::iota(by_row.begin(), by_row.end(), 0);
+    std::stable_sort(by_row.begin(), by_row.end(),
+                     [&](int a, int b) { return candidates[a].uv.y() < candidates[b].uv.y(); });
+    std::vector<double> rows(num_candidates);
+    for (int k = 0; k < num_candidates; ++k) rows[k] = candidates[by_row[k]].uv.y();
     for (std::size_t s = 0; s < view.contour().size(); ++s) {
       const Eigen::Vector2d& sample = view.contour()[s];
       const Eigen::Vector2d& sample_normal = view.contour_normals()[s];
       double best = std::numeric_limits<double>::infinity();
-      int best_vertex = -1;
-      for (const Candidate& c : candidates) {
+      int best_candidate = -1;
+      // False once this candidate and all further ones are too far.
+      auto visit = [&](int k) {
+        const double dy = rows[k] - sample.y();
+        if (dy * dy > best) return false;
+        const int index = by_row[k];
+        const Candidate& c = candidates[index];
         // Only outlines facing the same way: the front edge of one leg is
         // not the back edge of the other.
-        if (c.normal.dot(sample_normal) < 0.3) continue;
+        if (c.normal.dot(sample_normal) < 0.3) return true;
         const double d = (c.uv - sample).squaredNorm();
-        if (d < best) {
+        if (d < best || (d == best && index < best_candidate)) {
           best = d;
-          best_vertex = c.vertex;
+          best_candidate = index;
         }
+        return true;
+      };
+      const int start =
+          static_cast<int>(std::lower_bound(rows.begin(), rows.end(), sample.y()) - rows.begin());
+      for (int k = start; k < num_candidates && visit(k); ++k) {
       }
-      if (best_vertex < 0) continue;
+      for (int k = start - 1; k >= 0 && visit(k); --k) {
+      }
+      if (best_candidate < 0) continue;
       const double distance = std::sqrt(best);
-      matches.push_back({i, best_vertex, sample,
+      matches.push_back({i, candidates[best_candidate].vertex, sample,
                          1.0 / std::sqrt(1.0 + (distance / robust_px) * (distance / robust_px))});
     }
   }

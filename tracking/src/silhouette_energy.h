@@ -73,6 +73,15 @@ class PoseSilhouetteCost : public SilhouetteCostBase {
       : SilhouetteCostBase(body, std::move(terms), {kNumDofs}) {}
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
+
+ private:
+  // The last residuals evaluated without a Jacobian, and their pose: with
+  // bounds, Ceres's projected line search evaluates the cost at the step
+  // that its candidate evaluation then repeats (the same parameters to the
+  // bit), which is answered from here. Ceres evaluates a cost from one
+  // thread at a time (the solver's num_threads is 1).
+  mutable PoseVector cached_pose_ = PoseVector::Zero();
+  mutable std::vector<double> cached_residuals_;
 };
 
 // Shape parameters: a length and a girth scale per bone, left and right

@@ -54,8 +54,7 @@ ViewFrame::ViewFrame(const cv::Mat& mask, const Camera& camera, const ViewOption
   }
   used_ = true;
 
-  const cv::Moments moments = cv::moments(mask, true);
-  centroid_ = Eigen::Vector2d(moments.m10 / moments.m00, moments.m01 / moments.m00);
+  mask_ = mask;
 
   // Distance to the silhouette of every outside pixel, at reduced size.
   const int s = options.distance_scale;
@@ -103,11 +102,19 @@ ViewFrame::ViewFrame(const cv::Mat& mask, const Camera& camera, const ViewOption
   }
 
   const int o = options.overlap_scale;
-  cv::Mat low;
-  cv::resize(mask, low, cv::Size((mask.cols + o - 1) / o, (mask.rows + o - 1) / o), 0, 0,
-             cv::INTER_AREA);
+  cv::Mat low = small;  // the same reduction when the scales agree (the tracker's)
+  if (o != s) {
+    cv::resize(mask, low, cv::Size((mask.cols + o - 1) / o, (mask.rows + o - 1) / o), 0, 0,
+               cv::INTER_AREA);
+  }
   low_mask_ = low >= 128;
   low_mask_ /= 255;
+}
+
+Eigen::Vector2d ViewFrame::centroid() const {
+  if (mask_.empty()) return Eigen::Vector2d::Zero();
+  const cv::Moments moments = cv::moments(mask_, true);
+  return Eigen::Vector2d(moments.m10 / moments.m00, moments.m01 / moments.m00);
 }
 
 void ViewFrame::OutsideDistance(double u, double v, double* d, double* dd_du, double* dd_dv) const {

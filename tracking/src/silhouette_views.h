@@ -49,7 +49,9 @@ struct ViewOptions {
 class ViewFrame {
  public:
   // An empty mask (camera delivered nothing) or an implausible one leaves
-  // the view unused, with the reason in why_unused().
+  // the view unused, with the reason in why_unused(). The view keeps a
+  // reference to the mask's pixels (centroid()): they must not change while
+  // the view is in use.
   ViewFrame(const cv::Mat& mask, const Camera& camera, const ViewOptions& options);
   ViewFrame(ViewFrame&&) noexcept = default;
   ViewFrame& operator=(ViewFrame&&) noexcept = default;
@@ -75,8 +77,9 @@ class ViewFrame {
   const cv::Mat& low_mask() const { return low_mask_; }
   int overlap_scale() const { return options_.overlap_scale; }
   double coverage() const { return coverage_; }
-  // Silhouette centroid (full-resolution pixels).
-  const Eigen::Vector2d& centroid() const { return centroid_; }
+  // Silhouette centroid (full-resolution pixels), computed on each call
+  // (only a global search needs it).
+  Eigen::Vector2d centroid() const;
 
  private:
   const Camera* camera_;
@@ -84,7 +87,7 @@ class ViewFrame {
   bool used_ = false;
   std::string why_unused_;
   double coverage_ = 0.0;
-  Eigen::Vector2d centroid_ = Eigen::Vector2d::Zero();
+  cv::Mat mask_;                 // the full-resolution mask (shared, not copied) of a used view
   std::vector<float> distance_;  // rows x cols at 1/distance_scale
   std::unique_ptr<ceres::Grid2D<float, 1>> grid_;
   std::unique_ptr<ceres::BiCubicInterpolator<ceres::Grid2D<float, 1>>> interpolator_;
