@@ -55,6 +55,9 @@ int RunRetargetDaemon(const std::filesystem::path& config_file) {
       "start-up {:.2f} s",
       setup.target_vertices, setup.target_triangles, setup.markers, setup.factor_seconds,
       daemon.Status().startup_s);
+  if (setup.fixed_components > 0)
+    spdlog::info("retarget: {} target component(s) kept at rest ({} vertices)",
+                 setup.fixed_components, setup.fixed_vertices);
   if (!setup.frame_strategy.empty())
     spdlog::info("retarget: per frame: {} ({})", setup.frame_strategy, setup.frame_strategy_reason);
   std::string subscribed;
@@ -130,6 +133,9 @@ int RunRetarget(const RetargetCommandOptions& o) {
       "factorisation {:.2f} s; set-up {:.2f} s",
       setup.target_vertices, setup.target_triangles, setup.markers, setup.ordering,
       setup.orderings_tried, setup.factor_seconds, setup.setup_seconds);
+  if (setup.fixed_components > 0)
+    spdlog::info("target: {} component(s) kept at rest ({} vertices; fixed_components)",
+                 setup.fixed_components, setup.fixed_vertices);
   if (job.options.constraints == retarget::PositionConstraints::kMarkers) {
     spdlog::info(
         "constraints: {} vertices attached to their markers, weight {:.3g} ({} x the "

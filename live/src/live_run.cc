@@ -75,10 +75,11 @@ Daemon MakeDaemon(const LiveOptions& o, net::DaemonKind kind, const std::string&
   return daemon;
 }
 
-// The daemon's status answer, or "" when it gives none within 300 ms.
-std::string AskStatus(zmq::context_t& context, const Daemon& daemon) {
-  const std::vector<net::DaemonAnswer> answers =
-      net::QueryDaemons(context, {daemon.target}, std::chrono::milliseconds(300));
+// The daemon's status answer, or "" when it gives none within `wait` (a
+// daemon answers between frames: the tracker's can take a second).
+std::string AskStatus(zmq::context_t& context, const Daemon& daemon,
+                      std::chrono::milliseconds wait = std::chrono::milliseconds(300)) {
+  const std::vector<net::DaemonAnswer> answers = net::QueryDaemons(context, {daemon.target}, wait);
   return answers.front().reachable ? answers.front().reply : std::string();
 }
 
@@ -248,10 +249,10 @@ LiveReport RunLive(const LiveOptions& o, const std::atomic<bool>* stop) {
     tracker_ports.subscribe.push_back(host.publish_port);
   }
   const fs::path config = o.out / "config";
-  internal::WriteTextFile(config / "track.yaml",
-                          internal::TrackConfigText(tracker_ports, session.calibration_file(),
-                                                    shape_file, info.fps, o.tracker_threads,
-                                                    o.tracker_budget_ms));
+  internal::WriteTextFile(
+      config / "track.yaml",
+      internal::TrackConfigText(tracker_ports, session.calibration_file(), shape_file, info.fps,
+                                o.tracker_threads, o.tracker_budget_ms));
   internal::WriteTextFile(
       config / "retarget.yaml",
       internal::RetargetConfigText({tracker_publish, retarget_publish, retarget_control,
@@ -384,9 +385,11 @@ LiveReport RunLive(const LiveOptions& o, const std::atomic<bool>* stop) {
   }
 
   // ---- the daemons' last figures, then stop them
-  report.tracker_status = AskStatus(context, tracker);
-  report.retarget_status = AskStatus(context, retargeter);
-  for (const Daemon& a : acquirers) report.acquire_status.push_back(AskStatus(context, a));
+  constexpr std::chrono::milliseconds kLastWait(5000);
+  report.tracker_status = AskStatus(context, tracker, kLastWait);
+  report.retarget_status = AskStatus(context, retargeter, kLastWait);
+  for (const Daemon& a : acquirers)
+    report.acquire_status.push_back(AskStatus(context, a, kLastWait));
   for (Daemon* d : all()) {
     const int code = d->process->Stop(std::chrono::seconds(10));
     if (code != 0) spdlog::warn("live: {} exited with code {}", d->process->name(), code);

@@ -42,8 +42,8 @@ struct LiveOptions {
   // port_base + 2k + 1; the tracker on port_base + 10 / + 11; the retarget
   // daemon on port_base + 20 / + 21 (the appliance's defaults at 5550).
   int port_base = 5550;
-  double lead_s = 2.0;       // from every daemon being ready to the replay's first frame
-  int tracker_threads = 1;   // the tracker daemon's solver threads
+  double lead_s = 2.0;      // from every daemon being ready to the replay's first frame
+  int tracker_threads = 1;  // the tracker daemon's solver threads
   // The tracker's time budget per frame (ms); 0: none. A frame over the
   // budget stops its solve (a poor fit, and a lost track when the machine
   // is loaded); with none, every frame is solved fully and the sets that
