@@ -29,7 +29,14 @@ struct Options {
   bool preview = false;
 };
 
-std::string Quote(const fs::path& path) { return "'" + path.string() + "'"; }
+// Appended, not `"'" + s + "'"`, which GCC 12 warns about (-Wrestrict, a
+// false positive).
+std::string Quote(const fs::path& path) {
+  std::string quoted = "'";
+  quoted.append(path.string());
+  quoted.push_back('\'');
+  return quoted;
+}
 
 void Run(const std::string& command) {
   std::fprintf(stderr, "bench_live: %s\n", command.c_str());

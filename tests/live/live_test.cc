@@ -53,7 +53,14 @@ RunResult RunScanimate(const std::string& arguments) {
   return result;
 }
 
-std::string Quote(const fs::path& p) { return "'" + p.string() + "'"; }
+// Appended, not `"'" + s + "'"`, which GCC 12 warns about (-Wrestrict, a
+// false positive).
+std::string Quote(const fs::path& p) {
+  std::string quoted = "'";
+  quoted.append(p.string());
+  quoted.push_back('\'');
+  return quoted;
+}
 
 // Ports below the ephemeral range (where the other tests' free ports come
 // from), apart per process.
@@ -92,7 +99,7 @@ const Studio& Prepared() {
     EXPECT_EQ(track.exit_code, 0) << track.output;
     const RunResult scan =
         RunScanimate("scan --out " + Quote(s.scan) +
-                     " --performer tall_slim --triangles 5000 --template " + Quote(s.tracked));
+                     " --performer tall_slim --triangles 20000 --template " + Quote(s.tracked));
     EXPECT_EQ(scan.exit_code, 0) << scan.output;
     return s;
   }();
@@ -170,7 +177,7 @@ TEST(LiveTest, TheChainTurnsTheSessionIntoScanFramesWithEveryOutput) {
       << "the scan walks";
   // The tracked BVH reads back with one frame per pose received.
   const tracking::BvhMotion bvh = tracking::ReadBvh(out / "tracked.bvh");
-  EXPECT_EQ(static_cast<long long>(bvh.frames.size()), report["tracked_frames"].get<long long>());
+  EXPECT_EQ(bvh.NumFrames(), report["tracked_frames"].get<int>());
   // The daemons' configs are where `scanimate status` reads them.
   for (const char* config : {"acquire-0.yaml", "acquire-1.yaml", "track.yaml", "retarget.yaml"})
     EXPECT_TRUE(fs::exists(out / "config" / config)) << config;

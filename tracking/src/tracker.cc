@@ -99,7 +99,8 @@ struct Tracker::Impl {
   TrackerOptions options;
   TemplateBody body;
   PoseSolver solver;
-  std::vector<PoseVector> history;  // the last good poses, newest last
+  std::vector<PoseVector> history;           // the last good poses, newest last
+  std::vector<std::int64_t> history_frames;  // their frame indices
   bool need_global = true;
   double recent_iou = 0.0;  // the best mean IoU of the recent frames, decaying 2 % a frame
 
@@ -117,19 +118,31 @@ struct Tracker::Impl {
     return view;
   }
 
-  PoseVector Predict() const {
+  // Frames from the last good pose to `frame_index` (1 when consecutive;
+  // more when a live tracker skipped sets to keep up).
+  double Gap(std::int64_t frame_index) const {
+    return static_cast<double>(std::max<std::int64_t>(1, frame_index - history_frames.back()));
+  }
+
+  // The last velocity carried over the gap: frames apart as the poses were,
+  // it is the last step, damped.
+  PoseVector Predict(std::int64_t frame_index) const {
     if (history.size() < 2) return history.back();
     const PoseVector& last = history.back();
     const PoseVector& before = history[history.size() - 2];
-    return ClampToLimits(last + 0.8 * (last - before));
+    const double step = static_cast<double>(std::max<std::int64_t>(
+        1, history_frames.back() - history_frames[history_frames.size() - 2]));
+    return ClampToLimits(last + (0.8 * (Gap(frame_index) / step)) * (last - before));
   }
 
-  PosePrior TemporalPrior(const PoseVector& prediction) const {
+  // The prior widens with the gap (the prediction's error grows with it).
+  PosePrior TemporalPrior(const PoseVector& prediction, double gap) const {
     PosePrior prior;
     prior.active = true;
     prior.mean = prediction;
+    const double widen = std::sqrt(gap);
     for (int d = 0; d < kNumDofs; ++d) {
-      const double sigma = Dofs()[d].kind == DofKind::kTranslation ? 0.10 : 0.35;
+      const double sigma = (Dofs()[d].kind == DofKind::kTranslation ? 0.10 : 0.35) * widen;
       prior.inverse_sigma[d] = 1.0 / sigma;
     }
     return prior;
@@ -205,6 +218,7 @@ const Calibration& Tracker::calibration() const { return impl_->calibration; }
 
 void Tracker::Reset() {
   impl_->history.clear();
+  impl_->history_frames.clear();
   impl_->need_global = true;
 }
 
@@ -274,12 +288,13 @@ FrameReport Tracker::Track(const TrackingFrame& frame) {
     pose = impl.GlobalSearch(used, has_deadline, deadline, &report.iterations);
     report.recovered = !impl.history.empty();
   } else {
-    const PoseVector prediction = impl.Predict();
+    const PoseVector prediction = impl.Predict(frame.frame_index);
     pose = prediction;
     const int rounds = std::max(1, impl.options.max_iterations / 8);
     const std::vector<SolveStage> stages = {{{}, rounds, 8}};
-    const auto result = impl.solver.Solve(used, stages, impl.TemporalPrior(prediction),
-                                          has_deadline, deadline, &pose);
+    const auto result =
+        impl.solver.Solve(used, stages, impl.TemporalPrior(prediction, impl.Gap(frame.frame_index)),
+                          has_deadline, deadline, &pose);
     report.iterations += result.iterations;
     report.energy = result.cost;
   }
@@ -329,9 +344,16 @@ FrameReport Tracker::Track(const TrackingFrame& frame) {
   } else {
     impl.need_global = false;
     // A pose from a global search starts a new history: no velocity across a loss.
-    if (searched) impl.history.clear();
+    if (searched) {
+      impl.history.clear();
+      impl.history_frames.clear();
+    }
     impl.history.push_back(pose);
-    if (impl.history.size() > 3) impl.history.erase(impl.history.begin());
+    impl.history_frames.push_back(frame.frame_index);
+    if (impl.history.size() > 3) {
+      impl.history.erase(impl.history.begin());
+      impl.history_frames.erase(impl.history_frames.begin());
+    }
   }
   return finish();
 }
