@@ -182,18 +182,22 @@ std::vector<ScanComponent> Classify(const Mesh& scan, const MeshReport& report) 
         nearest = std::min(nearest, (scan.V.row(own[i]) - scan.V.row(b)).squaredNorm());
     }
     part.distance_to_body = classify ? std::sqrt(nearest) : 0;
-    if (!classify) {
-      part.body = true;
-      part.what = "a part of the body";
-    } else if (high[k].y() <= low[body].y() + touching) {
-      part.what = "below the feet";
-    } else if (part.distance_to_body > touching) {
-      part.what = "apart from the body";
-    } else if (part.triangles < kFragmentFraction * parts[body].triangles) {
-      part.what = "a loose fragment";
-    } else {
-      part.body = true;
-      part.what = "a part of the body";
+    // Unclassified (too many components) or none of the three: body.
+    part.body = true;
+    part.what = "a part of the body";
+    if (classify) {
+      const char* not_body = nullptr;
+      if (high[k].y() <= low[body].y() + touching) {
+        not_body = "below the feet";
+      } else if (part.distance_to_body > touching) {
+        not_body = "apart from the body";
+      } else if (part.triangles < kFragmentFraction * parts[body].triangles) {
+        not_body = "a loose fragment";
+      }
+      if (not_body != nullptr) {
+        part.body = false;
+        part.what = not_body;
+      }
     }
   }
   return parts;

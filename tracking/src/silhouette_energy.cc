@@ -183,8 +183,9 @@ bool PoseSilhouetteCost::Evaluate(double const* const* parameters, double* resid
   const int num_inside = static_cast<int>(terms_.inside_vertices.size());
   std::vector<Eigen::Vector3d> x(active_.size());
   if (jacobians == nullptr || jacobians[0] == nullptr) {
-    if (!cached_residuals_.empty() &&
-        std::memcmp(pose, cached_pose_.data(), sizeof(double) * kNumDofs) == 0) {
+    // The line search's candidate comes again at the very same parameters:
+    // equal values (the cache holds a copy of an evaluated pose, never NaN).
+    if (!cached_residuals_.empty() && std::equal(pose, pose + kNumDofs, cached_pose_.data())) {
       std::copy(cached_residuals_.begin(), cached_residuals_.end(), residuals);
       return true;
     }
