@@ -7,7 +7,7 @@
 //     --pose--> retarget daemon --scan--> this run's recorder
 //
 // The run writes the daemons' configs (OUT/config/, so `scanimate status
-// --config-folder OUT/config` watches it), their logs (OUT/logs/), the
+// --config-dir OUT/config` watches it), their logs (OUT/logs/), the
 // deformed scan sequence (OUT/scan/: a PLY per frame and one PC2), the
 // tracked BVH, a preview video, a contact sheet and report.json; it measures
 // the end-to-end latency (a camera frame's capture stamp to its scan frame
