@@ -22,6 +22,7 @@
 #include "scanimate/retarget/correspondences.h"
 #include "scanimate/retarget/offline.h"
 #include "scanimate/retarget/retargeter.h"
+#include "testing/run_program.h"
 #include "testing/temp_folder.h"
 
 namespace scanimate {
@@ -32,32 +33,9 @@ using ::testing::AllOf;
 using ::testing::HasSubstr;
 using ::testing::Not;
 
-struct RunResult {
-  int exit_code = -1;
-  std::string output;  // stdout and stderr together
-};
-
-RunResult RunCommand(const std::string& command) {
-  RunResult result;
-  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
-  if (pipe == nullptr) return result;
-  std::array<char, 4096> buffer;
-  size_t got;
-  while ((got = fread(buffer.data(), 1, buffer.size(), pipe)) > 0)
-    result.output.append(buffer.data(), got);
-  const int status = pclose(pipe);
-  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return result;
-}
-
-// Single-quoted for the shell. (Built by append: GCC 12 warns falsely on
-// "'" + string + "'" at -O3.)
-std::string Quote(const fs::path& p) {
-  std::string quoted = "'";
-  quoted.append(p.string());
-  quoted.push_back('\'');
-  return quoted;
-}
+using test_support::Quote;
+using test_support::RunCommand;
+using test_support::RunResult;
 
 class CliTest : public ::testing::Test {
  protected:

@@ -23,6 +23,7 @@
 #include "scanimate/sim/renderer.h"
 #include "scanimate/sim/studio.h"
 #include "scanimate/tracking/bvh.h"
+#include "testing/run_program.h"
 #include "testing/temp_folder.h"
 
 namespace scanimate::live {
@@ -35,31 +36,11 @@ using ::testing::HasSubstr;
 constexpr int kCameras = 4;
 constexpr int kFrames = 50;  // 2 s at 25 fps
 
-struct RunResult {
-  int exit_code = -1;
-  std::string output;  // stdout and stderr together
-};
+using test_support::Quote;
+using test_support::RunResult;
 
 RunResult RunScanimate(const std::string& arguments) {
-  RunResult result;
-  FILE* pipe = popen((std::string(SCANIMATE_EXE) + " " + arguments + " 2>&1").c_str(), "r");
-  if (pipe == nullptr) return result;
-  std::array<char, 4096> buffer;
-  std::size_t got;
-  while ((got = fread(buffer.data(), 1, buffer.size(), pipe)) > 0)
-    result.output.append(buffer.data(), got);
-  const int status = pclose(pipe);
-  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return result;
-}
-
-// Appended, not `"'" + s + "'"`, which GCC 12 warns about (-Wrestrict, a
-// false positive).
-std::string Quote(const fs::path& p) {
-  std::string quoted = "'";
-  quoted.append(p.string());
-  quoted.push_back('\'');
-  return quoted;
+  return test_support::RunCommand(std::string(SCANIMATE_EXE) + " " + arguments);
 }
 
 // Ports below the ephemeral range (where the other tests' free ports come

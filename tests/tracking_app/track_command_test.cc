@@ -23,6 +23,7 @@
 #include "scanimate/tracking/track_session.h"
 #include "scanimate/tracking/tracker.h"
 #include "testing/format_one_session.h"
+#include "testing/run_program.h"
 #include "testing/temp_folder.h"
 
 namespace scanimate::tracking {
@@ -36,29 +37,11 @@ using ::testing::Not;
 constexpr int kCameras = 4;
 constexpr int kFrames = 6;
 
-struct RunResult {
-  int exit_code = -1;
-  std::string output;  // stdout and stderr together
-};
+using test_support::Quote;
+using test_support::RunResult;
 
 RunResult RunScanimate(const std::string& arguments) {
-  RunResult result;
-  FILE* pipe = popen((std::string(SCANIMATE_EXE) + " " + arguments + " 2>&1").c_str(), "r");
-  if (pipe == nullptr) return result;
-  std::array<char, 4096> buffer;
-  std::size_t got;
-  while ((got = fread(buffer.data(), 1, buffer.size(), pipe)) > 0)
-    result.output.append(buffer.data(), got);
-  const int status = pclose(pipe);
-  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return result;
-}
-
-std::string Quote(const fs::path& p) {
-  std::string quoted = "'";
-  quoted.append(p.string());
-  quoted.push_back('\'');
-  return quoted;
+  return test_support::RunCommand(std::string(SCANIMATE_EXE) + " " + arguments);
 }
 
 // The lines of the program's output, but CLI11's "Run with --help" hint.
