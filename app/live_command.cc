@@ -48,9 +48,11 @@ int RunLive(const LiveCommandOptions& o) {
   sigaction(SIGINT, &action, nullptr);
 
   const live::LiveReport r = live::RunLive(run, &live_stop);
-  std::printf("\nlive: %lld of %lld frame sets came out as scan frames (%lld dropped), %.1f fps\n",
-              static_cast<long long>(r.scans), static_cast<long long>(r.frames),
-              static_cast<long long>(r.dropped), r.fps);
+  std::printf(
+      "\nlive: %lld of %lld frame sets came out as scan frames (%lld dropped%s), %.1f fps%s\n",
+      static_cast<long long>(r.scans), static_cast<long long>(r.frames),
+      static_cast<long long>(r.dropped), r.in_order ? "" : ", some out of order", r.fps,
+      r.lossless ? " (--lossless: every set tracked in order)" : "");
   std::printf(
       "live: end-to-end latency (capture stamp -> scan frame): median %.0f ms, p95 %.0f ms, "
       "max %.0f ms\n",

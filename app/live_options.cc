@@ -44,6 +44,9 @@ void AddLiveOptions(CLI::App& app, LiveCommandOptions* o) {
   sub->add_option("--preview-camera", run.preview_camera, "The camera the preview is seen from")
       ->check(BoundedCount(0, 1000))
       ->capture_default_str();
+  sub->add_flag("--lossless", run.lossless,
+                "Track and deform every frame set, in order: nothing skipped, the latency "
+                "grows while the chain is slower than the rig (default: the newest is taken)");
   sub->add_flag("!--no-ply", run.record_ply, "Record only the PC2, no PLY per frame (no preview)");
   sub->add_flag("!--no-preview", run.preview, "No preview video or contact sheet");
   sub->add_option("--crash", o->crash,

@@ -19,6 +19,8 @@ namespace scanimate::acquisition {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+// How often a camera whose stream has ended is asked again.
+constexpr std::chrono::milliseconds kEndedPause(50);
 
 }  // namespace
 
@@ -88,9 +90,14 @@ struct AcquireDaemon::Impl {
         if (camera.first) {
           frame = std::move(*camera.first);
           camera.first.reset();
-        } else if (camera.source->Grab(&frame, std::chrono::milliseconds(200)) !=
-                   GrabResult::kFrame) {
-          continue;  // a timeout, or a loss or end that the camera's state reports
+        } else if (const GrabResult result =
+                       camera.source->Grab(&frame, std::chrono::milliseconds(200));
+                   result != GrabResult::kFrame) {
+          // A timeout, or a loss or end that the camera's state reports. An
+          // ended stream (a replay played out) answers at once: wait, never
+          // spin on it, which would take the cores from the tracker.
+          if (result == GrabResult::kEnded) std::this_thread::sleep_for(kEndedPause);
+          continue;
         }
         {
           std::lock_guard lock(mutex);

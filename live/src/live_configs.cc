@@ -57,7 +57,8 @@ std::string AcquireConfigText(const AcquireHost& host, const fs::path& session,
 }
 
 std::string TrackConfigText(const TrackerPorts& ports, const fs::path& calibration,
-                            const fs::path& shape, double fps, int threads, double budget_ms) {
+                            const fs::path& shape, double fps, int threads, double budget_ms,
+                            bool skip_when_behind) {
   std::string text = "# Written by scanimate live: the tracker daemon of the run.\n";
   text += "subscribe:\n";
   for (const int port : ports.subscribe) text += "  - " + LoopbackEndpoint(port) + "\n";
@@ -66,6 +67,7 @@ std::string TrackConfigText(const TrackerPorts& ports, const fs::path& calibrati
   text += "security:\n  mode: none\n";
   text += "calibration: " + YamlQuoted(fs::absolute(calibration).string()) + "\n";
   text += "shape: " + YamlQuoted(fs::absolute(shape).string()) + "\n";
+  text += std::string("skip_when_behind: ") + (skip_when_behind ? "true" : "false") + "\n";
   char rate[64];
   std::snprintf(rate, sizeof(rate), "%.17g", fps);
   text += std::string("sync:\n  fps: ") + rate + "\n";
@@ -85,6 +87,7 @@ std::string RetargetConfigText(const RetargetInputs& inputs) {
       "template_reference: " + YamlQuoted(fs::absolute(inputs.template_reference).string()) + "\n";
   text += "target: " + YamlQuoted(fs::absolute(inputs.target).string()) + "\n";
   text += "correspondences: " + YamlQuoted(fs::absolute(inputs.correspondences).string()) + "\n";
+  text += std::string("skip_when_behind: ") + (inputs.skip_when_behind ? "true" : "false") + "\n";
   text += "retarget:\n  threads: " + std::to_string(inputs.threads) + "\n";
   return text;
 }

@@ -35,7 +35,7 @@ struct TrackerPorts {
 };
 std::string TrackConfigText(const TrackerPorts& ports, const std::filesystem::path& calibration,
                             const std::filesystem::path& shape, double fps, int threads,
-                            double budget_ms);
+                            double budget_ms, bool skip_when_behind);
 
 struct RetargetInputs {
   int subscribe_port = 0;  // the tracker's publish port
@@ -43,6 +43,7 @@ struct RetargetInputs {
   int control_port = 0;
   std::filesystem::path template_reference, target, correspondences;
   int threads = 0;
+  bool skip_when_behind = true;
 };
 std::string RetargetConfigText(const RetargetInputs& inputs);
 

@@ -161,6 +161,8 @@ std::string LiveReport::ToJson() const {
   j["frames"] = frames;
   j["scans"] = scans;
   j["dropped"] = dropped;
+  j["lossless"] = lossless;
+  j["in_order"] = in_order;
   j["fps"] = fps;
   j["latency_median_ms"] = latency_median_ms;
   j["latency_p95_ms"] = latency_p95_ms;
@@ -229,6 +231,7 @@ LiveReport RunLive(const LiveOptions& o, const std::atomic<bool>* stop) {
 
   LiveReport report;
   report.frames = static_cast<std::int64_t>(frame_indices.size());
+  report.lossless = o.lossless;
   report.scan_vertices = static_cast<int>(scan.V.rows());
   report.scan_triangles = static_cast<int>(scan.F.rows());
   report.has_ground_truth =
@@ -252,11 +255,11 @@ LiveReport RunLive(const LiveOptions& o, const std::atomic<bool>* stop) {
   internal::WriteTextFile(
       config / "track.yaml",
       internal::TrackConfigText(tracker_ports, session.calibration_file(), shape_file, info.fps,
-                                o.tracker_threads, o.tracker_budget_ms));
-  internal::WriteTextFile(
-      config / "retarget.yaml",
-      internal::RetargetConfigText({tracker_publish, retarget_publish, retarget_control,
-                                    template_file, o.scan, o.correspondences, o.retarget_threads}));
+                                o.tracker_threads, o.tracker_budget_ms, !o.lossless));
+  internal::WriteTextFile(config / "retarget.yaml",
+                          internal::RetargetConfigText(
+                              {tracker_publish, retarget_publish, retarget_control, template_file,
+                               o.scan, o.correspondences, o.retarget_threads, !o.lossless}));
 
   zmq::context_t context;
   Daemon retargeter = MakeDaemon(o, net::DaemonKind::kRetarget, "retarget", "retarget",
@@ -402,6 +405,9 @@ LiveReport RunLive(const LiveOptions& o, const std::atomic<bool>* stop) {
 
   report.scans = static_cast<std::int64_t>(scan_frames.size());
   report.dropped = std::max<std::int64_t>(0, report.frames - report.scans);
+  report.in_order = std::adjacent_find(scan_frames.begin(), scan_frames.end(),
+                                       [](std::int64_t a, std::int64_t b) { return b <= a; }) ==
+                    scan_frames.end();
   report.tracked_frames = static_cast<std::int64_t>(tracked.size());
   if (report.scans > 1 && last_scan_ns > first_scan_ns) {
     report.fps = static_cast<double>(report.scans - 1) /

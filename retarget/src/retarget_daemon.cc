@@ -32,6 +32,8 @@ using Clock = std::chrono::steady_clock;
 constexpr std::size_t kLatencySamples = 250;
 // Messages read from one socket per turn of the loop (the rest next turn).
 constexpr int kMaxMessagesPerTurn = 1000;
+// Without skip_when_behind, the poses waiting to be deformed: 10 s at 25 fps.
+constexpr std::size_t kMaxWaitingPoses = 250;
 
 std::int64_t RealtimeNs() {
   timespec now{};
@@ -142,7 +144,7 @@ void Keep(std::deque<double>* samples, double value) {
 RetargetDaemonConfig ReadRetargetDaemonConfig(const fs::path& file) {
   const ConfigNode root = LoadConfig(file);
   root.CheckKeys({"name", "subscribe", "publish", "control", "security", "template_reference",
-                  "target", "correspondences", "scan_id", "retarget", "record",
+                  "target", "correspondences", "scan_id", "retarget", "record", "skip_when_behind",
                   "watchdog_interval_s"});
   RetargetDaemonConfig config;
   config.source = file;
@@ -194,6 +196,7 @@ RetargetDaemonConfig ReadRetargetDaemonConfig(const fs::path& file) {
     if (!config.record_ply && !config.record_pc2)
       record.Fail("records nothing: set ply or pc2 to true (or leave record out)");
   }
+  config.skip_when_behind = root.Bool("skip_when_behind", config.skip_when_behind);
   config.watchdog_interval_s =
       root.Number("watchdog_interval_s", config.watchdog_interval_s, 0.01, 3599);
   return config;
@@ -240,9 +243,13 @@ struct RetargetDaemon::Impl {
     status.last_error = why;
   }
 
-  // Reads what is waiting on `socket`; keeps the newest valid pose in
-  // *newest (an older one it replaces is skipped).
-  void Receive(zmq::socket_t& socket, std::optional<net::PoseMessage>* newest) {
+  // The valid poses received and not yet deformed, oldest first.
+  std::deque<net::PoseMessage> waiting;
+
+  // Reads what is waiting on `socket` into `waiting`. With skip_when_behind
+  // only the newest is kept (the older ones are skipped, counted); without,
+  // all of them, up to kMaxWaitingPoses.
+  void Receive(zmq::socket_t& socket) {
     for (int received = 0; received < kMaxMessagesPerTurn; ++received) {
       net::WireMessage message;
       if (!net::ReceiveMessage(socket, &message, zmq::recv_flags::dontwait)) return;
@@ -260,10 +267,14 @@ struct RetargetDaemon::Impl {
              (pose->vertices.rows() == 0 ? " (track.yaml send_vertices: false?)" : ""));
         continue;
       }
+      waiting.push_back(std::move(*pose));
+      const std::size_t keep = config.skip_when_behind ? 1 : kMaxWaitingPoses;
       std::lock_guard lock(mutex);
       ++status.frames_in;
-      if (*newest) ++status.skipped;
-      *newest = std::move(pose);
+      while (waiting.size() > keep) {
+        waiting.pop_front();
+        ++status.skipped;
+      }
     }
   }
 
@@ -392,23 +403,23 @@ void RetargetDaemon::Run(const std::atomic<bool>& stop, const std::function<void
   };
   while (!stop.load()) {
     try {
-      zmq::poll(items, std::chrono::milliseconds(5));
+      // No wait while poses are queued.
+      zmq::poll(items, std::chrono::milliseconds(impl.waiting.empty() ? 5 : 0));
     } catch (const zmq::error_t& e) {
       if (e.num() != EINTR) throw;
       continue;  // a signal (SIGTERM sets `stop`)
     }
-    // Never fall behind the tracker: of the poses waiting, the newest is
-    // deformed and the older ones are skipped (counted).
-    std::optional<net::PoseMessage> newest;
-    for (zmq::socket_t& socket : impl.subscribers) impl.Receive(socket, &newest);
-    if (newest) {
+    for (zmq::socket_t& socket : impl.subscribers) impl.Receive(socket);
+    if (!impl.waiting.empty()) {
+      const net::PoseMessage pose = std::move(impl.waiting.front());
+      impl.waiting.pop_front();
       const Clock::time_point received = Clock::now();
       try {
-        impl.Process(*newest, received);
+        impl.Process(pose, received);
       } catch (const std::exception& e) {
         // Whatever else one frame breaks (encoding its scan, say) costs that
         // frame, never the daemon.
-        impl.Drop("frame " + std::to_string(newest->stamp.frame_index) + ": " + e.what());
+        impl.Drop("frame " + std::to_string(pose.stamp.frame_index) + ": " + e.what());
       }
     }
     if (impl.recorder) {

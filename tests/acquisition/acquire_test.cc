@@ -19,6 +19,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <random>
+#include <sstream>
 #include <thread>
 #include <zmq.hpp>
 
@@ -88,9 +89,9 @@ struct SessionCleanup : ::testing::Environment {
 const auto* const kCleanup = ::testing::AddGlobalTestEnvironment(new SessionCleanup);
 
 // acquire.yaml for cameras [first, last] of the simulated session, replayed
-// at the recorded rate and looped.
+// at the recorded rate, looped unless `loop` is false.
 std::string ConfigText(const std::string& host, int publish_port, int control_port, int first,
-                       int last) {
+                       int last, bool loop = true) {
   std::string text = "host: " + host + "\n";
   text += "publish: tcp://127.0.0.1:" + std::to_string(publish_port) + "\n";
   text += "control: tcp://127.0.0.1:" + std::to_string(control_port) + "\n";
@@ -99,7 +100,7 @@ std::string ConfigText(const std::string& host, int publish_port, int control_po
     const std::string name = "cam" + std::to_string(c);
     text += "  - name: " + name + "\n";
     text += "    uri: replay://" + SimulatedSession().string() + "?camera=" + std::to_string(c) +
-            "&loop=1\n";
+            (loop ? "&loop=1" : "") + "\n";
     text += "    rig_index: " + std::to_string(c) + "\n";
     text +=
         "    background: " + (SimulatedSession() / "background" / (name + ".png")).string() + "\n";
@@ -387,6 +388,59 @@ nlohmann::json WaitForStatus(zmq::context_t& context, int control_port, std::chr
 // A real GigE Vision camera (Aravis's fake one) killed mid-stream: the
 // daemon reports the loss on its control socket and streams again when the
 // camera returns.
+// The CPU time (user + system) a process has used so far, from /proc.
+double ProcessCpuSeconds(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
+  const std::string text(std::istreambuf_iterator<char>(in), {});
+  // Fields 14 and 15 (utime, stime), counted after the command's ")".
+  std::istringstream fields(text.substr(text.rfind(')') + 2));
+  std::string field;
+  long long utime = 0, stime = 0;
+  for (int k = 3; k <= 15 && fields >> field; ++k) {
+    if (k == 14) utime = std::stoll(field);
+    if (k == 15) stime = std::stoll(field);
+  }
+  return static_cast<double>(utime + stime) / static_cast<double>(sysconf(_SC_CLK_TCK));
+}
+
+// A replay that has played out answers Grab at once; the capture threads
+// wait on it instead of spinning, which took the cores from the tracker.
+TEST(AcquireDaemonTest, AReplayThatHasEndedLeavesTheCoresIdle) {
+  TempFolder temp("acquire_ended");
+  const int publish = FreePort(), control_port = FreePort();
+  const fs::path config = WriteConfig(
+      temp.path(), "a.yaml", ConfigText("host-a", publish, control_port, 0, 3, /*loop=*/false));
+  const pid_t a = Spawn({SCANIMATE_EXE, "acquire", "--config", config.string()});
+  const ReapOnExit reap(a);
+  ASSERT_GT(a, 0);
+  zmq::context_t context;
+  zmq::socket_t control(context, zmq::socket_type::req);
+  control.set(zmq::sockopt::rcvtimeo, 30000);  // a bound on failure only
+  control.set(zmq::sockopt::req_relaxed, 1);
+  control.connect("tcp://127.0.0.1:" + std::to_string(control_port));
+  // The session is 1 s long; wait (bounded) until every camera has stopped.
+  bool ended = false;
+  for (const auto deadline = Clock::now() + std::chrono::seconds(60);
+       !ended && Clock::now() < deadline;) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    control.send(zmq::str_buffer("status"), zmq::send_flags::none);
+    zmq::message_t reply;
+    if (!control.recv(reply)) continue;
+    const nlohmann::json status = nlohmann::json::parse(reply.to_string());
+    ended = status["cameras"].size() == 4u;
+    for (const auto& camera : status["cameras"]) ended = ended && camera["state"] == "stopped";
+  }
+  ASSERT_TRUE(ended) << "the replay did not end";
+  const double before = ProcessCpuSeconds(a);
+  std::this_thread::sleep_for(std::chrono::seconds(2));
+  const double used = ProcessCpuSeconds(a) - before;
+  // Four spinning threads take whatever cores are free: seconds here, and
+  // still a large share on a loaded machine; waiting, almost nothing.
+  EXPECT_LT(used, 0.3) << "CPU seconds in 2 s after the replay ended";
+  kill(a, SIGTERM);
+  EXPECT_EQ(WaitFor(a, std::chrono::seconds(10)), 0);
+}
+
 TEST(AcquireDaemonTest, ReportsALostGigECameraAndRecoversWhenItReturns) {
   const std::string program = test_support::FindFakeCamera();
   if (program.empty()) GTEST_SKIP() << "arv-fake-gv-camera-0.8 is not installed (aravis-tools)";

@@ -578,8 +578,17 @@ TEST(Demo, SmallCaseRunsTheSimulatedStudioLiveOntoAScan) {
   std::ifstream report_file(live / "report.json");
   const nlohmann::json report = nlohmann::json::parse(report_file);
   EXPECT_EQ(report["frames"], 50);
+  // The demo runs --lossless: every frame comes out, in order, on any
+  // machine, tracked as well as `scanimate track` tracks this session
+  // (20 mm mean, 40 mm worst frame here; the tracker's goals are 20 and 60).
+  EXPECT_TRUE(report["lossless"].get<bool>());
   const int scans = report["scans"];
-  EXPECT_GT(scans, 0);
+  EXPECT_EQ(scans, 50);
+  EXPECT_EQ(report["dropped"], 0);
+  EXPECT_TRUE(report["in_order"].get<bool>());
+  ASSERT_TRUE(report["mpjpe_mm"].is_number()) << report.dump();
+  EXPECT_LT(report["mpjpe_mm"].get<double>(), 30.0);
+  EXPECT_LT(report["worst_frame_mm"].get<double>(), 60.0);
   const PointCache cache = ReadPc2(live / "scan" / "animation.pc2");
   const Mesh scan = ReadMesh(out / "scan" / "scan.ply");
   ASSERT_EQ(static_cast<int>(cache.frames.size()), scans);
@@ -590,18 +599,17 @@ TEST(Demo, SmallCaseRunsTheSimulatedStudioLiveOntoAScan) {
   for (const auto& frame : cache.frames) {
     ASSERT_TRUE(frame.allFinite());
     largest_motion = std::max(largest_motion, (frame - scan.V).rowwise().norm().maxCoeff());
-    // The scan walks, it keeps its size and stays near the floor; a frame
-    // the loaded machine tracked poorly may bend or lift it (docs/live.md).
-    EXPECT_NEAR(frame.col(1).maxCoeff() - frame.col(1).minCoeff(), height, 0.35 * height);
-    EXPECT_NEAR(frame.col(1).minCoeff(), 0.0, 0.3);
+    // The scan walks, keeps its size and stays on the floor.
+    EXPECT_NEAR(frame.col(1).maxCoeff() - frame.col(1).minCoeff(), height, 0.15 * height);
+    EXPECT_NEAR(frame.col(1).minCoeff(), 0.0, 0.1);
     lowest.push_back(frame.col(1).minCoeff());
     heights.push_back(frame.col(1).maxCoeff() - frame.col(1).minCoeff());
   }
-  // The median frame stands upright on its feet.
+  // The median frame stands upright with its feet on the floor (here: 1 cm).
   std::sort(lowest.begin(), lowest.end());
   std::sort(heights.begin(), heights.end());
-  EXPECT_NEAR(lowest[lowest.size() / 2], 0.0, 0.1);
-  EXPECT_NEAR(heights[heights.size() / 2], height, 0.15 * height);
+  EXPECT_NEAR(lowest[lowest.size() / 2], 0.0, 0.05);
+  EXPECT_NEAR(heights[heights.size() / 2], height, 0.1 * height);
   EXPECT_GT(largest_motion, 0.05) << "the scan did not move";
   EXPECT_TRUE(fs::exists(live / "tracked.bvh"));
   EXPECT_TRUE(fs::exists(live / "preview.mp4")) << report["preview_note"];

@@ -102,6 +102,21 @@ std::string LiveArguments(const Studio& s, const fs::path& out, int port_base) {
          std::to_string(port_base);
 }
 
+// `scanimate track` over the whole session with the prepared shape: its
+// mean joint error against the ground truth (mm), from its log line.
+double OfflineJointErrorMm(const Studio& s, const fs::path& out) {
+  const RunResult track = RunScanimate("track " + Quote(s.session) + " --shape " +
+                                       Quote(s.tracked / "shape.json") + " --out " + Quote(out));
+  EXPECT_EQ(track.exit_code, 0) << track.output;
+  const std::string marker = "joint error against the ground truth: mean ";
+  const std::size_t at = track.output.find(marker);
+  if (at == std::string::npos) {
+    ADD_FAILURE() << "no joint error in: " << track.output;
+    return 0.0;
+  }
+  return std::stod(track.output.substr(at + marker.size()));
+}
+
 nlohmann::json ReadJson(const fs::path& file) {
   std::ifstream in(file);
   return nlohmann::json::parse(in);
@@ -117,18 +132,21 @@ TEST(LiveTest, TheChainTurnsTheSessionIntoScanFramesWithEveryOutput) {
   const Studio& s = Prepared();
   TempFolder temp("live");
   const fs::path out = temp.path() / "run";
-  const RunResult run = RunScanimate(LiveArguments(s, out, PortBase()) + " --json --quiet");
+  // --lossless: every frame set is tracked and deformed, however loaded the
+  // machine (live, a stage behind takes the newest: the crash test below).
+  const RunResult run =
+      RunScanimate(LiveArguments(s, out, PortBase()) + " --lossless --json --quiet");
   ASSERT_EQ(run.exit_code, 0) << run.output;
   EXPECT_THAT(run.output, HasSubstr("end-to-end latency"));
 
   const nlohmann::json report = ReadJson(out / "report.json");
   EXPECT_EQ(report["frames"], kFrames);
+  EXPECT_TRUE(report["lossless"].get<bool>());
   const int scans = report["scans"];
-  // However loaded the machine, some of a 2 s walk gets through the chain
-  // (the tracker's first frame is a global search, seconds under load);
-  // what a stage skipped when behind counts as dropped.
-  EXPECT_GE(scans, 2) << run.output;
-  EXPECT_EQ(report["dropped"].get<int>(), kFrames - scans);
+  EXPECT_EQ(scans, kFrames) << "every frame comes out";
+  EXPECT_TRUE(report["in_order"].get<bool>());
+  EXPECT_EQ(report["dropped"].get<int>(), 0);
+  EXPECT_EQ(report["tracked_frames"].get<int>(), kFrames);
   EXPECT_GT(report["latency_median_ms"].get<double>(), 0.0);
   EXPECT_LE(report["latency_median_ms"].get<double>(), report["latency_p95_ms"].get<double>());
   EXPECT_LT(report["latency_p95_ms"].get<double>(), 30000.0);
@@ -136,12 +154,15 @@ TEST(LiveTest, TheChainTurnsTheSessionIntoScanFramesWithEveryOutput) {
   EXPECT_GT(report["retarget_startup_s"].get<double>(), 0.0);
   const Mesh scan = ReadMesh(s.scan / "scan.ply");
   EXPECT_EQ(report["scan_triangles"], scan.F.rows());
-  // The tracked template is on the performer (the ground truth's joints),
-  // not somewhere else in the studio: a wrong camera, frame or clock would
-  // put it metres off. How close depends on how many frames the loaded
-  // machine skipped (bench/live_bench.cc measures it).
+  // The tracked template is on the performer (the ground truth's joints):
+  // a wrong camera, frame or clock would put it metres off. Every frame
+  // tracked in order, it is as good as `scanimate track` with the same shape
+  // on the same frames (74 mm on these four 160x120 views); a set that a
+  // loaded machine completed late, tracked without that view, may cost a
+  // little.
   ASSERT_TRUE(report["mpjpe_mm"].is_number()) << report.dump();
-  EXPECT_LT(report["mpjpe_mm"].get<double>(), 400.0);
+  const double offline_mm = OfflineJointErrorMm(s, temp.path() / "offline");
+  EXPECT_LT(report["mpjpe_mm"].get<double>(), 1.1 * offline_mm + 2.0);
   EXPECT_TRUE(report["tracker_status"].is_object());
   EXPECT_EQ(report["acquire_status"].size(), 2u);
 

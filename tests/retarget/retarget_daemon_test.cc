@@ -14,6 +14,7 @@
 
 #include <chrono>
 #include <fstream>
+#include <numeric>
 #include <thread>
 
 #include <gmock/gmock.h>
@@ -391,6 +392,44 @@ TEST(RetargetDaemonTest, DeformsPoseMessagesIntoScanMessagesOnLoopback) {
   EXPECT_EQ(status["frames_out"].get<int>() + status["skipped"].get<int>(), frames_in + frames)
       << status.dump();
   EXPECT_EQ(status["last_frame_index"].get<int>(), 100 + frames - 1);
+}
+
+// skip_when_behind: false (a lossless run): a burst of poses is deformed
+// whole, in order, none skipped.
+TEST(RetargetDaemonTest, WithoutSkippingEveryPoseOfABurstComesOutInOrder) {
+  TempFolder temp("retargetd_lossless");
+  const int pose_port = FreePort();
+  const RetargetDaemonConfig config = ReadRetargetDaemonConfig(WriteFile(
+      temp / "retarget.yaml", InputFiles(temp.path()) +
+                                  "subscribe: tcp://127.0.0.1:" + std::to_string(pose_port) +
+                                  "\npublish: tcp://127.0.0.1:*\ncontrol: "
+                                  "tcp://127.0.0.1:*\nskip_when_behind: false\n"));
+  EXPECT_FALSE(config.skip_when_behind);
+  const Motion& walk = Walk();
+  zmq::context_t context;
+  PosePublisher publisher(context, pose_port);
+  DaemonOnThread running(context, config);
+  RetargetDaemon& daemon = running.daemon();
+  ASSERT_NO_FATAL_FAILURE(WaitUntilSubscribed(context, publisher, daemon.control_endpoint()));
+  ASSERT_TRUE(FirstScan(publisher, running.scans(), 0, walk.poses[0]));
+  const int before = QueryStatus(context, daemon.control_endpoint())["frames_out"].get<int>();
+
+  const int frames = static_cast<int>(walk.poses.size());
+  for (int frame = 0; frame < frames; ++frame) publisher.Send(100 + frame, walk.poses[frame]);
+  std::vector<std::int64_t> received;
+  for (const auto deadline = Clock::now() + std::chrono::seconds(60);
+       received.size() < static_cast<std::size_t>(frames) && Clock::now() < deadline;) {
+    net::WireMessage message;
+    if (!net::ReceiveMessage(running.scans(), &message)) continue;
+    if (auto scan = net::DecodeScan(net::View(message)); scan && scan->stamp.frame_index >= 100)
+      received.push_back(scan->stamp.frame_index);
+  }
+  std::vector<std::int64_t> expected(static_cast<std::size_t>(frames));
+  std::iota(expected.begin(), expected.end(), 100);
+  EXPECT_EQ(received, expected);
+  const nlohmann::json status = QueryStatus(context, daemon.control_endpoint());
+  EXPECT_EQ(status["skipped"].get<int>(), 0) << status.dump();
+  EXPECT_EQ(status["frames_out"].get<int>(), before + frames) << status.dump();
 }
 
 // Recording both ways: when Run ends, a PLY per published frame (named by

@@ -11,6 +11,7 @@
 
 #include <chrono>
 #include <fstream>
+#include <numeric>
 #include <thread>
 
 #include <gmock/gmock.h>
@@ -167,10 +168,14 @@ class SilPublisher {
     socket_.set(zmq::sockopt::linger, 0);
     socket_.bind("tcp://127.0.0.1:" + std::to_string(port));
   }
-  void SendFrameSet(const std::vector<cv::Mat>& masks) {
+  // Stamped now, or at `host_ns`.
+  void SendFrameSet(const std::vector<cv::Mat>& masks, std::int64_t host_ns = 0) {
     const std::int64_t now =
-        std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch())
-            .count();
+        host_ns != 0
+            ? host_ns
+            : std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch())
+                  .count();
+    last_host_ns_ = now;
     for (int c = 0; c < static_cast<int>(masks.size()); ++c) {
       net::SilhouetteMessage message;
       message.envelope.sender = "test/cam" + std::to_string(c);
@@ -184,10 +189,13 @@ class SilPublisher {
     ++frame_;
   }
   void SendRaw(net::WireMessage message) { net::SendMessage(socket_, std::move(message)); }
+  std::int64_t next_frame() const { return frame_; }
+  std::int64_t last_host_ns() const { return last_host_ns_; }
 
  private:
   zmq::socket_t socket_;
   std::int64_t frame_ = 0;
+  std::int64_t last_host_ns_ = 0;
 };
 
 // The daemon running on its own thread, with a subscriber to its pose
@@ -287,6 +295,87 @@ TEST(TrackDaemonTest, TracksSilMessagesIntoPoseMessagesOnLoopback) {
   EXPECT_EQ(status["dropped_messages"].get<int>(), 3) << status.dump();
   for (const char* field : {"fps", "latency_ms", "iou", "lost_frames", "late_frames"})
     EXPECT_TRUE(status.contains(field)) << field;
+}
+
+// Poses received until `count` have come (tried at least once, each try
+// bounded by the socket's 100 ms receive timeout, all of them by `limit`).
+std::vector<net::PoseMessage> ReceivePoses(zmq::socket_t& poses, std::size_t count,
+                                           std::chrono::milliseconds limit) {
+  std::vector<net::PoseMessage> received;
+  const auto deadline = Clock::now() + limit;
+  do {
+    net::WireMessage message;
+    if (!net::ReceiveMessage(poses, &message)) continue;
+    if (auto pose = net::DecodePose(net::View(message))) received.push_back(std::move(*pose));
+  } while (received.size() < count && Clock::now() < deadline);
+  return received;
+}
+
+// skip_when_behind: false (a lossless run): a burst of frame sets, all
+// ready at once, is tracked whole and in order; live (the default), the
+// newest is tracked and the others skipped.
+TEST(TrackDaemonTest, WithoutSkippingEveryFrameSetOfABurstIsTrackedInOrder) {
+  for (const bool skip : {false, true}) {
+    SCOPED_TRACE(skip ? "skip_when_behind: true" : "skip_when_behind: false");
+    TempFolder temp("track_daemon_lossless");
+    const int sil_port = FreePort();
+    const std::string text =
+        RigFiles(temp.path()) + "subscribe: tcp://127.0.0.1:" + std::to_string(sil_port) +
+        "\npublish: tcp://127.0.0.1:*\ncontrol: tcp://127.0.0.1:*\ntracker:\n  "
+        "frame_budget_ms: 0\nskip_when_behind: " +
+        (skip ? "true" : "false") + "\n";
+    const TrackDaemonConfig config = ReadTrackDaemonConfig(WriteFile(temp / "track.yaml", text));
+    EXPECT_EQ(config.skip_when_behind, skip);
+    zmq::context_t context;
+    SilPublisher publisher(context, sil_port);
+    DaemonOnThread running(context, config);
+    const std::vector<cv::Mat> masks = RenderSilhouettes(SmallRig(), TemplateBody(), APose(30));
+    // At the rig's pace until the first pose is out: subscribed, past the
+    // global search.
+    running.poses().set(zmq::sockopt::rcvtimeo, 1);
+    const auto deadline = Clock::now() + std::chrono::seconds(60);
+    for (auto next = Clock::now();
+         ReceivePoses(running.poses(), 1, std::chrono::milliseconds(0)).empty() &&
+         Clock::now() < deadline;) {
+      publisher.SendFrameSet(masks);
+      next += std::chrono::milliseconds(40);
+      std::this_thread::sleep_until(next);
+    }
+    ASSERT_LT(Clock::now(), deadline) << "no pose within 60 s";
+    constexpr int kBurst = 12;
+    constexpr std::int64_t kPeriodNs = 40'000'000;
+    const std::int64_t first = publisher.next_frame();
+    // Sent at once, stamped on the rig's grid from the next slot on (a slot
+    // already past is late, as a frame of it would be).
+    const std::int64_t last_ns = publisher.last_host_ns();
+    const std::int64_t now_ns =
+        std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch())
+            .count();
+    const std::int64_t next_slot = (now_ns - last_ns) / kPeriodNs + 1;
+    for (int k = 0; k < kBurst; ++k)
+      publisher.SendFrameSet(masks, last_ns + (next_slot + k) * kPeriodNs);
+    // The burst's poses (a paced set still waiting may come before them).
+    std::vector<std::int64_t> frames;
+    for (const auto limit = Clock::now() + std::chrono::seconds(skip ? 10 : 60);
+         (frames.empty() || frames.back() < first + kBurst - 1) && Clock::now() < limit;) {
+      for (const net::PoseMessage& pose :
+           ReceivePoses(running.poses(), 1, std::chrono::milliseconds(100))) {
+        if (pose.stamp.frame_index >= first) frames.push_back(pose.stamp.frame_index);
+      }
+    }
+    const nlohmann::json status = QueryStatus(context, running.daemon().control_endpoint());
+    if (!skip) {
+      std::vector<std::int64_t> expected(kBurst);
+      std::iota(expected.begin(), expected.end(), first);
+      EXPECT_EQ(frames, expected);
+      EXPECT_EQ(status["skipped_sets"].get<int>(), 0) << status.dump();
+    } else {
+      EXPECT_LT(frames.size(), static_cast<std::size_t>(kBurst));
+      ASSERT_FALSE(frames.empty());
+      EXPECT_EQ(frames.back(), first + kBurst - 1) << "the newest is tracked";
+      EXPECT_GT(status["skipped_sets"].get<int>(), 0) << status.dump();
+    }
+  }
 }
 
 // Without `shape:` the daemon fits the performer's shape on its first

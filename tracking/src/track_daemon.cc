@@ -24,6 +24,10 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+// Without skip_when_behind, the frame sets waiting for the tracker: 10 s at
+// 25 fps (8 masks each); beyond it the oldest are skipped.
+constexpr std::size_t kMaxWaitingSets = 250;
+
 std::int64_t SteadyNs() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch())
       .count();
@@ -53,7 +57,8 @@ std::string JoinEndpoints(const std::vector<std::string>& endpoints) {
 TrackDaemonConfig ReadTrackDaemonConfig(const fs::path& file) {
   const ConfigNode root = LoadConfig(file);
   root.CheckKeys({"name", "subscribe", "publish", "control", "security", "calibration", "shape",
-                  "shape_frames", "send_vertices", "sync", "tracker", "watchdog_interval_s"});
+                  "shape_frames", "send_vertices", "skip_when_behind", "sync", "tracker",
+                  "watchdog_interval_s"});
   TrackDaemonConfig config;
   config.source = file;
   config.name = root.String("name", config.name);
@@ -115,6 +120,7 @@ TrackDaemonConfig ReadTrackDaemonConfig(const fs::path& file) {
   config.shape_frames =
       static_cast<int>(root.Integer("shape_frames", config.shape_frames, 1, 10000));
   config.send_vertices = root.Bool("send_vertices", config.send_vertices);
+  config.skip_when_behind = root.Bool("skip_when_behind", config.skip_when_behind);
 
   if (const ConfigNode sync = root["sync"]; sync.defined()) {
     sync.CheckKeys({"mode", "fps", "tolerance_fraction", "deadline_periods"});
@@ -204,10 +210,12 @@ struct TrackDaemon::Impl {
     return SteadyNs() + static_cast<std::int64_t>(host_offset_ns.value_or(0.0));
   }
 
-  void Receive(zmq::socket_t& socket) {
+  // Reads up to a turn's worth of what waits on `socket`; true when nothing
+  // more is waiting (so no set is emitted short of a member still queued).
+  bool Receive(zmq::socket_t& socket) {
     for (int received = 0; received < 256; ++received) {
       net::WireMessage message;
-      if (!net::ReceiveMessage(socket, &message, zmq::recv_flags::dontwait)) return;
+      if (!net::ReceiveMessage(socket, &message, zmq::recv_flags::dontwait)) return true;
       net::DecodeError error;
       std::optional<net::SilhouetteMessage> sil = net::DecodeSilhouette(net::View(message), &error);
       if (!sil) {
@@ -251,6 +259,7 @@ struct TrackDaemon::Impl {
         Drop(e.what());
       }
     }
+    return false;
   }
 
   void ExpirePending() {
@@ -260,9 +269,20 @@ struct TrackDaemon::Impl {
     }
   }
 
-  TrackingFrame TakeFrame(const sync::FrameSet& set, FrameStamp* stamp,
-                          std::int64_t* newest_host_ns) {
+  // A set the assembler emitted, its masks taken out of `pending`.
+  struct ReadySet {
     TrackingFrame frame;
+    FrameStamp stamp;
+    std::int64_t newest_host_ns = 0;
+    std::uint64_t sequence = 0;
+    bool complete = false;
+  };
+  std::deque<ReadySet> ready;  // oldest first
+
+  ReadySet Take(const sync::FrameSet& set) {
+    ReadySet out;
+    out.sequence = set.sequence;
+    out.complete = set.complete;
     bool first = true;
     for (const auto& member : set.members) {
       cv::Mat mask;
@@ -272,25 +292,38 @@ struct TrackDaemon::Impl {
           mask = std::move(it->second.mask);
           pending.erase(it);
         }
-        if (first) *stamp = member->stamp;
+        if (first) out.stamp = member->stamp;
         first = false;
-        *newest_host_ns = std::max(*newest_host_ns, member->stamp.host_timestamp_ns);
+        out.newest_host_ns = std::max(out.newest_host_ns, member->stamp.host_timestamp_ns);
       }
-      frame.masks.push_back(std::move(mask));
+      out.frame.masks.push_back(std::move(mask));
     }
-    frame.frame_index = stamp->frame_index;
-    return frame;
+    out.frame.frame_index = out.stamp.frame_index;
+    return out;
   }
 
-  void Forget(const sync::FrameSet& set) {
-    for (const auto& member : set.members)
-      if (member) pending.erase(member->payload_id);
+  // Queues the emitted sets. Live, only the newest is kept and the older
+  // ones are skipped (counted), so the tracker never falls behind the rig;
+  // without skip_when_behind every set is kept, up to kMaxWaitingSets.
+  void Queue(const std::vector<sync::FrameSet>& sets) {
+    for (const sync::FrameSet& set : sets) ready.push_back(Take(set));
+    const std::size_t keep = config.skip_when_behind ? 1 : kMaxWaitingSets;
+    std::int64_t skipped = 0;
+    while (ready.size() > keep) {
+      ready.pop_front();
+      ++skipped;
+    }
+    if (skipped == 0) return;
+    std::lock_guard lock(mutex);
+    status.skipped_sets += skipped;
+    status.frame_sets += skipped;
+    if (!config.skip_when_behind)
+      status.last_error = "more than " + std::to_string(kMaxWaitingSets) +
+                          " frame sets waiting: the oldest skipped";
   }
 
-  void Process(const sync::FrameSet& set) {
-    FrameStamp stamp;
-    std::int64_t newest_host_ns = 0;
-    TrackingFrame frame = TakeFrame(set, &stamp, &newest_host_ns);
+  void Process(ReadySet&& set) {
+    TrackingFrame& frame = set.frame;
     {
       std::lock_guard lock(mutex);
       ++status.frame_sets;
@@ -314,7 +347,7 @@ struct TrackDaemon::Impl {
     net::PoseMessage pose;
     pose.envelope.sender = config.name;
     pose.envelope.sequence = pose_sequence++;
-    pose.stamp = stamp;
+    pose.stamp = set.stamp;
     pose.parameters.assign(report.pose.data(), report.pose.data() + kNumDofs);
     if (config.send_vertices) pose.vertices = tracker->body().Pose(report.pose).cast<float>();
     net::SendMessage(publisher, net::EncodePose(pose), zmq::send_flags::dontwait);
@@ -336,7 +369,7 @@ struct TrackDaemon::Impl {
     }
     status.mean_iou = used > 0 ? sum / used : 0.0;
     status.min_iou = used > 0 ? lowest : 0.0;
-    status.latency_ms = static_cast<double>(HostNow() - newest_host_ns) * 1e-6;
+    status.latency_ms = static_cast<double>(HostNow() - set.newest_host_ns) * 1e-6;
     recent.push_back(now);
     while (!recent.empty() && now - recent.front() > std::chrono::seconds(2)) recent.pop_front();
   }
@@ -429,31 +462,28 @@ void TrackDaemon::Run(const std::atomic<bool>& stop, const std::function<void()>
   };
   while (!stop.load()) {
     try {
-      zmq::poll(items, std::chrono::milliseconds(5));
+      // No wait while frame sets are queued for the tracker.
+      zmq::poll(items, std::chrono::milliseconds(impl.ready.empty() ? 5 : 0));
     } catch (const zmq::error_t& e) {
       if (e.num() != EINTR) throw;
       continue;  // a signal (SIGTERM sets `stop`)
     }
-    for (zmq::socket_t& socket : impl.subscribers) impl.Receive(socket);
-    std::vector<sync::FrameSet> sets = impl.assembler->Poll(impl.HostNow());
-    // Never fall behind the rig: when several sets are ready, the newest is
-    // tracked and the older ones are skipped (counted).
-    if (sets.size() > 1) {
-      for (std::size_t i = 0; i + 1 < sets.size(); ++i) impl.Forget(sets[i]);
-      std::lock_guard lock(impl.mutex);
-      impl.status.skipped_sets += static_cast<std::int64_t>(sets.size() - 1);
-      impl.status.frame_sets += static_cast<std::int64_t>(sets.size() - 1);
-    }
-    if (!sets.empty()) {
+    bool drained = true;
+    for (zmq::socket_t& socket : impl.subscribers) drained = impl.Receive(socket) && drained;
+    if (drained) impl.Queue(impl.assembler->Poll(impl.HostNow()));
+    if (!impl.ready.empty()) {
+      Impl::ReadySet set = std::move(impl.ready.front());
+      impl.ready.pop_front();
+      const std::uint64_t sequence = set.sequence;
       try {
-        impl.Process(sets.back());
+        impl.Process(std::move(set));
       } catch (const std::exception& e) {
         // Whatever else one frame set breaks (encoding its pose, say)
         // costs that frame, never the daemon.
         std::lock_guard lock(impl.mutex);
         ++impl.status.lost_frames;
         impl.status.last_error =
-            std::string("frame set ") + std::to_string(sets.back().sequence) + ": " + e.what();
+            std::string("frame set ") + std::to_string(sequence) + ": " + e.what();
       }
     }
     impl.ExpirePending();

@@ -50,8 +50,12 @@ struct LiveOptions {
   // came meanwhile are skipped (counted as dropped): accuracy first.
   double tracker_budget_ms = 0;
   int retarget_threads = 0;  // the retarget daemon's; 0: chosen by timing (docs/retarget.md)
-  bool record_ply = true;    // OUT/scan/NNNNNN.ply per frame (the PC2 is always written)
-  bool preview = true;       // OUT/preview.mp4 and OUT/contact_sheet.png
+  // Every frame set tracked and deformed, in order (the daemons'
+  // skip_when_behind: false): nothing skipped, and the latency grows while
+  // the chain is slower than the rig. Default: live, the newest is taken.
+  bool lossless = false;
+  bool record_ply = true;  // OUT/scan/NNNNNN.ply per frame (the PC2 is always written)
+  bool preview = true;     // OUT/preview.mp4 and OUT/contact_sheet.png
   int preview_camera = 0;
   double startup_timeout_s = 300;  // for the retarget daemon's factorisation, say
   // After the replay's end, how long the run waits for a scan frame before
@@ -66,6 +70,8 @@ struct LiveReport {
   std::int64_t frames = 0;       // frame sets the session holds (what the cameras send)
   std::int64_t scans = 0;        // scan frames received
   std::int64_t dropped = 0;      // frames - scans: skipped, lost or late anywhere in the chain
+  bool lossless = false;         // the run's LiveOptions::lossless
+  bool in_order = true;          // every scan frame came after the one before it
   double fps = 0;                // scans per second from the first to the last received
   double latency_median_ms = 0;  // capture stamp -> scan received
   double latency_p95_ms = 0;

@@ -15,9 +15,10 @@
 //
 // One message's fault never ends the daemon: a pose that does not decode,
 // carries no vertices or the wrong number of them is counted and dropped; a
-// frame the retargeter or the recorder throws on is counted too. The daemon
-// never falls behind: when several poses are waiting it deforms the newest
-// and counts the others as skipped.
+// frame the retargeter or the recorder throws on is counted too. Live, the
+// daemon never falls behind: when several poses are waiting it deforms the
+// newest and counts the others as skipped (skip_when_behind: false deforms
+// every pose, in order).
 #include <atomic>
 #include <cstdint>
 #include <filesystem>
@@ -55,6 +56,7 @@ struct RetargetDaemonConfig {
   std::filesystem::path record_folder;
   bool record_ply = false;
   bool record_pc2 = false;
+  bool skip_when_behind = true;  // false: every pose is deformed, in order
   double watchdog_interval_s = 5.0;
 };
 

@@ -44,8 +44,12 @@ struct TrackDaemonConfig {
   std::filesystem::path shape;        // shape.json; empty: fitted from the first shape_frames sets
   int shape_frames = 25;
   bool send_vertices = true;  // posed template vertices in each pose message
-  sync::SyncOptions sync;     // num_cameras comes from the calibration
-  TrackerOptions tracker;     // frame_budget_ms defaults to one period (40 ms at 25 fps)
+  // Live: of the frame sets waiting, the newest is tracked and the older ones
+  // skipped. false: every set is tracked in order (a recording, a test),
+  // falling behind the rig when the tracker is slower than it.
+  bool skip_when_behind = true;
+  sync::SyncOptions sync;  // num_cameras comes from the calibration
+  TrackerOptions tracker;  // frame_budget_ms defaults to one period (40 ms at 25 fps)
   double watchdog_interval_s = 5.0;
 };
 
