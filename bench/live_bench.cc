@@ -27,6 +27,7 @@ struct Options {
   std::vector<int> triangles = {100000, 300000};
   int tracker_threads = 1;
   bool preview = false;
+  bool lossless = false;
 };
 
 // Appended, not `"'" + s + "'"`, which GCC 12 warns about (-Wrestrict, a
@@ -82,6 +83,7 @@ int RunBench(const Options& o) {
     run.out = cache / ("run_" + std::to_string(triangles));
     fs::remove_all(run.out);
     run.tracker_threads = o.tracker_threads;
+    run.lossless = o.lossless;
     run.preview = o.preview;
     run.record_ply = o.preview;
     std::fprintf(stderr, "bench_live: live run, %d-triangle scan\n", triangles);
@@ -128,5 +130,7 @@ int main(int argc, char** argv) {
       ->check(BoundedCount(1, 256))
       ->capture_default_str();
   cli.add_flag("--preview", o.preview, "Also record PLY frames and write the preview");
+  cli.add_flag("--lossless", o.lossless,
+               "Every frame set tracked and deformed, in order (scanimate live --lossless)");
   return ParseAndRun(cli, argc, argv, [&] { return RunBench(o); });
 }
