@@ -44,8 +44,9 @@ RunResult RunScanimate(const std::string& arguments) {
 }
 
 // Ports below the ephemeral range (where the other tests' free ports come
-// from), apart per process.
-int PortBase() { return 20000 + 40 * (getpid() % 200); }
+// from), 100 apart per process: a run takes 22 from its base, and the tests
+// of one process start at +0, +25, +50 and +75.
+int PortBase() { return 20000 + 100 * (getpid() % 120); }
 
 // What every test here starts from, made once per binary: a 2 s session of
 // a generated performer (4 cameras, 160x120, ground truth), its shape
@@ -220,6 +221,36 @@ TEST(LiveTest, TheChainCarriesOnAfterTheTrackerIsKilled) {
   EXPECT_GT(report["tracker_status"]["published"].get<int>(), 0)
       << "the restarted tracker published";
   EXPECT_FALSE(fs::exists(out / "preview.mp4"));
+}
+
+// The retarget daemon killed half-way and started again, lossless: it
+// factorises again meanwhile, the poses sent then are lost and counted as
+// dropped (never silently), and the scans carry on after it, in order.
+TEST(LiveTest, TheChainCarriesOnAfterTheRetargetDaemonIsKilled) {
+  if (!HaveOpenGl()) GTEST_SKIP() << "no headless OpenGL here to render the session";
+  const Studio& s = Prepared();
+  TempFolder temp("live_crash_retarget");
+  const fs::path out = temp.path() / "run";
+  const RunResult run =
+      RunScanimate(LiveArguments(s, out, PortBase() + 75) +
+                   " --lossless --crash retarget@1.2 --no-preview --no-ply --quiet");
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  EXPECT_THAT(run.output, HasSubstr("1 daemon restart(s)"));
+  const nlohmann::json report = ReadJson(out / "report.json");
+  EXPECT_EQ(report["restarts"], 1);
+  // Every pose reached this run (the tracker was not touched); each one
+  // without its scan frame is a dropped frame.
+  EXPECT_EQ(report["tracked_frames"].get<int>(), kFrames);
+  const int scans = report["scans"];
+  EXPECT_GT(scans, 0);
+  EXPECT_EQ(scans + report["dropped"].get<int>(), kFrames);
+  EXPECT_TRUE(report["in_order"].get<bool>());
+  // The status is the restarted daemon's: it deformed what came after it.
+  ASSERT_TRUE(report["retarget_status"].is_object()) << report.dump();
+  EXPECT_GT(report["retarget_status"]["frames_out"].get<int>(), 0);
+  EXPECT_LE(report["retarget_status"]["frames_out"].get<int>(), scans);
+  const PointCache cache = ReadPc2(out / "scan" / "animation.pc2");
+  EXPECT_EQ(static_cast<int>(cache.frames.size()), scans);
 }
 
 TEST(LiveTest, BadInputExitsTwoNamingTheFile) {
