@@ -212,6 +212,16 @@ nlohmann::json QueryStatus(zmq::context_t& context, const std::string& endpoint)
   return nlohmann::json::parse(reply.to_string());
 }
 
+// retarget.yaml in `temp`: the test's inputs, subscribed to `pose_port`,
+// publishing and answering on free loopback ports, then `extra` keys.
+RetargetDaemonConfig LoopbackConfig(const TempFolder& temp, int pose_port,
+                                    const std::string& extra = "") {
+  return ReadRetargetDaemonConfig(WriteFile(
+      temp / "retarget.yaml",
+      InputFiles(temp.path()) + "subscribe: tcp://127.0.0.1:" + std::to_string(pose_port) +
+          "\npublish: tcp://127.0.0.1:*\ncontrol: tcp://127.0.0.1:*\n" + extra));
+}
+
 // Stands in for the tracker: a `pose` PUB socket.
 class PosePublisher {
  public:
@@ -318,10 +328,7 @@ std::optional<net::ScanMessage> FirstScan(PosePublisher& publisher, zmq::socket_
 TEST(RetargetDaemonTest, DeformsPoseMessagesIntoScanMessagesOnLoopback) {
   TempFolder temp("retargetd");
   const int pose_port = FreePort();
-  const RetargetDaemonConfig config = ReadRetargetDaemonConfig(WriteFile(
-      temp / "retarget.yaml", InputFiles(temp.path()) +
-                                  "subscribe: tcp://127.0.0.1:" + std::to_string(pose_port) +
-                                  "\npublish: tcp://127.0.0.1:*\ncontrol: tcp://127.0.0.1:*\n"));
+  const RetargetDaemonConfig config = LoopbackConfig(temp, pose_port);
   const Motion& walk = Walk();
   zmq::context_t context;
   PosePublisher publisher(context, pose_port);
@@ -399,11 +406,7 @@ TEST(RetargetDaemonTest, DeformsPoseMessagesIntoScanMessagesOnLoopback) {
 TEST(RetargetDaemonTest, WithoutSkippingEveryPoseOfABurstComesOutInOrder) {
   TempFolder temp("retargetd_lossless");
   const int pose_port = FreePort();
-  const RetargetDaemonConfig config = ReadRetargetDaemonConfig(WriteFile(
-      temp / "retarget.yaml", InputFiles(temp.path()) +
-                                  "subscribe: tcp://127.0.0.1:" + std::to_string(pose_port) +
-                                  "\npublish: tcp://127.0.0.1:*\ncontrol: "
-                                  "tcp://127.0.0.1:*\nskip_when_behind: false\n"));
+  const RetargetDaemonConfig config = LoopbackConfig(temp, pose_port, "skip_when_behind: false\n");
   EXPECT_FALSE(config.skip_when_behind);
   const Motion& walk = Walk();
   zmq::context_t context;
@@ -438,11 +441,8 @@ TEST(RetargetDaemonTest, WithoutSkippingEveryPoseOfABurstComesOutInOrder) {
 TEST(RetargetDaemonTest, RecordsEveryPublishedFrameCompletelyWhenStopped) {
   TempFolder temp("retargetd_record");
   const int pose_port = FreePort();
-  const RetargetDaemonConfig config = ReadRetargetDaemonConfig(WriteFile(
-      temp / "retarget.yaml", InputFiles(temp.path()) +
-                                  "subscribe: tcp://127.0.0.1:" + std::to_string(pose_port) +
-                                  "\npublish: tcp://127.0.0.1:*\ncontrol: tcp://127.0.0.1:*\n"
-                                  "record:\n  folder: recorded\n  ply: true\n  pc2: true\n"));
+  const RetargetDaemonConfig config =
+      LoopbackConfig(temp, pose_port, "record:\n  folder: recorded\n  ply: true\n  pc2: true\n");
   const Motion& walk = Walk();
   zmq::context_t context;
   PosePublisher publisher(context, pose_port);
