@@ -64,7 +64,13 @@ int RunLive(const LiveCommandOptions& o) {
         r.mpjpe_mm, r.worst_frame_mm, static_cast<long long>(r.tracked_frames));
   std::printf("live: scan %d vertices, %d triangles; retarget daemon start-up %.1f s\n",
               r.scan_vertices, r.scan_triangles, r.retarget_startup_s);
-  if (r.restarts > 0) std::printf("live: %d daemon restart(s) (crash test)\n", r.restarts);
+  if (r.restarts > 0) {
+    std::printf("live: %d daemon restart(s) (crash test)", r.restarts);
+    if (r.resume_s >= 0)
+      std::printf(", publishing again %.2f s after the kill\n", r.resume_s);
+    else
+      std::printf(", the restarted daemon published nothing before the end\n");
+  }
   if (!r.preview_note.empty()) std::printf("live: no preview: %s\n", r.preview_note.c_str());
   std::printf("live: outputs in %s (report.json, scan/, tracked.bvh%s)\n", run.out.c_str(),
               r.preview_codec.empty() ? "" : ", preview.mp4, contact_sheet.png");

@@ -50,8 +50,8 @@ void AddLiveOptions(CLI::App& app, LiveCommandOptions* o) {
   sub->add_flag("!--no-ply", run.record_ply, "Record only the PC2, no PLY per frame (no preview)");
   sub->add_flag("!--no-preview", run.preview, "No preview video or contact sheet");
   sub->add_option("--crash", o->crash,
-                  "Crash test: SIGKILL a daemon (tracker or retarget) S seconds into the replay, "
-                  "then start it again, as systemd would: DAEMON@S");
+                  "Crash test: SIGKILL a daemon (acquire: the first host's, tracker or retarget) S "
+                  "seconds into the replay, then start it again, as systemd would: DAEMON@S");
   sub->add_flag("--json", o->json, "Print the report (report.json) as one line last");
   sub->add_flag("--quiet", run.quiet, "No progress lines");
 }

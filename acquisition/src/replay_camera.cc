@@ -94,6 +94,7 @@ class ReplayCamera final : public ReportingCameraSource {
     start_ = Clock::now();
     next_ = 0;
     loops_ = 0;
+    if (epoch_ns_) SkipFramesAlreadyPast();
     SetState(CameraState::kStreaming);
   }
   void Stop() override { SetState(CameraState::kStopped); }
@@ -112,7 +113,7 @@ class ReplayCamera final : public ReportingCameraSource {
     // Where frame next_ falls on the wall clock.
     const FrameStamp& first = frames.front();
     const FrameStamp& last = frames.back();
-    const double period = 1.0 / (settings_.frame_rate ? *settings_.frame_rate : reader_.info().fps);
+    const double period = Period();
     const std::int64_t span_ns =
         last.host_timestamp_ns - first.host_timestamp_ns + static_cast<std::int64_t>(period * 1e9);
     const std::int64_t span_frames = last.frame_index - first.frame_index + 1;
@@ -121,12 +122,7 @@ class ReplayCamera final : public ReportingCameraSource {
     stamp.host_timestamp_ns += loops_ * span_ns;
     stamp.device_timestamp_ns += loops_ * span_ns;
     if (!fast_) {
-      double offset_s;
-      if (settings_.frame_rate) {
-        offset_s = static_cast<double>(stamp.frame_index - first.frame_index) * period;
-      } else {
-        offset_s = static_cast<double>(stamp.host_timestamp_ns - first.host_timestamp_ns) * 1e-9;
-      }
+      const double offset_s = OffsetSeconds(stamp, first, period);
       auto due = start_ + std::chrono::duration_cast<Clock::duration>(
                               std::chrono::duration<double>(offset_s));
       if (epoch_ns_) {  // due on the wall clock, waited for on the steady one
@@ -204,6 +200,40 @@ class ReplayCamera final : public ReportingCameraSource {
                        text + "'");
     }
     return value;
+  }
+
+  double Period() const {
+    return 1.0 / (settings_.frame_rate ? *settings_.frame_rate : reader_.info().fps);
+  }
+
+  // When a stamp is due, in seconds after the first frame's.
+  double OffsetSeconds(const FrameStamp& stamp, const FrameStamp& first, double period) const {
+    if (settings_.frame_rate)
+      return static_cast<double>(stamp.frame_index - first.frame_index) * period;
+    return static_cast<double>(stamp.host_timestamp_ns - first.host_timestamp_ns) * 1e-9;
+  }
+
+  // A camera started after its epoch (a daemon restarted mid-take) goes on
+  // from the frame due now, as a physical one would: the frames due while
+  // it was down are lost, and counted as dropped, instead of being sent in
+  // a late burst.
+  void SkipFramesAlreadyPast() {
+    const auto& frames = reader_.frames(session_camera_);
+    const double period = Period();
+    const std::int64_t now_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                    std::chrono::system_clock::now().time_since_epoch())
+                                    .count();
+    const double late_s = static_cast<double>(now_ns - *epoch_ns_) * 1e-9;
+    if (late_s <= period) return;
+    const double span_s = OffsetSeconds(frames.back(), frames.front(), period) + period;
+    if (loop_) loops_ = static_cast<std::int64_t>(late_s / span_s);
+    const double into_pass_s = late_s - static_cast<double>(loops_) * span_s;
+    while (next_ < frames.size() &&
+           OffsetSeconds(frames[next_], frames.front(), period) < into_pass_s - 0.5 * period)
+      ++next_;
+    std::lock_guard lock(mutex_);
+    statistics_.dropped +=
+        static_cast<std::int64_t>(next_) + loops_ * static_cast<std::int64_t>(frames.size());
   }
 
   const CameraUri uri_;

@@ -121,6 +121,18 @@ nlohmann::json ParsedOrNull(const std::string& text) {
   return parsed.is_discarded() ? nlohmann::json(nullptr) : parsed;
 }
 
+// Frames an acquire daemon's status says its cameras published (0 when
+// the answer is not one).
+std::int64_t PublishedFrames(const nlohmann::json& status) {
+  std::int64_t published = 0;
+  if (!status.is_object() || !status.contains("cameras") || !status["cameras"].is_array()) return 0;
+  for (const nlohmann::json& camera : status["cameras"]) {
+    if (camera.is_object() && camera.contains("published") && camera["published"].is_number())
+      published += camera["published"].get<std::int64_t>();
+  }
+  return published;
+}
+
 }  // namespace
 
 bool LiveOptions::IsValid(std::string* why) const {
@@ -149,8 +161,9 @@ bool LiveOptions::IsValid(std::string* why) const {
   if (!(startup_timeout_s > 0 && startup_timeout_s <= 3600))
     return fail("startup_timeout_s must be in (0, 3600]");
   if (!crash.daemon.empty()) {
-    if (crash.daemon != "tracker" && crash.daemon != "retarget")
-      return fail("crash: the daemon must be tracker or retarget, not '" + crash.daemon + "'");
+    if (crash.daemon != "acquire" && crash.daemon != "tracker" && crash.daemon != "retarget")
+      return fail("crash: the daemon must be acquire, tracker or retarget, not '" + crash.daemon +
+                  "'");
     if (!(crash.at_s >= 0 && crash.at_s < 3600)) return fail("crash: the time must be 0..3600 s");
   }
   return true;
@@ -175,6 +188,7 @@ std::string LiveReport::ToJson() const {
   j["retarget_startup_s"] = retarget_startup_s;
   j["wall_s"] = wall_s;
   j["restarts"] = restarts;
+  j["resume_s"] = resume_s >= 0 ? nlohmann::json(resume_s) : nlohmann::json(nullptr);
   j["preview_codec"] = preview_codec;
   j["preview_note"] = preview_note;
   j["tracker_status"] = ParsedOrNull(tracker_status);
@@ -324,6 +338,8 @@ LiveReport RunLive(const LiveOptions& o, const std::atomic<bool>* stop) {
   std::vector<double> latencies_ms;
   std::int64_t first_scan_ns = 0, last_scan_ns = 0;
   bool crashed = false;
+  std::int64_t killed_ns = 0;  // when the crash test's SIGKILL went
+  auto last_resume_poll = Clock::now();
   auto last_progress = Clock::now();
   zmq::pollitem_t items[] = {{poses.handle(), 0, ZMQ_POLLIN, 0},
                              {scans.handle(), 0, ZMQ_POLLIN, 0}};
@@ -336,6 +352,8 @@ LiveReport RunLive(const LiveOptions& o, const std::atomic<bool>* stop) {
             pose && pose->parameters.size() == static_cast<std::size_t>(tracking::kNumDofs)) {
           tracked[pose->stamp.frame_index] =
               Eigen::Map<const tracking::PoseVector>(pose->parameters.data());
+          if (crashed && report.resume_s < 0 && o.crash.daemon == "tracker")
+            report.resume_s = static_cast<double>(RealtimeNs() - killed_ns) * 1e-9;
         }
       }
     }
@@ -345,6 +363,8 @@ LiveReport RunLive(const LiveOptions& o, const std::atomic<bool>* stop) {
         auto frame = net::DecodeScan(net::View(message));
         if (!frame || frame->vertices.rows() != scan.V.rows()) continue;
         latencies_ms.push_back(static_cast<double>(now_ns - frame->stamp.host_timestamp_ns) * 1e-6);
+        if (crashed && report.resume_s < 0 && o.crash.daemon == "retarget")
+          report.resume_s = static_cast<double>(now_ns - killed_ns) * 1e-9;
         if (scan_frames.empty()) first_scan_ns = now_ns;
         last_scan_ns = now_ns;
         scan_frames.push_back(frame->stamp.frame_index);
@@ -356,14 +376,27 @@ LiveReport RunLive(const LiveOptions& o, const std::atomic<bool>* stop) {
     const std::int64_t now_ns = RealtimeNs();
     if (!o.crash.daemon.empty() && !crashed &&
         now_ns >= epoch_ns + static_cast<std::int64_t>(o.crash.at_s * 1e9)) {
-      Daemon& victim = o.crash.daemon == "tracker" ? tracker : retargeter;
+      Daemon& victim = o.crash.daemon == "acquire"   ? acquirers.front()
+                       : o.crash.daemon == "tracker" ? tracker
+                                                     : retargeter;
       spdlog::warn("live: crash test: SIGKILL to the {} daemon, then started again",
                    victim.process->name());
+      killed_ns = now_ns;
       victim.process->Signal(SIGKILL);
       while (victim.process->Running()) std::this_thread::sleep_for(std::chrono::milliseconds(5));
       victim.process->Start();
       ++report.restarts;
       crashed = true;
+    }
+    // The acquire daemon's frames go only to the tracker: its status says
+    // when the restarted one publishes again (asked every 100 ms, briefly,
+    // so that the scans' arrival times stay true).
+    if (crashed && report.resume_s < 0 && o.crash.daemon == "acquire" &&
+        Clock::now() - last_resume_poll > std::chrono::milliseconds(100)) {
+      last_resume_poll = Clock::now();
+      if (PublishedFrames(ParsedOrNull(
+              AskStatus(context, acquirers.front(), std::chrono::milliseconds(30)))) > 0)
+        report.resume_s = static_cast<double>(RealtimeNs() - killed_ns) * 1e-9;
     }
     for (Daemon* d : all()) {
       if (!d->process->Running() && d->process->exit_code().value_or(0) != 0)

@@ -108,9 +108,9 @@ TEST(ReplayCameraTest, EpochMovesEveryStampByTheSameAmount) {
   TempFolder temp("replay");
   const auto folder = WriteSession(temp, 40);
   const SessionReader session(folder);
-  // An epoch in the past: every frame is due at once, stamped as if the
-  // first had gone out at that moment.
-  const std::int64_t epoch = RealtimeNs() - 3'000'000'000LL;
+  // The first frame due 1 s from now (started before then: no frame is
+  // past), every stamp moved as if the first had gone out at that moment.
+  const std::int64_t epoch = RealtimeNs() + 1'000'000'000LL;
   const auto camera =
       OpenCamera("replay://" + folder.string() + "?camera=cam1&epoch=" + std::to_string(epoch), 1);
   camera->Start();
@@ -137,6 +137,44 @@ TEST(ReplayCameraTest, EpochInTheFutureHoldsTheFirstFrame) {
   camera->Start();
   CameraFrame frame;
   EXPECT_EQ(camera->Grab(&frame, std::chrono::milliseconds(1)), GrabResult::kTimeout);
+}
+
+// A replay started after its epoch (its daemon restarted mid-take) goes on
+// from the frame due now, as a camera would; the frames it missed count as
+// dropped. Frames 10 minutes apart: no stall of a loaded machine moves the
+// frame due now.
+TEST(ReplayCameraTest, StartedAfterItsEpochItGoesOnFromTheFrameDueNow) {
+  TempFolder temp("replay");
+  const auto folder = WriteSession(temp, 600'000);
+  constexpr std::int64_t kMinuteNs = 60'000'000'000LL;
+  // 22 minutes late: frames 10 and 11 (0 and 10 minutes in) are past, 12
+  // (20 minutes in) is due, 13 is 8 minutes away.
+  const auto camera = OpenCamera("replay://" + folder.string() + "?camera=0&epoch=" +
+                                     std::to_string(RealtimeNs() - 22 * kMinuteNs),
+                                 0);
+  camera->Start();
+  CameraFrame frame;
+  ASSERT_EQ(camera->Grab(&frame, kBound), GrabResult::kFrame);
+  EXPECT_EQ(frame.stamp.frame_index, 12);
+  EXPECT_EQ(camera->statistics().dropped, 2);
+  EXPECT_EQ(camera->Grab(&frame, std::chrono::milliseconds(1)), GrabResult::kTimeout);
+
+  // Looped, 50 + 22 minutes late: the second pass's third frame.
+  const auto looped = OpenCamera("replay://" + folder.string() + "?camera=0&loop=1&epoch=" +
+                                     std::to_string(RealtimeNs() - 72 * kMinuteNs),
+                                 0);
+  looped->Start();
+  ASSERT_EQ(looped->Grab(&frame, kBound), GrabResult::kFrame);
+  EXPECT_EQ(frame.stamp.frame_index, 17);
+  EXPECT_EQ(looped->statistics().dropped, 7);
+
+  // Later than the whole take: it has ended, every frame missed.
+  const auto over = OpenCamera("replay://" + folder.string() + "?camera=0&epoch=" +
+                                   std::to_string(RealtimeNs() - 60 * kMinuteNs),
+                               0);
+  over->Start();
+  EXPECT_EQ(over->Grab(&frame, kBound), GrabResult::kEnded);
+  EXPECT_EQ(over->statistics().dropped, 5);
 }
 
 TEST(ReplayCameraTest, LoopContinuesTheFrameIndices) {

@@ -220,7 +220,41 @@ TEST(LiveTest, TheChainCarriesOnAfterTheTrackerIsKilled) {
   ASSERT_TRUE(report["tracker_status"].is_object()) << report.dump();
   EXPECT_GT(report["tracker_status"]["published"].get<int>(), 0)
       << "the restarted tracker published";
+  ASSERT_TRUE(report["resume_s"].is_number()) << report.dump();
+  EXPECT_GT(report["resume_s"].get<double>(), 0.0);
+  EXPECT_THAT(run.output, HasSubstr("s after the kill"));
   EXPECT_FALSE(fs::exists(out / "preview.mp4"));
+}
+
+// The first host's acquire daemon killed half-way and started again,
+// lossless: its replay goes on from the frame due then, as a camera would,
+// so the frames due while it was down are lost. The loss is counted where
+// it happened (the restarted daemon's cameras' drops) and where it is felt
+// (the tracker's incomplete sets, fitted from the other host's views), and
+// every frame set still comes out, in order.
+TEST(LiveTest, TheChainCarriesOnAfterAnAcquireDaemonIsKilled) {
+  if (!HaveOpenGl()) GTEST_SKIP() << "no headless OpenGL here to render the session";
+  const Studio& s = Prepared();
+  TempFolder temp("live_crash_acquire");
+  const fs::path out = temp.path() / "run";
+  const RunResult run =
+      RunScanimate(LiveArguments(s, out, PortBase() + 50) +
+                   " --lossless --crash acquire@1.0 --no-preview --no-ply --quiet");
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  const nlohmann::json report = ReadJson(out / "report.json");
+  EXPECT_EQ(report["restarts"], 1);
+  EXPECT_EQ(report["scans"].get<int>(), kFrames) << report.dump();
+  EXPECT_EQ(report["tracked_frames"].get<int>(), kFrames);
+  EXPECT_TRUE(report["in_order"].get<bool>());
+  ASSERT_TRUE(report["resume_s"].is_number()) << report.dump();
+  EXPECT_GT(report["resume_s"].get<double>(), 0.0);
+  ASSERT_TRUE(report["tracker_status"].is_object()) << report.dump();
+  EXPECT_GT(report["tracker_status"]["incomplete_sets"].get<int>(), 0);
+  ASSERT_TRUE(report["acquire_status"][0].is_object()) << report.dump();
+  int drops = 0;
+  for (const nlohmann::json& camera : report["acquire_status"][0]["cameras"])
+    drops += camera["drops"].get<int>();
+  EXPECT_GT(drops, 0) << "the restarted daemon counts the frames it missed";
 }
 
 // The retarget daemon killed half-way and started again, lossless: it
@@ -269,9 +303,9 @@ TEST(LiveTest, BadInputExitsTwoNamingTheFile) {
   EXPECT_EQ(full.exit_code, 2) << full.output;
   EXPECT_THAT(full.output, HasSubstr("holds an earlier run"));
   const RunResult crash =
-      RunScanimate(LiveArguments(s, temp.path() / "b", PortBase() + 50) + " --crash acquire@1");
+      RunScanimate(LiveArguments(s, temp.path() / "b", PortBase() + 50) + " --crash recorder@1");
   EXPECT_EQ(crash.exit_code, 2) << crash.output;
-  EXPECT_THAT(crash.output, HasSubstr("tracker or retarget"));
+  EXPECT_THAT(crash.output, HasSubstr("acquire, tracker or retarget"));
   EXPECT_FALSE(fs::exists(temp.path() / "b")) << "nothing is written for a refused run";
 }
 

@@ -26,7 +26,7 @@ namespace scanimate::live {
 // A daemon killed (SIGKILL) during the run and started again at once, as
 // systemd's Restart=on-failure would: the chain must carry on.
 struct CrashTest {
-  std::string daemon;  // "tracker" or "retarget"; empty: none
+  std::string daemon;  // "acquire" (the first host's), "tracker" or "retarget"; empty: none
   double at_s = 0;     // seconds after the replay's first frame
 };
 
@@ -85,6 +85,11 @@ struct LiveReport {
   double retarget_startup_s = 0;  // the retarget daemon's reading and factorising
   double wall_s = 0;              // the replay's first frame to the last scan (0: none came)
   int restarts = 0;               // daemons started again (the crash test)
+  // The crash test's resume: from the SIGKILL until the restarted daemon
+  // published again (an acquire daemon's frames, the tracker's poses, the
+  // retarget daemon's scans); negative when it published nothing before
+  // the run ended.
+  double resume_s = -1;
   // The daemons' last status answers (JSON text; "" when none came).
   std::string tracker_status;
   std::string retarget_status;
