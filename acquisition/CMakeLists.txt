@@ -10,5 +10,5 @@ scanimate_add_library(acquisition
           src/v4l2_camera.cc src/libcamera_camera.cc src/replay_camera.cc src/silhouette.cc
           src/acquire_config.cc src/acquire.cc src/recorder.cc
   PUBLIC_DEPS scanimate::core scanimate::net opencv_core
-  PRIVATE_DEPS opencv_imgproc opencv_imgcodecs opencv_video PkgConfig::ARAVIS
+  PRIVATE_DEPS opencv_imgproc opencv_video PkgConfig::ARAVIS
                PkgConfig::LIBCAMERA yaml-cpp nlohmann_json::nlohmann_json)

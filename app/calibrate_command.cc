@@ -6,7 +6,6 @@
 #include <optional>
 
 #include <spdlog/spdlog.h>
-#include <opencv2/imgcodecs.hpp>
 
 #include "command_line.h"
 #include "commands.h"
@@ -15,6 +14,7 @@
 #include "scanimate/calibration/intrinsics.h"
 #include "scanimate/calibration/report.h"
 #include "scanimate/core/error.h"
+#include "scanimate/core/image_codec.h"
 #include "scanimate/core/progress.h"
 #include "scanimate/core/session.h"
 
@@ -118,8 +118,9 @@ int Intrinsics(const CalibrateCommandOptions& o) {
   std::vector<BoardView> views;
   cv::Size size;
   for (const fs::path& file : ImageFiles(o.images)) {
-    const cv::Mat image = cv::imread(file.string(), cv::IMREAD_GRAYSCALE);
-    if (image.empty()) throw InputError(file.string() + ": not an image OpenCV can read");
+    std::string why;
+    const cv::Mat image = ReadImageFile(file, ImageColour::kGrey, &why);
+    if (image.empty()) throw InputError(file.string() + ": not a PNG or JPEG image (" + why + ")");
     if (size.area() == 0) size = image.size();
     if (image.size() != size) {
       throw InputError(file.string() + ": " + std::to_string(image.cols) + "x" +

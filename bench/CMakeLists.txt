@@ -9,7 +9,7 @@ target_link_libraries(bench_cli PUBLIC scanimate::core CLI11::CLI11 PRIVATE spdl
 # cached, retarget_workload.h).
 add_executable(bench_retarget retarget_bench.cc retarget_workload.cc retarget_picture.cc)
 target_link_libraries(bench_retarget PRIVATE bench_cli scanimate::retarget scanimate::sim
-  scanimate::tracking scanimate::core opencv_imgcodecs opencv_imgproc)
+  scanimate::tracking scanimate::core opencv_imgproc)
 target_compile_definitions(bench_retarget PRIVATE SCANIMATE_SHARED_DATA="${SCANIMATE_SHARED_DATA}")
 
 if(SCANIMATE_BUILD_TESTS)
@@ -25,7 +25,7 @@ if(SCANIMATE_BUILD_TESTS)
 endif()
 
 add_executable(bench_render render_bench.cc)
-target_link_libraries(bench_render PRIVATE bench_cli scanimate::sim scanimate::core opencv_imgcodecs)
+target_link_libraries(bench_render PRIVATE bench_cli scanimate::sim scanimate::core)
 
 if(SCANIMATE_BUILD_TESTS)
   # Smoke test: renders a few frame sets and ends in its JSON line; skipped
@@ -68,7 +68,7 @@ endif()
 
 # scripts/bench protocol: mask encodings (RLE vs PNG) and silhouette messages.
 add_executable(bench_protocol protocol_bench.cc)
-target_link_libraries(bench_protocol PRIVATE bench_cli scanimate::net scanimate::core opencv_imgproc opencv_imgcodecs)
+target_link_libraries(bench_protocol PRIVATE bench_cli scanimate::net scanimate::core opencv_imgproc)
 if(SCANIMATE_BUILD_TESTS)
   add_test(NAME bench_protocol_quick COMMAND bench_protocol --quick)
   set_tests_properties(bench_protocol_quick PROPERTIES TIMEOUT 120
@@ -79,7 +79,7 @@ endif()
 # simulated studio's ground truth (noise, shadows, flicker).
 add_executable(bench_silhouettes silhouettes_bench.cc)
 target_link_libraries(bench_silhouettes PRIVATE bench_cli scanimate::acquisition scanimate::sim scanimate::core
-  opencv_imgcodecs opencv_imgproc)
+  opencv_imgproc)
 if(SCANIMATE_BUILD_TESTS)
   add_test(NAME bench_silhouettes_quick COMMAND bench_silhouettes --quick)
   set_tests_properties(bench_silhouettes_quick PROPERTIES TIMEOUT 300 LABELS gl
@@ -90,7 +90,7 @@ endif()
 # tracker and scored against their ground truth (issue 11's figures).
 add_executable(bench_track track_bench.cc)
 target_link_libraries(bench_track PRIVATE bench_cli scanimate::track_session scanimate::tracking
-  scanimate::sim scanimate::core opencv_imgproc opencv_imgcodecs)
+  scanimate::sim scanimate::core opencv_imgproc)
 target_compile_definitions(bench_track PRIVATE SCANIMATE_SHARED_DATA="${SCANIMATE_SHARED_DATA}")
 if(SCANIMATE_BUILD_TESTS)
   add_test(NAME bench_track_quick COMMAND bench_track --quick --cache ${CMAKE_CURRENT_BINARY_DIR}/track_cache)
@@ -103,7 +103,7 @@ endif()
 # replay's decode cost, and the session codec against PNG (issue 10).
 add_executable(bench_record record_bench.cc)
 target_link_libraries(bench_record PRIVATE bench_cli scanimate::acquisition scanimate::sim scanimate::core
-  opencv_imgcodecs)
+ )
 if(SCANIMATE_BUILD_TESTS)
   add_test(NAME bench_record_quick COMMAND bench_record --quick)
   set_tests_properties(bench_record_quick PROPERTIES TIMEOUT 300 LABELS gl
@@ -114,7 +114,7 @@ endif()
 # against its truth; the Pose2Sim demo's intrinsics against its Qualisys file.
 add_executable(bench_calibration calibration_bench.cc)
 target_link_libraries(bench_calibration PRIVATE bench_cli scanimate::calibration scanimate::sim
-  scanimate::core opencv_imgcodecs)
+  scanimate::core)
 target_compile_definitions(bench_calibration PRIVATE SCANIMATE_SHARED_DATA="${SCANIMATE_SHARED_DATA}")
 if(SCANIMATE_BUILD_TESTS)
   add_test(NAME bench_calibration_quick COMMAND bench_calibration --quick --no-sim)

@@ -17,7 +17,6 @@
 #include <unistd.h>
 
 #include <Eigen/Geometry>
-#include <opencv2/imgcodecs.hpp>
 
 #include "bench_cli.h"
 #include "scanimate/calibration/board.h"
@@ -25,6 +24,7 @@
 #include "scanimate/calibration/intrinsics.h"
 #include "scanimate/calibration/report.h"
 #include "scanimate/core/error.h"
+#include "scanimate/core/image_codec.h"
 #include "scanimate/core/session.h"
 #include "scanimate/sim/renderer.h"
 #include "scanimate/sim/studio.h"
@@ -141,7 +141,7 @@ RealScore RealCase() {
     std::vector<BoardView> views;
     cv::Size size;
     for (const fs::path& file : files) {
-      const cv::Mat image = cv::imread(file.string(), cv::IMREAD_GRAYSCALE);
+      const cv::Mat image = ReadImageFile(file, ImageColour::kGrey);
       size = image.size();
       BoardView view;
       view.label = file.filename().string();

@@ -15,10 +15,10 @@
 #include <string>
 #include <vector>
 
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "bench_cli.h"
+#include "scanimate/core/image_codec.h"
 #include "scanimate/net/wire.h"
 
 namespace scanimate::net {
@@ -70,7 +70,7 @@ std::vector<cv::Mat> LoadMasks(const std::filesystem::path& folder, int limit) {
   std::vector<cv::Mat> masks;
   for (const auto& file : files) {
     if (static_cast<int>(masks.size()) >= limit) break;
-    cv::Mat mask = cv::imread(file.string(), cv::IMREAD_GRAYSCALE);
+    cv::Mat mask = ReadImageFile(file, ImageColour::kGrey);
     if (!mask.empty()) masks.push_back(mask > 0);
   }
   if (masks.empty()) throw std::invalid_argument("no PNG masks under " + folder.string());

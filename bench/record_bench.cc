@@ -27,13 +27,13 @@
 #include <vector>
 
 #include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
 
 #include "bench_cli.h"
 #include "scanimate/acquisition/camera.h"
 #include "scanimate/acquisition/camera_backend.h"
 #include "scanimate/acquisition/recorder.h"
 #include "scanimate/core/error.h"
+#include "scanimate/core/image_codec.h"
 #include "scanimate/core/output_location.h"
 #include "scanimate/core/session.h"
 #include "scanimate/sim/motion.h"
@@ -180,7 +180,7 @@ CaseResult RecordCase(const std::string& name, const FramePool& pool, double fps
     camera.rig_index = c;
     if (masks) {
       camera.background = work / (name + "-plate" + std::to_string(c) + ".png");
-      cv::imwrite(camera.background.string(), pool.plates[c]);
+      WriteImageFile(camera.background, pool.plates[c]);
     }
     config.cameras.push_back(camera);
   }
@@ -225,15 +225,15 @@ CaseResult RecordCase(const std::string& name, const FramePool& pool, double fps
 void CompareWithPng(const FramePool& pool, const std::string& label) {
   double png_bytes = 0, png_s = 0, png_decode_s = 0, store_bytes = 0, store_s = 0;
   int n = 0;
-  std::vector<uchar> png;
+  std::vector<std::uint8_t> png;
   for (const auto& camera : pool.frames) {
     for (const cv::Mat& frame : camera) {
       auto t = Clock::now();
-      cv::imencode(".png", frame, png, {cv::IMWRITE_PNG_COMPRESSION, 1});
+      png = EncodePng(frame, 1);
       png_s += std::chrono::duration<double>(Clock::now() - t).count();
       png_bytes += png.size();
       t = Clock::now();
-      cv::imdecode(png, cv::IMREAD_UNCHANGED);
+      DecodeImageBytes(png, frame.channels() == 3 ? ImageColour::kBgr : ImageColour::kGrey);
       png_decode_s += std::chrono::duration<double>(Clock::now() - t).count();
       t = Clock::now();
       store_bytes += StoredFrameBytes(frame, pool.format);

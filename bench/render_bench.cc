@@ -22,9 +22,9 @@
 #include <vector>
 
 #include <Eigen/Core>
-#include <opencv2/imgcodecs.hpp>
 
 #include "bench_cli.h"
+#include "scanimate/core/image_codec.h"
 #include "scanimate/core/mesh.h"
 #include "scanimate/core/output_location.h"
 #include "scanimate/sim/renderer.h"
@@ -89,8 +89,8 @@ int Run(const BenchOptions& o) {
     std::filesystem::create_directories(images_folder);
     for (std::size_t c = 0; c < images.size(); ++c) {
       const std::string base = images_folder + "/" + rig.cameras[c].name;
-      cv::imwrite(base + "_colour.png", images[c].colour);
-      cv::imwrite(base + "_silhouette.png", images[c].silhouette);
+      WriteImageFile(base + "_colour.png", images[c].colour);
+      WriteImageFile(base + "_silhouette.png", images[c].silhouette);
     }
   }
   std::vector<double> frame_ms;

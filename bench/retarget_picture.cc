@@ -1,13 +1,14 @@
 #include "retarget_picture.h"
 
 #include <algorithm>
+#include <fstream>
 #include <stdexcept>
 
 #include <Eigen/Eigenvalues>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "scanimate/core/camera.h"
+#include "scanimate/core/image_codec.h"
 #include "scanimate/sim/renderer.h"
 
 namespace scanimate::retarget::bench {
@@ -112,8 +113,10 @@ void WritePicture(const Mesh& rest, const std::vector<PicturePanel>& panels,
   }
   cv::Mat picture;
   cv::hconcat(columns, picture);
-  if (!cv::imwrite(path.string(), picture, {cv::IMWRITE_JPEG_QUALITY, 88}))
-    throw std::runtime_error(path.string() + ": cannot write the picture");
+  const std::vector<std::uint8_t> jpeg = EncodeJpeg(picture, 88);
+  std::ofstream out(path, std::ios::binary);
+  out.write(reinterpret_cast<const char*>(jpeg.data()), static_cast<std::streamsize>(jpeg.size()));
+  if (!out) throw std::runtime_error(path.string() + ": cannot write the picture");
 }
 
 }  // namespace scanimate::retarget::bench

@@ -17,12 +17,12 @@
 #include <vector>
 
 #include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "bench_cli.h"
 #include "scanimate/acquisition/silhouette.h"
 #include "scanimate/core/error.h"
+#include "scanimate/core/image_codec.h"
 #include "scanimate/core/output_location.h"
 #include "scanimate/sim/studio.h"
 
@@ -92,10 +92,10 @@ CaseResult RunCase(const sim::Person& performer, const tracking::MotionClip& mot
         truth += cv::countNonZero(camera.silhouette);
       }
       if (!dump.empty() && k == 0) {
-        cv::imwrite(dump + "/frame" + std::to_string(c) + ".png", camera.image);
-        cv::imwrite(dump + "/plate" + std::to_string(c) + ".png", plates[c]);
-        cv::imwrite(dump + "/mask" + std::to_string(c) + ".png", mask);
-        cv::imwrite(dump + "/truth" + std::to_string(c) + ".png", camera.silhouette);
+        WriteImageFile(dump + "/frame" + std::to_string(c) + ".png", camera.image);
+        WriteImageFile(dump + "/plate" + std::to_string(c) + ".png", plates[c]);
+        WriteImageFile(dump + "/mask" + std::to_string(c) + ".png", mask);
+        WriteImageFile(dump + "/truth" + std::to_string(c) + ".png", camera.silhouette);
         cv::Mat vis = camera.image.clone();
         vis.setTo(cv::Scalar(0, 0, 255), mask > camera.silhouette);
         vis.setTo(cv::Scalar(255, 0, 0), mask < camera.silhouette);
@@ -104,7 +104,7 @@ CaseResult RunCase(const sim::Person& performer, const tracking::MotionClip& mot
         cv::hconcat(camera.image(box), vis(box), side);
         cv::hconcat(side, plates[c](box), side);
         cv::resize(side, side, cv::Size(), 2, 2, cv::INTER_NEAREST);
-        cv::imwrite(dump + "/vis" + std::to_string(c) + ".png", side);
+        WriteImageFile(dump + "/vis" + std::to_string(c) + ".png", side);
       }
       view_iou[c] += iou;
       ++view_frames[c];

@@ -28,11 +28,11 @@
 #include <string>
 #include <vector>
 
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "bench_cli.h"
 #include "scanimate/core/error.h"
+#include "scanimate/core/image_codec.h"
 #include "scanimate/core/output_location.h"
 #include "scanimate/core/progress.h"
 #include "scanimate/sim/faults.h"
@@ -225,7 +225,7 @@ void WriteOverlays(const fs::path& folder, const std::string& name, const Sessio
       image.setTo(cv::Scalar(170, 140, 255), fitted & truth);
       const fs::path file = folder / (name + "_cam" + std::to_string(c) + "_f" +
                                       std::to_string(reports[k].frame_index) + ".png");
-      cv::imwrite(file.string(), image);
+      WriteImageFile(file, image);
     }
   }
 }

@@ -6,7 +6,7 @@ find_package(CLI11 REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(Ceres REQUIRED)
 # Camera model, calibration and session files (core), calibration boards (sim).
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d aruco)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc calib3d aruco)
 find_package(yaml-cpp REQUIRED)
 # The headless studio renderer: EGL (surfaceless Mesa platform); GL entry
 # points are loaded through eglGetProcAddress, so no libGL is linked.

@@ -2,14 +2,18 @@
 # model and calibration, session folders, errors and progress. No networking
 # here (that is net/), so pure-geometry libraries link no ZeroMQ.
 # zstd codes the frames of session format 2 (src/frame_store.h).
+# PNG (libspng) and JPEG (libjpeg-turbo) in src/image_codec.cc: not
+# OpenCV's imgcodecs, whose GDAL costs every process 0.2 s at start
+# (core/image_codec.h).
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
+pkg_check_modules(IMAGE_CODECS REQUIRED IMPORTED_TARGET spng libturbojpeg)
 scanimate_add_library(core
   SOURCES src/mesh.cc src/mesh_io.cc src/obj_io.cc src/ply_io.cc src/text_tokens.cc src/mesh_check.cc src/pc2.cc src/progress.cc src/file_util.cc src/output_location.cc
     src/staging_folder.cc src/session.cc src/session_inspect.cc src/frame_store.cc src/camera.cc
-    src/calibration_file.cc src/config.cc
+    src/calibration_file.cc src/config.cc src/image_codec.cc
   PUBLIC_DEPS Eigen3::Eigen opencv_core
-  PRIVATE_DEPS opencv_imgcodecs yaml-cpp spdlog::spdlog PkgConfig::ZSTD)
+  PRIVATE_DEPS opencv_imgproc yaml-cpp spdlog::spdlog PkgConfig::ZSTD PkgConfig::IMAGE_CODECS)
 
 # `scanimate session export --out FILE.mkv` (FFV1 in Matroska) and
 # VideoWriter (core/video_writer.h: MP4, MKV) when FFmpeg's libraries are

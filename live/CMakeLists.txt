@@ -6,7 +6,7 @@
 scanimate_add_library(live_preview
   SOURCES src/preview.cc
   PUBLIC_DEPS scanimate::core opencv_core
-  PRIVATE_DEPS scanimate::sim opencv_imgproc opencv_imgcodecs
+  PRIVATE_DEPS scanimate::sim opencv_imgproc
   HEADERS include/scanimate/live/preview.h)
 scanimate_add_library(live
   SOURCES src/live_run.cc src/live_configs.cc src/daemon_process.cc

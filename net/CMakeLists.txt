@@ -19,7 +19,7 @@ scanimate_add_library(net
   SOURCES src/wire.cc src/mask_codec.cc src/wire_socket.cc src/secure_socket.cc src/daemon_sockets.cc
     ${SCANIMATE_WIRE_GENERATED_DIR}/messages_generated.h
   PUBLIC_DEPS scanimate::core Eigen3::Eigen opencv_core scanimate::zmq
-  PRIVATE_DEPS opencv_imgcodecs opencv_imgproc flatbuffers::flatbuffers)
+  PRIVATE_DEPS opencv_imgproc flatbuffers::flatbuffers)
 target_include_directories(net PRIVATE ${SCANIMATE_WIRE_GENERATED_DIR})
 
 # `scanimate status`: every daemon's control socket asked at once, one screen

@@ -52,3 +52,9 @@ endforeach()
 add_custom_target(public_header_check)
 add_dependencies(public_header_check ${header_check_targets})
 add_subdirectory(live)
+
+# The program loads no OpenCV imgcodecs (nor the GDAL behind it): 0.3 s of
+# every start, every daemon restart (docs/conventions.md, "Image files").
+add_test(NAME program_loads_no_imgcodecs
+  COMMAND sh -c "if ldd \"$1\" | grep -E 'libopencv_imgcodecs|libgdal'; then echo \"$1 loads the libraries above: read and write images through core/image_codec.h\"; exit 1; fi" sh $<TARGET_FILE:scanimate>)
+set_tests_properties(program_loads_no_imgcodecs PROPERTIES LABELS layout)

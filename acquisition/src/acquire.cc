@@ -5,13 +5,13 @@
 #include <deque>
 #include <mutex>
 #include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <optional>
 #include <thread>
 #include <zmq.hpp>
 
 #include "scanimate/core/error.h"
+#include "scanimate/core/image_codec.h"
 #include "scanimate/net/daemon_sockets.h"
 #include "scanimate/net/wire_socket.h"
 
@@ -239,11 +239,12 @@ AcquireDaemon::AcquireDaemon(const AcquireConfig& config) : impl_(std::make_uniq
     auto camera = std::make_unique<Impl::Camera>();
     camera->index = static_cast<int>(impl_->cameras.size());
     camera->config = camera_config;
-    const cv::Mat plate = cv::imread(camera_config.background.string(), cv::IMREAD_COLOR);
+    std::string why;
+    const cv::Mat plate = ReadImageFile(camera_config.background, ImageColour::kBgr, &why);
     if (plate.empty()) {
       throw InputError(config.source.string() + ": cameras[" + std::to_string(camera->index) +
                        "].background: " + camera_config.background.string() +
-                       " is missing or not an image");
+                       " is missing or not an image (" + why + ")");
     }
     camera->plate_size = plate.size();
     camera->extractor = std::make_unique<SilhouetteExtractor>(plate, config.silhouette);

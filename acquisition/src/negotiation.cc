@@ -1,4 +1,5 @@
 #include "scanimate/acquisition/negotiation.h"
+#include "scanimate/core/image_codec.h"
 
 #include <algorithm>
 #include <cmath>
@@ -6,7 +7,6 @@
 #include <limits>
 #include <sstream>
 
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 namespace scanimate::acquisition {
@@ -80,12 +80,8 @@ cv::Mat DecodeFrame(RawFormat format, const void* data, std::size_t size, int wi
   auto* bytes = static_cast<unsigned char*>(const_cast<void*>(data));
   if (format == RawFormat::kMjpeg) {
     if (size == 0) return {};
-    cv::Mat image;
-    try {
-      image = cv::imdecode(cv::Mat(1, static_cast<int>(size), CV_8UC1, bytes), cv::IMREAD_COLOR);
-    } catch (const cv::Exception&) {
-      return {};
-    }
+    const cv::Mat image =
+        DecodeImageBytes(std::span<const std::uint8_t>(bytes, size), ImageColour::kBgr);
     if (image.empty() || image.cols != width || image.rows != height) return {};
     return image;
   }

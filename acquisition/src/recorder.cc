@@ -8,12 +8,12 @@
 #include <cmath>
 #include <cstring>
 #include <mutex>
-#include <opencv2/imgcodecs.hpp>
 #include <thread>
 #include <vector>
 
 #include "scanimate/core/camera.h"
 #include "scanimate/core/error.h"
+#include "scanimate/core/image_codec.h"
 #include "scanimate/core/session.h"
 
 namespace scanimate::acquisition {
@@ -108,10 +108,12 @@ RecordSummary Record(const AcquireConfig& config, const RecordOptions& options,
       throw InputError(where + ": camera " + camera_config.name + ": " + result.Summary());
     }
     if (options.write_masks) {
-      const cv::Mat plate = cv::imread(camera_config.background.string(), cv::IMREAD_COLOR);
+      std::string why;
+      const cv::Mat plate = ReadImageFile(camera_config.background, ImageColour::kBgr, &why);
       if (plate.empty()) {
         throw InputError(where + ": camera " + camera_config.name + ": background " +
-                         camera_config.background.string() + " is missing or not an image");
+                         camera_config.background.string() + " is missing or not an image (" + why +
+                         ")");
       }
       camera.extractor = std::make_unique<SilhouetteExtractor>(plate, config.silhouette);
       camera.plate_size = plate.size();

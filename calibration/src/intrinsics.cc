@@ -5,10 +5,10 @@
 #include <cstdio>
 
 #include <opencv2/calib3d.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "scanimate/core/error.h"
+#include "scanimate/core/image_codec.h"
 #include "stats.h"
 
 namespace scanimate::calibration {
@@ -232,8 +232,7 @@ void WriteCoveragePng(const std::filesystem::path& file, cv::Size image_size,
                 result.used.size(), result.covered_cells, result.coverage_cells, result.rms_px);
   cv::putText(canvas, text, cv::Point(6, 18), cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0),
               1, cv::LINE_AA);
-  if (!cv::imwrite(file.string(), canvas))
-    throw InputError(file.string() + ": cannot write the PNG");
+  WriteImageFile(file, canvas);
 }
 
 }  // namespace scanimate::calibration

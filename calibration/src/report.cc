@@ -8,11 +8,11 @@
 
 #include <spdlog/spdlog.h>
 #include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "file_text.h"
 #include "scanimate/core/error.h"
+#include "scanimate/core/image_codec.h"
 #include "scanimate/core/session.h"
 
 namespace fs = std::filesystem;
@@ -187,8 +187,7 @@ void WriteLayoutPng(const fs::path& file, const RigResult& rig) {
   cv::putText(canvas, "from above: x right, z down the page; 1 m = " + Fixed(scale, 0) + " px",
               cv::Point(6, side - 10), cv::FONT_HERSHEY_SIMPLEX, 0.42, cv::Scalar(0, 0, 0), 1,
               cv::LINE_AA);
-  if (!cv::imwrite(file.string(), canvas))
-    throw InputError(file.string() + ": cannot write the PNG");
+  WriteImageFile(file, canvas);
 }
 
 void WriteReport(const fs::path& folder, const SessionCalibration& calibration) {

@@ -15,7 +15,6 @@
 #include <ctime>
 #include <fstream>
 #include <mutex>
-#include <opencv2/imgcodecs.hpp>
 #include <set>
 #include <sstream>
 
@@ -25,6 +24,7 @@
 #include "frame_store.h"
 #include "scanimate/core/config.h"
 #include "scanimate/core/error.h"
+#include "scanimate/core/image_codec.h"
 
 namespace scanimate {
 namespace fs = std::filesystem;
@@ -74,13 +74,6 @@ bool IsValidName(const std::string& name) {
       return false;
   }
   return true;
-}
-
-std::vector<uchar> EncodePng(const cv::Mat& image) {
-  std::vector<uchar> bytes;
-  // Level 1: lossless, and fast enough for eight cameras at frame rate.
-  cv::imencode(".png", image, bytes, {cv::IMWRITE_PNG_COMPRESSION, 1});
-  return bytes;
 }
 
 int OpenForAppend(const fs::path& path) {
@@ -219,12 +212,13 @@ std::vector<IndexLine> ReadIndex(const fs::path& file, std::string_view header, 
   return lines;
 }
 
-cv::Mat ReadImage(const fs::path& file, int flags, int width, int height, int type,
+cv::Mat ReadImage(const fs::path& file, ImageColour colour, int width, int height, int type,
                   const std::string& context) {
   std::error_code ec;
   if (!fs::is_regular_file(file, ec)) Fail(file, "missing" + context);
-  const cv::Mat image = cv::imread(file.string(), flags);
-  if (image.empty()) Fail(file, "cannot be decoded (truncated or corrupt?)" + context);
+  std::string why;
+  const cv::Mat image = ReadImageFile(file, colour, &why);
+  if (image.empty()) Fail(file, "cannot be decoded (" + why + ")" + context);
   if (image.cols != width || image.rows != height || image.type() != type) {
     Fail(file, "is " + std::to_string(image.cols) + "x" + std::to_string(image.rows) + " with " +
                    std::to_string(image.channels()) + " channel(s), expected " +
@@ -234,8 +228,8 @@ cv::Mat ReadImage(const fs::path& file, int flags, int width, int height, int ty
 }
 
 int ImageType(PixelFormat format) { return format == PixelFormat::kBgr8 ? CV_8UC3 : CV_8UC1; }
-int ImreadFlags(PixelFormat format) {
-  return format == PixelFormat::kBgr8 ? cv::IMREAD_COLOR : cv::IMREAD_GRAYSCALE;
+ImageColour ColourOf(PixelFormat format) {
+  return format == PixelFormat::kBgr8 ? ImageColour::kBgr : ImageColour::kGrey;
 }
 
 }  // namespace
@@ -745,7 +739,7 @@ cv::Mat SessionReader::ReadFrame(int camera, std::size_t k) const {
   }
   return ReadImage(impl_->folder / info.cameras[camera] / "frames" /
                        FrameFileName(impl_->frames[camera][k].frame_index),
-                   ImreadFlags(info.pixel_format), info.width, info.height,
+                   ColourOf(info.pixel_format), info.width, info.height,
                    ImageType(info.pixel_format),
                    " (listed in " + info.cameras[camera] + "/timestamps.csv)");
 }
@@ -762,7 +756,7 @@ cv::Mat SessionReader::ReadMask(int camera, std::size_t k) const {
   }
   return ReadImage(impl_->folder / info.cameras[camera] / "masks" /
                        FrameFileName(impl_->frames[camera][k].frame_index),
-                   cv::IMREAD_GRAYSCALE, info.width, info.height, CV_8UC1,
+                   ImageColour::kGrey, info.width, info.height, CV_8UC1,
                    " (listed in " + info.cameras[camera] + "/timestamps.csv)");
 }
 
@@ -770,7 +764,7 @@ cv::Mat SessionReader::ReadBackground(int camera) const {
   impl_->CheckCamera(camera);
   const SessionInfo& info = impl_->info;
   return ReadImage(impl_->folder / "background" / (info.cameras[camera] + ".png"),
-                   ImreadFlags(info.pixel_format), info.width, info.height,
+                   ColourOf(info.pixel_format), info.width, info.height,
                    ImageType(info.pixel_format), "");
 }
 
@@ -812,7 +806,7 @@ cv::Mat SessionReader::ReadGroundTruthMask(int camera, std::int64_t frame_index)
   }
   return ReadImage(impl_->folder / kGroundTruthFolder / "masks" / info.cameras[camera] /
                        FrameFileName(frame_index),
-                   cv::IMREAD_GRAYSCALE, info.width, info.height, CV_8UC1, "");
+                   ImageColour::kGrey, info.width, info.height, CV_8UC1, "");
 }
 
 fs::path SessionReader::GroundTruthPath(const std::string& file_name) const {

@@ -2,10 +2,10 @@
 
 #include <algorithm>
 #include <cstdio>
-#include <opencv2/imgcodecs.hpp>
 
 #include "file_util.h"
 #include "scanimate/core/error.h"
+#include "scanimate/core/image_codec.h"
 #include "scanimate/core/progress.h"
 
 namespace scanimate {
@@ -99,10 +99,8 @@ std::int64_t ExportFramesAsPng(const SessionReader& session, int camera, const f
   fs::create_directories(masks ? folder / "masks" : folder, ec);
   if (ec) throw InputError(folder.string() + ": cannot create: " + ec.message());
   std::int64_t written = 0;
-  std::vector<uchar> png;
-  auto write = [&png](const fs::path& path, const cv::Mat& image) {
-    png.clear();
-    cv::imencode(".png", image, png, {cv::IMWRITE_PNG_COMPRESSION, 1});
+  auto write = [](const fs::path& path, const cv::Mat& image) {
+    const std::vector<std::uint8_t> png = EncodePng(image);
     internal::WriteFileAtomically(
         path, std::string_view(reinterpret_cast<const char*>(png.data()), png.size()),
         internal::Durability::kProcessCrash);

@@ -13,11 +13,11 @@
 #include <stdexcept>
 #include <vector>
 
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "scanimate/core/camera.h"
 #include "scanimate/core/error.h"
+#include "scanimate/core/image_codec.h"
 #include "scanimate/core/video_writer.h"
 #include "scanimate/sim/renderer.h"
 
@@ -76,8 +76,7 @@ int MaxIndex(const Triangles& F, const std::string& what) {
 // Writes `image` as PNG to a temporary name beside `file`, then renames it
 // over `file`: a reader never sees part of a sheet.
 void WritePngAtomically(const fs::path& file, const cv::Mat& image) {
-  std::vector<uchar> bytes;
-  if (!cv::imencode(".png", image, bytes)) throw InputError(file.string() + ": cannot encode PNG");
+  const std::vector<std::uint8_t> bytes = EncodePng(image);
   std::string name = file.filename().string();
   name.insert(0, 1, '.');
   name.append(".partial-").append(std::to_string(::getpid()));

@@ -5,9 +5,8 @@
 #include <string>
 #include <vector>
 
-#include <opencv2/imgcodecs.hpp>
-
 #include "scanimate/core/error.h"
+#include "scanimate/core/image_codec.h"
 #include "scanimate/net/wire.h"
 
 namespace scanimate::net {
@@ -128,11 +127,8 @@ Bytes EncodeMaskPng(const cv::Mat& mask) {
   CheckMask(mask);
   cv::Mat binary;
   cv::compare(mask, 0, binary, cv::CMP_NE);  // 0/255
-  std::vector<std::uint8_t> out;
   // Fastest zlib level: masks compress almost as well and encode far faster.
-  if (!cv::imencode(".png", binary, out, {cv::IMWRITE_PNG_COMPRESSION, 1}))
-    throw InputError("wire: PNG encoding of a mask failed");
-  return out;
+  return EncodePng(binary, 1);
 }
 
 bool DecodeMaskPng(ByteView data, int width, int height, cv::Mat* mask, std::string* why) {
@@ -150,16 +146,9 @@ bool DecodeMaskPng(ByteView data, int width, int height, cv::Mat* mask, std::str
     return Fail(why, "PNG: image is " + std::to_string(png_width) + "x" +
                          std::to_string(png_height) + ", the header says " + std::to_string(width) +
                          "x" + std::to_string(height));
-  cv::Mat decoded;
-  try {
-    // imdecode reads from a Mat header over the bytes; it does not write them.
-    const cv::Mat buffer(1, static_cast<int>(data.size()), CV_8UC1,
-                         const_cast<std::uint8_t*>(data.data()));
-    decoded = cv::imdecode(buffer, cv::IMREAD_GRAYSCALE);
-  } catch (const std::exception& e) {
-    return Fail(why, std::string("PNG: ") + e.what());
-  }
-  if (decoded.empty()) return Fail(why, "PNG: does not decode");
+  std::string decode_why;
+  const cv::Mat decoded = DecodeImageBytes(data, ImageColour::kGrey, &decode_why);
+  if (decoded.empty()) return Fail(why, decode_why);
   if (decoded.cols != width || decoded.rows != height || decoded.type() != CV_8UC1)
     return Fail(why, "PNG: decodes to another size or type than its IHDR said");
   cv::compare(decoded, 0, *mask, cv::CMP_NE);

@@ -8,11 +8,11 @@
 #include <exception>
 #include <utility>
 
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "messages_generated.h"
 #include "scanimate/core/error.h"
+#include "scanimate/core/image_codec.h"
 
 namespace scanimate::net {
 
@@ -474,24 +474,14 @@ void SetPreview(const cv::Mat& colour, int max_side, int quality, SilhouetteMess
                         std::max(1, static_cast<int>(std::lround(colour.rows * scale))));
     cv::resize(colour, small, size, 0, 0, cv::INTER_AREA);
   }
-  std::vector<std::uint8_t> jpeg;
-  if (!cv::imencode(".jpg", small, jpeg, {cv::IMWRITE_JPEG_QUALITY, quality}))
-    throw InputError("wire: JPEG encoding of a preview failed");
-  message->preview_jpeg = std::move(jpeg);
+  message->preview_jpeg = EncodeJpeg(small, quality);
   message->preview_width = small.cols;
   message->preview_height = small.rows;
 }
 
 cv::Mat DecodePreview(const SilhouetteMessage& message) {
   if (message.preview_jpeg.empty() || message.preview_jpeg.size() > kMaxPreviewBytes) return {};
-  cv::Mat decoded;
-  try {
-    const cv::Mat buffer(1, static_cast<int>(message.preview_jpeg.size()), CV_8UC1,
-                         const_cast<std::uint8_t*>(message.preview_jpeg.data()));
-    decoded = cv::imdecode(buffer, cv::IMREAD_COLOR);
-  } catch (const std::exception&) {
-    return {};
-  }
+  const cv::Mat decoded = DecodeImageBytes(message.preview_jpeg, ImageColour::kBgr);
   if (decoded.cols != message.preview_width || decoded.rows != message.preview_height) return {};
   return decoded;
 }

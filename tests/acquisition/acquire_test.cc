@@ -17,7 +17,6 @@
 #include <cstdio>
 #include <fstream>
 #include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <random>
 #include <sstream>
 #include <thread>
@@ -26,6 +25,7 @@
 #include "scanimate/acquisition/recorder.h"
 #include "scanimate/core/camera.h"
 #include "scanimate/core/error.h"
+#include "scanimate/core/image_codec.h"
 #include "scanimate/core/session.h"
 #include "scanimate/net/wire_socket.h"
 #include "scanimate/sim/studio.h"
@@ -453,7 +453,7 @@ TEST(AcquireDaemonTest, ReportsALostGigECameraAndRecoversWhenItReturns) {
     GTEST_SKIP() << "the fake camera exited at once (GVCP port 3956 on 127.0.0.1 in use?)";
   // The fake camera's 512x512 test pattern over a plain grey plate.
   const fs::path plate = temp.path() / "plate.png";
-  cv::imwrite(plate.string(), cv::Mat(512, 512, CV_8UC3, cv::Scalar::all(128)));
+  WriteImageFile(plate, cv::Mat(512, 512, CV_8UC3, cv::Scalar::all(128)));
   const int publish_port = FreePort(), control_port = FreePort();
   const fs::path config =
       WriteConfig(temp.path(), "gige.yaml",
@@ -556,7 +556,7 @@ TEST(AcquireDaemonTest, ADamagedFrameIsThatCamerasErrorAndTheOthersStream) {
 TEST(AcquireDaemonTest, APlateOfTheWrongSizeIsRefusedAtStartUp) {
   TempFolder temp("acquire");
   const fs::path plate = temp.path() / "small.png";
-  cv::imwrite(plate.string(), cv::Mat(100, 120, CV_8UC3, cv::Scalar::all(128)));
+  WriteImageFile(plate, cv::Mat(100, 120, CV_8UC3, cv::Scalar::all(128)));
   std::string text = ConfigText("host-a", FreePort(), FreePort(), 0, 1);
   const std::string cam1_plate = (SimulatedSession() / "background" / "cam1.png").string();
   text.replace(text.find(cam1_plate), cam1_plate.size(), plate.string());
@@ -731,7 +731,7 @@ TEST(RecorderTest, RefusesBadInputsBeforeCreatingAnything) {
   const fs::path not_rotation = temp.path() / "scaled.yaml";
   std::ofstream(not_rotation) << scaled;
   const fs::path png = temp.path() / "plate.png";
-  cv::imwrite(png.string(), cv::Mat(8, 8, CV_8UC3, cv::Scalar::all(1)));
+  WriteImageFile(png, cv::Mat(8, 8, CV_8UC3, cv::Scalar::all(1)));
   calibration.cameras.pop_back();
   const fs::path one_camera = temp.path() / "one-camera.yaml";
   WriteCalibration(one_camera, calibration);

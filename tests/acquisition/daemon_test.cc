@@ -11,12 +11,12 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <zmq.hpp>
 
 #include "scanimate/acquisition/acquire.h"
 #include "scanimate/acquisition/recorder.h"
+#include "scanimate/core/image_codec.h"
 #include "scanimate/core/session.h"
 #include "scanimate/net/wire_socket.h"
 #include "testing/temp_folder.h"
@@ -60,7 +60,7 @@ fs::path WriteSession(const fs::path& folder) {
   writer.Finish();
   fs::create_directories(folder / "background");
   for (int c = 0; c < kCameras; ++c)
-    cv::imwrite((folder / "background" / ("cam" + std::to_string(c) + ".png")).string(), studio);
+    WriteImageFile(folder / "background" / ("cam" + std::to_string(c) + ".png"), studio);
   return session;
 }
 

@@ -1,10 +1,10 @@
 // The device backends' pure negotiation and decoding, without a device.
 #include "scanimate/acquisition/negotiation.h"
+#include "scanimate/core/image_codec.h"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 namespace scanimate::acquisition {
@@ -139,8 +139,7 @@ TEST(DecodeFrameTest, YuyvGreyAndColourDecodeToBgr) {
 
 TEST(DecodeFrameTest, MjpegDecodesAndGarbageIsEmpty) {
   cv::Mat image(48, 64, CV_8UC3, cv::Scalar(20, 200, 90));
-  std::vector<unsigned char> jpeg;
-  ASSERT_TRUE(cv::imencode(".jpg", image, jpeg));
+  const std::vector<std::uint8_t> jpeg = EncodeJpeg(image, 95);
   const cv::Mat decoded = DecodeFrame(RawFormat::kMjpeg, jpeg.data(), jpeg.size(), 64, 48);
   ASSERT_EQ(decoded.size(), image.size());
   EXPECT_NEAR(cv::mean(decoded)[1], 200, 4);

@@ -9,7 +9,6 @@
 #include <algorithm>
 #include <chrono>
 #include <fstream>
-#include <opencv2/imgcodecs.hpp>
 #include <random>
 #include <sstream>
 #include <thread>
@@ -18,6 +17,7 @@
 #include <spdlog/spdlog.h>
 
 #include "scanimate/core/error.h"
+#include "scanimate/core/image_codec.h"
 #include "scanimate/core/session_inspect.h"
 #include "testing/input_error.h"
 #include "testing/temp_folder.h"
@@ -283,11 +283,10 @@ TEST(SessionTest, InspectSummarizesChecksAndExports) {
       const int index = static_cast<int>(reader.frames(1)[k].frame_index);
       char name[32];
       std::snprintf(name, sizeof name, "%06d.png", index);
-      EXPECT_TRUE(Identical(cv::imread((out / name).string(), cv::IMREAD_UNCHANGED),
-                            reader.ReadFrame(1, k)))
+      EXPECT_TRUE(Identical(ReadImageFile(out / name, ImageColour::kBgr), reader.ReadFrame(1, k)))
           << name;
-      EXPECT_TRUE(Identical(cv::imread((out / "masks" / name).string(), cv::IMREAD_UNCHANGED),
-                            reader.ReadMask(1, k)))
+      EXPECT_TRUE(
+          Identical(ReadImageFile(out / "masks" / name, ImageColour::kGrey), reader.ReadMask(1, k)))
           << name;
     }
     EXPECT_FALSE(fs::exists(out / "000002.png")) << "camera 1 dropped frame 2";

@@ -18,16 +18,24 @@ if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc)
 find_package(FlatBuffers CONFIG REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(IMAGE_CODECS REQUIRED IMPORTED_TARGET spng libturbojpeg)
 
 set(sanitizers -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
+# PNG and JPEG (core/image_codec.h), which the masks and the session frames use.
+add_library(image_codec_fuzz_lib STATIC ${SCANIMATE_SOURCE_DIR}/core/src/image_codec.cc)
+target_include_directories(image_codec_fuzz_lib PUBLIC ${SCANIMATE_SOURCE_DIR}/core/include)
+target_link_libraries(image_codec_fuzz_lib PUBLIC opencv_core opencv_imgproc PRIVATE PkgConfig::IMAGE_CODECS)
+target_compile_options(image_codec_fuzz_lib PUBLIC ${sanitizers} PRIVATE -fsanitize=fuzzer-no-link)
+
 add_library(wire_fuzz_lib STATIC
   ${SCANIMATE_SOURCE_DIR}/net/src/wire.cc
   ${SCANIMATE_SOURCE_DIR}/net/src/mask_codec.cc)
 target_include_directories(wire_fuzz_lib PUBLIC ${SCANIMATE_SOURCE_DIR}/core/include ${SCANIMATE_SOURCE_DIR}/net/include
   PRIVATE ${SCANIMATE_WIRE_GENERATED_DIR})
-target_link_libraries(wire_fuzz_lib PUBLIC Eigen3::Eigen opencv_core opencv_imgproc opencv_imgcodecs
+target_link_libraries(wire_fuzz_lib PUBLIC Eigen3::Eigen opencv_core opencv_imgproc image_codec_fuzz_lib
   PRIVATE flatbuffers::flatbuffers)
 target_compile_options(wire_fuzz_lib PUBLIC ${sanitizers} PRIVATE -fsanitize=fuzzer-no-link)
 
@@ -35,7 +43,6 @@ target_compile_options(wire_fuzz_lib PUBLIC ${sanitizers} PRIVATE -fsanitize=fuz
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(spdlog REQUIRED)
-find_package(PkgConfig REQUIRED)
 pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 add_library(reader_fuzz_lib STATIC
   ${SCANIMATE_SOURCE_DIR}/core/src/camera.cc
@@ -49,7 +56,7 @@ add_library(reader_fuzz_lib STATIC
   ${SCANIMATE_SOURCE_DIR}/retarget/src/correspondences.cc)
 target_include_directories(reader_fuzz_lib PUBLIC ${SCANIMATE_SOURCE_DIR}/core/include
   ${SCANIMATE_SOURCE_DIR}/retarget/include PRIVATE ${SCANIMATE_SOURCE_DIR}/core/src)
-target_link_libraries(reader_fuzz_lib PUBLIC Eigen3::Eigen opencv_core opencv_imgcodecs
+target_link_libraries(reader_fuzz_lib PUBLIC Eigen3::Eigen opencv_core image_codec_fuzz_lib
   PRIVATE yaml-cpp nlohmann_json::nlohmann_json spdlog::spdlog PkgConfig::ZSTD)
 target_compile_options(reader_fuzz_lib PUBLIC ${sanitizers} PRIVATE -fsanitize=fuzzer-no-link)
 

@@ -5,7 +5,7 @@
 # byte dump of each row to its name.
 add_executable(hostile_tests hostile.cc hostile_commands_test.cc hostile_acquire_test.cc
   hostile_track_test.cc)
-target_link_libraries(hostile_tests PRIVATE scanimate::core opencv_imgcodecs
+target_link_libraries(hostile_tests PRIVATE scanimate::core
   GTest::gtest GTest::gtest_main GTest::gmock)
 target_compile_definitions(hostile_tests PRIVATE
   SCANIMATE_EXE="$<TARGET_FILE:scanimate>"

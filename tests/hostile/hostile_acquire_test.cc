@@ -2,11 +2,11 @@
 // acquire`, which must refuse every one at start-up with exit 2, never run),
 // `scanimate record`, calibration.yaml (through `record --calibration`) and
 // session folders (through `scan --template` and the replay:// camera).
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "../testing/format_one_session.h"  // tests/ is not on this suite's path
 #include "hostile.h"
+#include "scanimate/core/image_codec.h"
 
 namespace scanimate::hostile {
 namespace {
@@ -50,7 +50,7 @@ std::string ConfigWithCamera(const std::string& camera_lines) { return kConfig +
 // A plate of another size than the camera's frames.
 void WritePlate(const fs::path& file, int width, int height) {
   cv::Mat plate(height, width, CV_8UC3, cv::Scalar(40, 80, 120));
-  if (!cv::imwrite(file.string(), plate)) throw std::runtime_error("cannot write " + file.string());
+  WriteImageFile(file, plate);
 }
 
 // A one-camera calibration.yaml (docs/calibration.md) with the given R.

@@ -16,8 +16,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include <opencv2/imgcodecs.hpp>
-
+#include "scanimate/core/image_codec.h"
 #include "scanimate/core/mesh_io.h"
 #include "scanimate/core/pc2.h"
 #include "scanimate/sim/renderer.h"
@@ -187,7 +186,7 @@ TEST(LiveTest, TheChainTurnsTheSessionIntoScanFramesWithEveryOutput) {
   // The preview: a video and a contact sheet that is not blank.
   EXPECT_EQ(report["preview_note"], "") << report["preview_note"];
   EXPECT_GT(fs::file_size(out / "preview.mp4"), 1000u);
-  const cv::Mat sheet = cv::imread((out / "contact_sheet.png").string());
+  const cv::Mat sheet = ReadImageFile(out / "contact_sheet.png", ImageColour::kBgr);
   ASSERT_FALSE(sheet.empty());
   cv::Scalar mean, deviation;
   cv::meanStdDev(sheet, mean, deviation);

@@ -13,10 +13,10 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "scanimate/core/image_codec.h"
 #include "scanimate/core/mesh_io.h"
 #include "scanimate/core/pc2.h"
 #include "scanimate/core/session.h"
@@ -198,7 +198,7 @@ TEST_F(PreviewTest, DrawsTheTemplateOverTheBodyAndRendersTheScanFromTheSameView)
   EXPECT_EQ(summary.sheet_frames, 4);
   // Two columns, two rows, 4-pixel gaps; the first and the last picture of
   // the run are on it, exactly (PNG).
-  const cv::Mat sheet = cv::imread(options.contact_sheet.string(), cv::IMREAD_COLOR);
+  const cv::Mat sheet = ReadImageFile(options.contact_sheet, ImageColour::kBgr);
   ASSERT_EQ(sheet.size(), cv::Size(2 * 2 * kWidth + 3 * 4, 2 * kHeight + 3 * 4));
   EXPECT_EQ(cv::norm(sheet(cv::Rect(4, 4, 2 * kWidth, kHeight)), composites.front(), cv::NORM_INF),
             0);

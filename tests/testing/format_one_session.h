@@ -8,8 +8,7 @@
 #include <sstream>
 #include <string>
 
-#include <opencv2/imgcodecs.hpp>
-
+#include "scanimate/core/image_codec.h"
 #include "scanimate/core/session.h"
 
 namespace scanimate::test_support {
@@ -28,12 +27,11 @@ inline void RewriteAsFormatOne(const std::filesystem::path& session) {
       const FrameStamp& stamp = reader.frames(c)[k];
       char name[32];
       std::snprintf(name, sizeof name, "%06lld.png", static_cast<long long>(stamp.frame_index));
-      cv::imwrite((camera / "frames" / name).string(), reader.ReadFrame(c, k));
-      if (reader.info().has_masks)
-        cv::imwrite((camera / "masks" / name).string(), reader.ReadMask(c, k));
+      WriteImageFile(camera / "frames" / name, reader.ReadFrame(c, k));
+      if (reader.info().has_masks) WriteImageFile(camera / "masks" / name, reader.ReadMask(c, k));
       const fs::path truth = session / "groundtruth" / "masks" / reader.info().cameras[c];
       if (fs::exists(truth / "index.csv")) {
-        cv::imwrite((truth / name).string(), reader.ReadGroundTruthMask(c, stamp.frame_index));
+        WriteImageFile(truth / name, reader.ReadGroundTruthMask(c, stamp.frame_index));
       }
       timestamps << stamp.frame_index << "," << stamp.device_timestamp_ns << ","
                  << stamp.host_timestamp_ns << "\n";

@@ -179,7 +179,7 @@ cv::Mat DecodePreview(const SilhouetteMessage& message);
 // may be 0 (a mask that starts with foreground); the runs sum to exactly
 // width x height; nothing follows the last run.
 Bytes EncodeMaskRle(const cv::Mat& mask);  // CV_8UC1; non-zero is foreground
-// PNG: an 8-bit greyscale PNG (cv::imencode), 0/255.
+// PNG: an 8-bit greyscale PNG (core/image_codec.h), 0/255.
 Bytes EncodeMaskPng(const cv::Mat& mask);
 // Both return false (and say why) unless `data` is a valid encoding of a
 // width x height mask; `mask` then is CV_8UC1 0/255 of exactly that size.
