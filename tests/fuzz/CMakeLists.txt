@@ -23,7 +23,7 @@ find_package(FlatBuffers CONFIG REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(IMAGE_CODECS REQUIRED IMPORTED_TARGET spng libturbojpeg)
 
-set(sanitizers -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
+set(sanitizers -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -gline-tables-only)
 # PNG and JPEG (core/image_codec.h), which the masks and the session frames use.
 add_library(image_codec_fuzz_lib STATIC ${SCANIMATE_SOURCE_DIR}/core/src/image_codec.cc)
 target_include_directories(image_codec_fuzz_lib PUBLIC ${SCANIMATE_SOURCE_DIR}/core/include)

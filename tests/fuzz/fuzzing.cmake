@@ -32,7 +32,11 @@ if(SCANIMATE_CLANGXX)
     SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/fuzz
     BINARY_DIR ${fuzz_build}
     LIST_SEPARATOR |
+    # OSS-Fuzz's flags: -O1 with line tables only. Measured on the 2-core
+    # machine: 172 s to build the targets against 262 s with
+    # RelWithDebInfo's -O2 -g, and the stacks still name file and line.
     CMAKE_ARGS -DCMAKE_CXX_COMPILER=${SCANIMATE_CLANGXX} -DCMAKE_BUILD_TYPE=RelWithDebInfo
+      "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -gline-tables-only"
       -DSCANIMATE_SOURCE_DIR=${CMAKE_SOURCE_DIR}
       -DSCANIMATE_WIRE_GENERATED_DIR=${SCANIMATE_WIRE_GENERATED_DIR}
       "-DSCANIMATE_APP_OPTION_SOURCES=${app_option_sources_bars}"
