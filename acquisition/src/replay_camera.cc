@@ -214,9 +214,10 @@ class ReplayCamera final : public ReportingCameraSource {
   }
 
   // A camera started after its epoch (a daemon restarted mid-take) goes on
-  // from the frame due now, as a physical one would: the frames due while
-  // it was down are lost, and counted as dropped, instead of being sent in
-  // a late burst.
+  // from the frame due now, as a physical one would, instead of sending the
+  // past in a late burst. The frames it skips are not its drops: it cannot
+  // tell which of them a daemon before it sent, and the loss is counted
+  // downstream (the tracker's incomplete frame sets).
   void SkipFramesAlreadyPast() {
     const auto& frames = reader_.frames(session_camera_);
     const double period = Period();
@@ -231,9 +232,6 @@ class ReplayCamera final : public ReportingCameraSource {
     while (next_ < frames.size() &&
            OffsetSeconds(frames[next_], frames.front(), period) < into_pass_s - 0.5 * period)
       ++next_;
-    std::lock_guard lock(mutex_);
-    statistics_.dropped +=
-        static_cast<std::int64_t>(next_) + loops_ * static_cast<std::int64_t>(frames.size());
   }
 
   const CameraUri uri_;

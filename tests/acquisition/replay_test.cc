@@ -140,9 +140,9 @@ TEST(ReplayCameraTest, EpochInTheFutureHoldsTheFirstFrame) {
 }
 
 // A replay started after its epoch (its daemon restarted mid-take) goes on
-// from the frame due now, as a camera would; the frames it missed count as
-// dropped. Frames 10 minutes apart: no stall of a loaded machine moves the
-// frame due now.
+// from the frame due now, as a camera would; the frames before it are not
+// its drops (a daemon before it may have sent them). Frames 10 minutes
+// apart: no stall of a loaded machine moves the frame due now.
 TEST(ReplayCameraTest, StartedAfterItsEpochItGoesOnFromTheFrameDueNow) {
   TempFolder temp("replay");
   const auto folder = WriteSession(temp, 600'000);
@@ -156,7 +156,7 @@ TEST(ReplayCameraTest, StartedAfterItsEpochItGoesOnFromTheFrameDueNow) {
   CameraFrame frame;
   ASSERT_EQ(camera->Grab(&frame, kBound), GrabResult::kFrame);
   EXPECT_EQ(frame.stamp.frame_index, 12);
-  EXPECT_EQ(camera->statistics().dropped, 2);
+  EXPECT_EQ(camera->statistics().dropped, 0);
   EXPECT_EQ(camera->Grab(&frame, std::chrono::milliseconds(1)), GrabResult::kTimeout);
 
   // Looped, 50 + 22 minutes late: the second pass's third frame.
@@ -166,15 +166,15 @@ TEST(ReplayCameraTest, StartedAfterItsEpochItGoesOnFromTheFrameDueNow) {
   looped->Start();
   ASSERT_EQ(looped->Grab(&frame, kBound), GrabResult::kFrame);
   EXPECT_EQ(frame.stamp.frame_index, 17);
-  EXPECT_EQ(looped->statistics().dropped, 7);
+  EXPECT_EQ(looped->statistics().dropped, 0);
 
-  // Later than the whole take: it has ended, every frame missed.
+  // Later than the whole take: it has ended.
   const auto over = OpenCamera("replay://" + folder.string() + "?camera=0&epoch=" +
                                    std::to_string(RealtimeNs() - 60 * kMinuteNs),
                                0);
   over->Start();
   EXPECT_EQ(over->Grab(&frame, kBound), GrabResult::kEnded);
-  EXPECT_EQ(over->statistics().dropped, 5);
+  EXPECT_EQ(over->statistics().frames, 0);
 }
 
 TEST(ReplayCameraTest, LoopContinuesTheFrameIndices) {

@@ -231,9 +231,8 @@ TEST(LiveTest, TheChainCarriesOnAfterTheTrackerIsKilled) {
 
 // The first host's acquire daemon killed half-way and started again,
 // lossless: its replay goes on from the frame due then, as a camera would,
-// so the frames due while it was down are lost. The loss is counted where
-// it happened (the restarted daemon's cameras' drops) and where it is felt
-// (the tracker's incomplete sets, fitted from the other host's views), and
+// so the frames due while it was down are lost. The tracker counts the
+// loss (its incomplete sets, fitted from the other host's views), and
 // every frame set still comes out, in order.
 TEST(LiveTest, TheChainCarriesOnAfterAnAcquireDaemonIsKilled) {
   if (!HaveOpenGl()) GTEST_SKIP() << "no headless OpenGL here to render the session";
@@ -250,18 +249,19 @@ TEST(LiveTest, TheChainCarriesOnAfterAnAcquireDaemonIsKilled) {
   EXPECT_EQ(report["tracked_frames"].get<int>(), kFrames);
   EXPECT_TRUE(report["in_order"].get<bool>());
   // On a loaded machine the restarted daemon may come up after the 2 s
-  // replay's end (its start-up measured 0.45 s quiet): then it publishes
-  // nothing, and every frame it missed is still counted.
+  // replay's end (its start-up measured 0.2 s quiet): then it publishes
+  // nothing, and the tracker still counts every set it missed.
   if (!report["resume_s"].is_null()) {
     EXPECT_GT(report["resume_s"].get<double>(), 0.0);
   }
   ASSERT_TRUE(report["tracker_status"].is_object()) << report.dump();
-  EXPECT_GT(report["tracker_status"]["incomplete_sets"].get<int>(), 0);
+  EXPECT_GT(report["tracker_status"]["incomplete_sets"].get<int>(), 0)
+      << "the tracker counts the sets the killed daemon's cameras missed";
   ASSERT_TRUE(report["acquire_status"][0].is_object()) << report.dump();
-  int drops = 0;
+  // The status is the restarted daemon's: it sent none of the frames due
+  // before it started.
   for (const nlohmann::json& camera : report["acquire_status"][0]["cameras"])
-    drops += camera["drops"].get<int>();
-  EXPECT_GT(drops, 0) << "the restarted daemon counts the frames it missed";
+    EXPECT_LT(camera["published"].get<int>(), kFrames);
 }
 
 // The retarget daemon killed half-way and started again, lossless: it
