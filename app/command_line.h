@@ -64,6 +64,10 @@ struct SimCommandOptions {
   double duration_s = 12.0;
   std::int64_t frames = 0;
   std::uint32_t seed = 1;
+  // The root's path over the rendered frames moved so that its horizontal
+  // extent is centred on the rig (a BVH walk starts at the centre and may
+  // leave the volume); off: the motion as generated or imported.
+  bool centre_motion = false;
   std::optional<sim::CalibrationBoardKind> calibration_board;  // none: a performer session
   sim::SimulationOptions simulation;
   sim::FaultSpec faults;  // as typed on the command line

@@ -67,6 +67,27 @@ tracking::MotionClip MakeMotion(const SimCommandOptions& o, const BodyShape& per
   return sim::ImportBvh(bvh, mapping, import);
 }
 
+// Moves every frame's root translation (x and z: the floor plane) by the
+// same amount, so that the first `frames` frames' (0: all) path has its
+// bounding box's centre over the rig's centre; returns the move (m).
+Eigen::Vector2d CentreMotion(tracking::MotionClip* clip, std::int64_t frames) {
+  const std::size_t n =
+      frames > 0 ? std::min<std::size_t>(clip->poses.size(), frames) : clip->poses.size();
+  if (n == 0) return Eigen::Vector2d::Zero();
+  Eigen::Vector2d low(clip->poses[0][0], clip->poses[0][2]), high = low;
+  for (std::size_t k = 0; k < n; ++k) {
+    const Eigen::Vector2d floor(clip->poses[k][0], clip->poses[k][2]);
+    low = low.cwiseMin(floor);
+    high = high.cwiseMax(floor);
+  }
+  const Eigen::Vector2d move = -0.5 * (low + high);
+  for (tracking::PoseVector& pose : clip->poses) {
+    pose[0] += move.x();
+    pose[2] += move.y();
+  }
+  return move;
+}
+
 }  // namespace
 
 int RunSim(const SimCommandOptions& o_in) {
@@ -108,9 +129,14 @@ int RunSim(const SimCommandOptions& o_in) {
       std::chrono::duration<double>(std::chrono::steady_clock::now() - performer_start).count();
   spdlog::info("sim: performer '{}', {:.2f} m, {} triangles ({:.1f} s)", performer.name,
                performer.shape.Height(), performer.rest_mesh.F.rows(), performer_seconds);
-  const tracking::MotionClip motion = MakeMotion(o, performer.shape);
+  tracking::MotionClip motion = MakeMotion(o, performer.shape);
   spdlog::info("sim: motion '{}', {} frames at {} fps ({:.1f} s)", o.motion, motion.NumFrames(),
                motion.fps, motion.Duration());
+  if (o.centre_motion) {
+    const Eigen::Vector2d move = CentreMotion(&motion, o.frames);
+    spdlog::info("sim: motion moved by ({:.2f}, {:.2f}) m on the floor to centre its path",
+                 move.x(), move.y());
+  }
   o.simulation.num_frames = o.frames;
   sim::StudioSimulation simulation(std::move(performer), motion, o.simulation);
   std::optional<Progress> progress;

@@ -29,6 +29,9 @@ void AddSimOptions(CLI::App& app, SimCommandOptions* o) {
   sub->add_option("--frames", o->frames, "Rig frames to render (0: the whole motion)")
       ->check(BoundedCount(0, kMaxFrames))
       ->capture_default_str();
+  sub->add_flag("--centre-motion", o->centre_motion,
+                "Move the motion so that the path of its rendered frames is centred on the rig "
+                "(a BVH walk starts at the centre and may walk out of the volume)");
   sub->add_option("--seed", o->seed, "Seed of the motion, clocks and faults")
       ->check(BoundedCount(0, 4294967295LL))
       ->capture_default_str();

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -19,6 +20,7 @@
 #include "scanimate/core/mesh_check.h"
 #include "scanimate/core/mesh_io.h"
 #include "scanimate/core/pc2.h"
+#include "scanimate/core/session.h"
 #include "scanimate/retarget/correspondences.h"
 #include "scanimate/retarget/offline.h"
 #include "scanimate/retarget/retargeter.h"
@@ -392,6 +394,46 @@ TEST(SimCommand, WritesASessionAndNamesBadSettings) {
   const RunResult proc = RunCommand(sim + "--frames 1 --out /proc/scanimate_sim");
   EXPECT_EQ(proc.exit_code, 2) << proc.output;
   EXPECT_THAT(proc.output, HasSubstr("--out"));
+}
+
+// The horizontal extent of the ground truth's root path: the midpoint of
+// its bounding box on the floor (x, z), metres.
+std::array<double, 2> RootPathMidpoint(const fs::path& session) {
+  const GroundTruthTable poses = SessionReader(session).ReadGroundTruthTable("poses");
+  const auto column = [&poses](const std::string& name) {
+    return static_cast<std::size_t>(std::find(poses.columns.begin(), poses.columns.end(), name) -
+                                    poses.columns.begin());
+  };
+  std::array<double, 2> midpoint{};
+  for (int axis = 0; axis < 2; ++axis) {
+    const std::size_t c = column(axis == 0 ? "root_tx" : "root_tz");
+    EXPECT_LT(c, poses.columns.size());
+    if (c >= poses.columns.size() || poses.rows.empty()) continue;
+    double low = poses.rows[0][c], high = low;
+    for (const auto& row : poses.rows) {
+      low = std::min(low, row[c]);
+      high = std::max(high, row[c]);
+    }
+    midpoint[axis] = 0.5 * (low + high);
+  }
+  return midpoint;
+}
+
+TEST(SimCommand, CentreMotionCentresThePathOfTheRenderedFrames) {
+  const test_support::TempFolder folder("sim_centre");
+  const std::string sim = std::string(SCANIMATE_EXE) +
+                          " sim --quiet --cameras 1 --width 64 --height 48 --triangles 20000 "
+                          "--frames 40 --out ";
+  const RunResult as_generated = RunCommand(sim + Quote(folder.path() / "a"));
+  ASSERT_EQ(as_generated.exit_code, 0) << as_generated.output;
+  const std::array<double, 2> before = RootPathMidpoint(folder.path() / "a");
+  EXPECT_GT(std::hypot(before[0], before[1]), 0.05) << "the walk's path is off the centre";
+  const RunResult centred = RunCommand(sim + Quote(folder.path() / "b") + " --centre-motion");
+  ASSERT_EQ(centred.exit_code, 0) << centred.output;
+  EXPECT_THAT(centred.output, HasSubstr("to centre its path"));
+  const std::array<double, 2> after = RootPathMidpoint(folder.path() / "b");
+  EXPECT_NEAR(after[0], 0.0, 1e-6);
+  EXPECT_NEAR(after[1], 0.0, 1e-6);
 }
 
 TEST(ScanCommand, WritesAScanAndValidCorrespondencesFromASessionTemplate) {
