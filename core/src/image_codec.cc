@@ -170,11 +170,14 @@ cv::Mat DecodeImageBytes(std::span<const std::uint8_t> bytes, ImageColour colour
 }
 
 cv::Mat ReadImageFile(const fs::path& file, ImageColour colour, std::string* why) {
-  std::ifstream in(file, std::ios::binary);
+  std::ifstream in(file, std::ios::binary | std::ios::ate);
   if (!in) return Failed(why, "cannot be opened");
-  std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)),
-                                  std::istreambuf_iterator<char>());
-  if (in.bad()) return Failed(why, "read error");
+  // One read of the whole file (version 1 sessions replay through here).
+  const std::streamoff size = in.tellg();
+  if (size < 0) return Failed(why, "read error");
+  std::vector<std::uint8_t> bytes(static_cast<std::size_t>(size));
+  in.seekg(0);
+  if (!in.read(reinterpret_cast<char*>(bytes.data()), size)) return Failed(why, "read error");
   return DecodeImageBytes(bytes, colour, why);
 }
 

@@ -200,15 +200,20 @@ TEST(LiveTest, TheChainTurnsTheSessionIntoScanFramesWithEveryOutput) {
     EXPECT_TRUE(line.contains(key)) << key;
 }
 
+// A crash-test run of the prepared studio into TEMP/run, without the
+// preview and the PLY frames: `options` names the crash (and the mode).
+RunResult RunCrashTest(const TempFolder& temp, int port_offset, const std::string& options) {
+  return RunScanimate(LiveArguments(Prepared(), temp.path() / "run", PortBase() + port_offset) +
+                      " " + options + " --no-preview --no-ply --quiet");
+}
+
 // The tracker killed half-way and started again, as systemd would: the
 // scans carry on after it.
 TEST(LiveTest, TheChainCarriesOnAfterTheTrackerIsKilled) {
   if (!HaveOpenGl()) GTEST_SKIP() << "no headless OpenGL here to render the session";
-  const Studio& s = Prepared();
   TempFolder temp("live_crash");
   const fs::path out = temp.path() / "run";
-  const RunResult run = RunScanimate(LiveArguments(s, out, PortBase() + 25) +
-                                     " --crash tracker@0.8 --no-preview --no-ply --quiet");
+  const RunResult run = RunCrashTest(temp, 25, "--crash tracker@0.8");
   ASSERT_EQ(run.exit_code, 0) << run.output;
   const nlohmann::json report = ReadJson(out / "report.json");
   EXPECT_EQ(report["restarts"], 1);
@@ -236,12 +241,9 @@ TEST(LiveTest, TheChainCarriesOnAfterTheTrackerIsKilled) {
 // every frame set still comes out, in order.
 TEST(LiveTest, TheChainCarriesOnAfterAnAcquireDaemonIsKilled) {
   if (!HaveOpenGl()) GTEST_SKIP() << "no headless OpenGL here to render the session";
-  const Studio& s = Prepared();
   TempFolder temp("live_crash_acquire");
   const fs::path out = temp.path() / "run";
-  const RunResult run =
-      RunScanimate(LiveArguments(s, out, PortBase() + 50) +
-                   " --lossless --crash acquire@0.5 --no-preview --no-ply --quiet");
+  const RunResult run = RunCrashTest(temp, 50, "--lossless --crash acquire@0.5");
   ASSERT_EQ(run.exit_code, 0) << run.output;
   const nlohmann::json report = ReadJson(out / "report.json");
   EXPECT_EQ(report["restarts"], 1);
@@ -269,12 +271,9 @@ TEST(LiveTest, TheChainCarriesOnAfterAnAcquireDaemonIsKilled) {
 // dropped (never silently), and the scans that came are in order.
 TEST(LiveTest, TheChainCarriesOnAfterTheRetargetDaemonIsKilled) {
   if (!HaveOpenGl()) GTEST_SKIP() << "no headless OpenGL here to render the session";
-  const Studio& s = Prepared();
   TempFolder temp("live_crash_retarget");
   const fs::path out = temp.path() / "run";
-  const RunResult run =
-      RunScanimate(LiveArguments(s, out, PortBase() + 75) +
-                   " --lossless --crash retarget@1.2 --no-preview --no-ply --quiet");
+  const RunResult run = RunCrashTest(temp, 75, "--lossless --crash retarget@1.2");
   ASSERT_EQ(run.exit_code, 0) << run.output;
   EXPECT_THAT(run.output, HasSubstr("1 daemon restart(s)"));
   const nlohmann::json report = ReadJson(out / "report.json");
