@@ -61,7 +61,10 @@ add_subdirectory(calibration)
 add_subdirectory(sim)
 add_subdirectory(acquisition)
 add_subdirectory(retarget)
+add_subdirectory(correspond)
 add_subdirectory(live)
+# Before app/ and tests/: it gives the page's folder (SCANIMATE_WEB_DIST_DIR).
+add_subdirectory(web)
 add_subdirectory(app)
 # Which library may link which: the table in docs/conventions.md.
 scanimate_check_dependencies(TABLE ${CMAKE_SOURCE_DIR}/docs/conventions.md EXECUTABLE scanimate AS app)

@@ -17,6 +17,7 @@ void AddCommands(CLI::App& app, CommandLineOptions* options) {
   AddAcquireOptions(app, &options->acquire);
   AddRecordOptions(app, &options->record);
   AddSessionOptions(app, &options->session);
+  AddCorrespondOptions(app, &options->correspond);
   AddTrackOptions(app, &options->track);
   AddCalibrateOptions(app, &options->calibrate);
   AddStatusOptions(app, &options->status);

@@ -183,6 +183,23 @@ struct LiveCommandOptions {
 void AddLiveOptions(CLI::App& app, LiveCommandOptions* o);
 int RunLive(const LiveCommandOptions& o);
 
+// `scanimate correspond`: the correspondence page's server, or `suggest`:
+// suggested correspondences for a scan (docs/correspond.md).
+struct CorrespondCommandOptions {
+  bool suggest = false;                         // `correspond suggest`
+  std::filesystem::path template_folder;        // a session or a tracker output
+  std::filesystem::path scan;                   // the scan (OBJ, PLY)
+  std::filesystem::path correspondences;        // serve: read and saved to
+  std::string listen = "127.0.0.1:8080";        // serve: HOST:PORT (port 0: any)
+  std::filesystem::path web_root;               // serve: the built page (empty: the built-in one)
+  std::filesystem::path out;                    // suggest: the JSON written
+  std::filesystem::path anchors;                // suggest: a few named pairs (empty: rest pose)
+  std::filesystem::path posed_template;         // suggest: the template as posed onto the scan
+  int markers_per_segment = 6;
+};
+void AddCorrespondOptions(CLI::App& app, CorrespondCommandOptions* o);
+int RunCorrespond(const CorrespondCommandOptions& o);
+
 // What a parse fills in: the options before the subcommand, and every
 // subcommand's (only the chosen one's are used).
 struct CommandLineOptions {
@@ -198,6 +215,7 @@ struct CommandLineOptions {
   CalibrateCommandOptions calibrate;
   StatusCommandOptions status;
   LiveCommandOptions live;
+  CorrespondCommandOptions correspond;
 };
 
 // Adds every subcommand to `app` (which requires exactly one), writing into

@@ -50,6 +50,7 @@ int Main(int argc, char** argv) {
       {"record", [&] { return RunRecord(options.record); }},
       {"track", [&] { return RunTrack(options.track); }},
       {"session", [&] { return RunSession(options.session); }},
+      {"correspond", [&] { return RunCorrespond(options.correspond); }},
       {"calibrate", [&] { return RunCalibrate(options.calibrate); }},
       {"status", [&] { return RunStatus(options.status); }},
       {"live", [&] { return RunLive(options.live); }},

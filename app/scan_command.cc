@@ -15,13 +15,12 @@
 #include "scanimate/core/error.h"
 #include "scanimate/core/mesh_io.h"
 #include "scanimate/core/output_location.h"
-#include "scanimate/core/session.h"
+#include "scanimate/correspond/template_files.h"
 #include "scanimate/retarget/correspondences.h"
 #include "scanimate/retarget/suggest_markers.h"
 #include "scanimate/tracking/template_body.h"
 
 namespace scanimate::app {
-using tracking::ReadTemplateLabels;
 using tracking::TemplateMarkerTriangles;
 
 // Validate first, create last: the output location, the session and its
@@ -29,35 +28,16 @@ using tracking::TemplateMarkerTriangles;
 // before scan.ply is written.
 int RunScan(const ScanCommandOptions& o) {
   CheckOutputLocation(o.output_folder, "--out");
-  std::optional<SessionReader> session;
-  Mesh reference;
-  std::vector<int> labels;
-  std::filesystem::path reference_file, labels_file;
-  if (!o.template_session.empty()) {
-    // The template in its performer's rest pose, with its segment labels:
-    // a session's ground truth, or what `scanimate track` wrote (the same
-    // two files at the top of its output folder).
-    if (std::filesystem::exists(o.template_session / "session.yaml")) {
-      session.emplace(o.template_session);
-      reference_file = session->GroundTruthPath("template_reference.obj");
-      labels_file = session->GroundTruthPath("template_labels.json");
-    } else {
-      reference_file = o.template_session / "template_reference.obj";
-      labels_file = o.template_session / "template_labels.json";
-      if (!std::filesystem::exists(reference_file)) {
-        throw InputError("--template: '" + o.template_session.string() +
-                         "' is neither a session (no session.yaml) nor the output of "
-                         "scanimate track (no template_reference.obj)");
-      }
-    }
-    reference = ReadMesh(reference_file);
-    labels = ReadTemplateLabels(labels_file);
-  }
+  std::optional<correspond::LabelledTemplate> templ;
+  if (!o.template_session.empty())
+    templ = correspond::LoadTemplate(o.template_session, "--template");
   const sim::Person scan = MakePerformer(o.performer);
   const std::filesystem::path scan_file = o.output_folder / "scan.ply";
   const std::filesystem::path correspondences_file = o.output_folder / "correspondences.json";
   std::optional<retarget::Correspondences> correspondences;
-  if (!reference_file.empty()) {
+  if (templ) {
+    const Mesh& reference = templ->reference;
+    const std::vector<int>& labels = templ->labels;
     const std::vector<int> scan_labels = sim::TriangleBones(scan);
     // Size checked by SuggestScanCorrespondences before the markers are
     // picked from the labels.
@@ -66,7 +46,7 @@ int RunScan(const ScanCommandOptions& o) {
                                          : std::vector<int>{};
     std::vector<std::string> notes;
     correspondences = retarget::SuggestScanCorrespondences(
-        {&reference, &labels, reference_file.string(), labels_file.string()},
+        {&reference, &labels, templ->reference_file.string(), templ->labels_file.string()},
         {&scan.rest_mesh, &scan_labels, scan_file.string(), "the scan's bone labels"}, markers,
         correspondences_file.string(), &notes);
     for (const auto& note : notes) spdlog::info("scan: {}", note);

@@ -24,6 +24,21 @@ if(SCANIMATE_BUILD_TESTS)
   set_tests_properties(bench_retarget_bad_group PROPERTIES TIMEOUT 60)
 endif()
 
+# scripts/bench correspond: suggested markers against true ones, by the
+# retarget error on simulated ground truth (inputs shared with bench_retarget).
+add_executable(bench_correspond correspond_bench.cc retarget_workload.cc)
+target_link_libraries(bench_correspond PRIVATE bench_cli scanimate::correspond scanimate::retarget
+  scanimate::sim scanimate::tracking scanimate::core)
+target_compile_definitions(bench_correspond PRIVATE SCANIMATE_SHARED_DATA="${SCANIMATE_SHARED_DATA}")
+if(SCANIMATE_BUILD_TESTS)
+  # Smoke test: the generated walk, a few frames, ends in its JSON line.
+  add_test(NAME bench_correspond_quick
+    COMMAND bench_correspond --clip walk --frames 12 --posed-frame 6
+            --cache ${CMAKE_BINARY_DIR}/bench_correspond_cache)
+  set_tests_properties(bench_correspond_quick PROPERTIES TIMEOUT 600
+    PASS_REGULAR_EXPRESSION "\\{\"cases\": \\[\"walk rest pose\", \"walk frame 6, 6 anchors\"\\], \"markers\": \\[[0-9]+, [0-9]+\\], .*\"ratio\": \\[[0-9.]+, [0-9.]+\\]")
+endif()
+
 add_executable(bench_render render_bench.cc)
 target_link_libraries(bench_render PRIVATE bench_cli scanimate::sim scanimate::core)
 

@@ -81,14 +81,21 @@ Correspondences ReadCorrespondences(const std::filesystem::path& path) {
         std::to_string(CorrespondencePair::kMaxPairs) + " marker pairs take (at most " +
         std::to_string(kMaxFileBytes / (1024 * 1024)) + " MB): not a correspondences file?");
   }
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  return ParseCorrespondences(text, file);
+}
+
+Correspondences ParseCorrespondences(std::string_view text, const std::string& file) {
+  if (text.size() > kMaxFileBytes) {
+    throw InputError(file + ": " + std::to_string(text.size() / (1024 * 1024)) +
+                     " MB is far more than " + std::to_string(CorrespondencePair::kMaxPairs) +
+                     " marker pairs take: not correspondences?");
+  }
   nlohmann::json root;
   try {
-    root = nlohmann::json::parse(in);
+    root = nlohmann::json::parse(text);
   } catch (const nlohmann::json::parse_error& e) {
     // e.byte is the offset of the error; name the line too.
-    in.clear();
-    in.seekg(0);
-    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
     const std::size_t upto = std::min<std::size_t>(e.byte, text.size());
     const long line = 1 + std::count(text.begin(), text.begin() + upto, '\n');
     throw InputError(file + ": line " + std::to_string(line) + ": invalid JSON (" + e.what() + ")");
@@ -150,7 +157,7 @@ Correspondences ReadCorrespondences(const std::filesystem::path& path) {
   return result;
 }
 
-void WriteCorrespondences(const std::filesystem::path& path, const Correspondences& c) {
+std::string CorrespondencesJson(const Correspondences& c) {
   nlohmann::json root;
   root["version"] = c.fixed_components.empty() ? kOldestVersion : kFormatVersion;
   root["pairs"] = nlohmann::json::array();
@@ -167,10 +174,14 @@ void WriteCorrespondences(const std::filesystem::path& path, const Correspondenc
       root["fixed_components"].push_back(entry);
     }
   }
+  return root.dump(1) + "\n";
+}
+
+void WriteCorrespondences(const std::filesystem::path& path, const Correspondences& c) {
   const auto temporary = std::filesystem::path(path.string() + ".tmp");
   {
     std::ofstream out(temporary);
-    out << root.dump(1) << "\n";
+    out << CorrespondencesJson(c);
     if (!out) throw InputError(path.string() + ": cannot write correspondences");
   }
   std::filesystem::rename(temporary, path);

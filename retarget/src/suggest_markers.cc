@@ -210,6 +210,36 @@ std::string Describe(const ScanComponent& part) {
   return text + ", containing triangle " + std::to_string(part.example_triangle) + ")";
 }
 
+// FixUnmarkedComponents with the classification already made.
+void FixUnmarkedComponents(const Mesh& scan, const MeshReport& report,
+                           const std::vector<ScanComponent>& parts,
+                           Correspondences* correspondences, std::vector<std::string>* notes) {
+  std::vector<int> markers(report.num_components, 0);
+  for (const auto& pair : correspondences->pairs)
+    ++markers[report.vertex_component[scan.F(pair.target_triangle, 0)]];
+  if (static_cast<int>(parts.size()) > kMaxClassifiedComponents) {
+    // An unwelded mesh: nothing is fixed, ValidateCorrespondences says why.
+    if (notes) {
+      notes->push_back(std::to_string(parts.size()) +
+                       " components: too many to tell body from other parts (unwelded?)");
+    }
+    return;
+  }
+  for (const auto& part : parts) {
+    std::string note = Describe(part) + ": ";
+    if (!part.body) {
+      correspondences->fixed_components.push_back({part.example_triangle, part.what});
+      note += part.what + ": fixed (kept at rest)";
+    } else if (markers[part.component] == 0) {
+      correspondences->fixed_components.push_back({part.example_triangle, "no marker landed"});
+      note += part.what + ", but no suggested marker landed on it: fixed (kept at rest)";
+    } else {
+      note += part.what + ": " + std::to_string(markers[part.component]) + " markers";
+    }
+    if (notes && (parts.size() > 1 || !part.body)) notes->push_back(note);
+  }
+}
+
 }  // namespace
 
 std::vector<ScanComponent> ClassifyScanComponents(const Mesh& scan) {
@@ -241,37 +271,18 @@ Correspondences SuggestScanCorrespondences(const LabelledMesh& template_referenc
   Correspondences correspondences =
       NearestTriangles(*template_reference.mesh, scan, template_triangles,
                        template_reference.labels, &labels, &body_vertex);
-  std::vector<int> markers(report.num_components, 0);
-  for (auto& pair : correspondences.pairs) {
+  for (auto& pair : correspondences.pairs)
     pair.name = "label " + std::to_string((*template_reference.labels)[pair.template_triangle]);
-    ++markers[report.vertex_component[scan.F(pair.target_triangle, 0)]];
-  }
-  if (static_cast<int>(parts.size()) > kMaxClassifiedComponents) {
-    // An unwelded mesh: nothing is fixed, ValidateCorrespondences says why.
-    if (notes) {
-      notes->push_back(std::to_string(parts.size()) +
-                       " components: too many to tell body from other parts (unwelded?)");
-    }
-    correspondences.source = output;
-    ValidateCorrespondences(correspondences, *template_reference.mesh, scan, output);
-    return correspondences;
-  }
-  for (const auto& part : parts) {
-    std::string note = Describe(part) + ": ";
-    if (!part.body) {
-      correspondences.fixed_components.push_back({part.example_triangle, part.what});
-      note += part.what + ": fixed (kept at rest)";
-    } else if (markers[part.component] == 0) {
-      correspondences.fixed_components.push_back({part.example_triangle, "no marker landed"});
-      note += part.what + ", but no suggested marker landed on it: fixed (kept at rest)";
-    } else {
-      note += part.what + ": " + std::to_string(markers[part.component]) + " markers";
-    }
-    if (notes && (parts.size() > 1 || !part.body)) notes->push_back(note);
-  }
+  FixUnmarkedComponents(scan, report, parts, &correspondences, notes);
   correspondences.source = output;
   ValidateCorrespondences(correspondences, *template_reference.mesh, scan, output);
   return correspondences;
+}
+
+void FixUnmarkedComponents(const Mesh& scan, Correspondences* correspondences,
+                           std::vector<std::string>* notes) {
+  const MeshReport report = CheckMesh(scan);
+  FixUnmarkedComponents(scan, report, Classify(scan, report), correspondences, notes);
 }
 
 Correspondences NearestTriangleCorrespondences(const Mesh& template_reference, const Mesh& target,

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "scanimate/core/mesh.h"
@@ -43,9 +44,14 @@ struct Correspondences {
 // kMaxPairs pairs or kMaxFixedComponents fixed components (a file too large
 // to hold that many is refused before it is parsed).
 Correspondences ReadCorrespondences(const std::filesystem::path& path);
+// The same from the file's text (e.g. a request body); `source` names it in
+// messages.
+Correspondences ParseCorrespondences(std::string_view text, const std::string& source);
 // Writes version 1 when there are no fixed components (what older builds
 // read), version 2 otherwise.
 void WriteCorrespondences(const std::filesystem::path& path, const Correspondences& c);
+// The text WriteCorrespondences writes.
+std::string CorrespondencesJson(const Correspondences& c);
 
 // Checks the pairs and fixed components against the meshes: indices in
 // range, no duplicate template or target triangle, a marker or a fixed entry

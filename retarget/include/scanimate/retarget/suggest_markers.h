@@ -82,4 +82,12 @@ Correspondences SuggestScanCorrespondences(const LabelledMesh& template_referenc
                                            const std::string& output,
                                            std::vector<std::string>* notes);
 
+// Completes suggested pairs for a scan that may hold more than a body: the
+// components ClassifyScanComponents finds not body, and body parts on which
+// no pair landed, are appended to fixed_components (named after what they
+// are); `notes` (may be null) gets the line per component described above.
+// The pairs' target triangles must be in range.
+void FixUnmarkedComponents(const Mesh& scan, Correspondences* correspondences,
+                           std::vector<std::string>* notes);
+
 }  // namespace scanimate::retarget
