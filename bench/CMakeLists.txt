@@ -33,7 +33,7 @@ target_compile_definitions(bench_correspond PRIVATE SCANIMATE_SHARED_DATA="${SCA
 if(SCANIMATE_BUILD_TESTS)
   # Smoke test: the generated walk, a few frames, ends in its JSON line.
   add_test(NAME bench_correspond_quick
-    COMMAND bench_correspond --clip walk --frames 12 --posed-frame 6
+    COMMAND bench_correspond --clips walk --frames 12 --posed-frame 6
             --cache ${CMAKE_BINARY_DIR}/bench_correspond_cache)
   set_tests_properties(bench_correspond_quick PROPERTIES TIMEOUT 600
     PASS_REGULAR_EXPRESSION "\\{\"cases\": \\[\"walk rest pose\", \"walk frame 6, 6 anchors\"\\], \"markers\": \\[[0-9]+, [0-9]+\\], .*\"ratio\": \\[[0-9.]+, [0-9.]+\\]")

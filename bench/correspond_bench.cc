@@ -7,7 +7,7 @@
 // retarget bench's metric, retarget_workload.h). Inputs are cached like the
 // retarget bench's.
 //
-//   bench_correspond [--clip NAME] [--frames N] [--posed-frame K] [--cache DIR]
+//   bench_correspond [--clips NAME,...] [--frames N] [--posed-frame K] [--cache DIR]
 //
 // Last line: {"cases": [...], "markers": [...], "true_mean_mm": [...],
 // "suggested_mean_mm": [...], "ratio": [...], "same_bone": [...],
@@ -33,9 +33,10 @@ using namespace scanimate::retarget::bench;
 namespace {
 
 struct Options {
-  std::string clip = "12_03_walk";
+  std::vector<std::string> clips = {"12_03_walk", "60_10_salsa", "131_01_start_walk_stop"};
   int frames = 120;
   int posed_frame = 40;
+  correspond::SuggestOptions suggest;
   fs::path cache;
 };
 
@@ -83,7 +84,7 @@ Correspondences Anchors(const Correspondences& truth, const std::vector<int>& te
 
 CaseResult RunCase(const std::string& name, const SimulatedTake& take, const Mesh& reference,
                    const Mesh& target, const std::vector<int>& target_labels, bool with_anchors,
-                   int from) {
+                   int from, const correspond::SuggestOptions& options) {
   CaseResult r;
   r.name = name;
   const LabelledScan labelled{target, target_labels};
@@ -92,8 +93,8 @@ CaseResult RunCase(const std::string& name, const SimulatedTake& take, const Mes
                                              "template_labels.json");
   const auto start = std::chrono::steady_clock::now();
   const correspond::Suggestion suggestion = correspond::SuggestCorrespondences(
-      body, target, with_anchors ? Anchors(truth, take.template_labels) : Correspondences{}, {},
-      "suggested");
+      body, target, with_anchors ? Anchors(truth, take.template_labels) : Correspondences{},
+      options, "suggested");
   r.suggest_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   const Correspondences& suggested = suggestion.correspondences;
   r.markers = static_cast<int>(suggested.pairs.size());
@@ -114,24 +115,27 @@ CaseResult RunCase(const std::string& name, const SimulatedTake& take, const Mes
 
 int Run(const Options& o) {
   CheckOutputLocation(o.cache, "--cache");
-  SessionSpec spec;
-  spec.clip = o.clip;
-  const SimulatedTake take = LoadTake(o.cache, spec, o.frames);
-  if (o.posed_frame >= static_cast<int>(take.performer_poses.size())) {
-    throw InputError("--posed-frame: " + std::to_string(o.posed_frame) + " is past the " +
-                     std::to_string(take.performer_poses.size()) + " frames loaded");
-  }
   std::vector<CaseResult> cases;
-  // The performer's own rest body: a scan in the template's rest pose.
-  cases.push_back(RunCase(o.clip + " rest pose", take, take.template_reference, take.performer_rest,
-                          take.performer_labels, false, 0));
-  // The performer caught mid-motion (a statue): six anchors place the
-  // template. The template's reference is its pose at that frame, and the
-  // motion is retargeted from there.
-  const Mesh posed_reference{take.template_poses[o.posed_frame], take.template_reference.F};
-  const Mesh posed_scan{take.performer_poses[o.posed_frame], take.performer_rest.F};
-  cases.push_back(RunCase(o.clip + " frame " + std::to_string(o.posed_frame) + ", 6 anchors", take,
-                          posed_reference, posed_scan, take.performer_labels, true, o.posed_frame));
+  for (const std::string& clip : o.clips) {
+    SessionSpec spec;
+    spec.clip = clip;
+    const SimulatedTake take = LoadTake(o.cache, spec, o.frames);
+    if (o.posed_frame >= static_cast<int>(take.performer_poses.size())) {
+      throw InputError("--posed-frame: " + std::to_string(o.posed_frame) + " is past the " +
+                       std::to_string(take.performer_poses.size()) + " frames of " + clip);
+    }
+    // The performer's own rest body: a scan in the template's rest pose.
+    cases.push_back(RunCase(clip + " rest pose", take, take.template_reference, take.performer_rest,
+                            take.performer_labels, false, 0, o.suggest));
+    // The performer caught mid-motion (a statue): six anchors place the
+    // template. The template's reference is its pose at that frame, and the
+    // motion is retargeted from there.
+    const Mesh posed_reference{take.template_poses[o.posed_frame], take.template_reference.F};
+    const Mesh posed_scan{take.performer_poses[o.posed_frame], take.performer_rest.F};
+    cases.push_back(RunCase(clip + " frame " + std::to_string(o.posed_frame) + ", 6 anchors", take,
+                            posed_reference, posed_scan, take.performer_labels, true, o.posed_frame,
+                            o.suggest));
+  }
   using scanimate::bench::JsonArray;
   using scanimate::bench::JsonNumber;
   std::printf(
@@ -163,13 +167,20 @@ int main(int argc, char** argv) {
   const char* tmp = std::getenv("TMPDIR");
   o.cache = fs::path(tmp && *tmp ? tmp : "/tmp") / "scanimate_bench_retarget";
   CLI::App cli{"Suggested correspondences against the true ones, by their retarget error"};
-  cli.add_option("--clip", o.clip, "A CMU clip in ../shared/data/mocap, or walk (generated)")
+  cli.add_option("--clips", o.clips, "CMU clips in ../shared/data/mocap, or walk (generated)")
+      ->delimiter(',')
       ->capture_default_str();
   cli.add_option("--frames", o.frames, "Frames of the clip retargeted")
       ->check(scanimate::bench::BoundedCount(2, 100000))
       ->capture_default_str();
   cli.add_option("--posed-frame", o.posed_frame, "The frame the posed scan is caught at")
       ->check(scanimate::bench::BoundedCount(0, 100000))
+      ->capture_default_str();
+  cli.add_option("--rounds", o.suggest.rounds, "The suggestion's ICP rounds")
+      ->check(scanimate::bench::BoundedCount(0, 100))
+      ->capture_default_str();
+  cli.add_option("--samples", o.suggest.samples, "The suggestion's points per direction and round")
+      ->check(scanimate::bench::BoundedCount(10, 1000000))
       ->capture_default_str();
   cli.add_option("--cache", o.cache,
                  "Folder of the generated sessions (shared with bench_retarget)")

@@ -120,7 +120,7 @@ void Server::Impl::Routes() {
     });
   }
   http.set_exception_handler(
-      [](const httplib::Request& req, httplib::Response& res, std::exception_ptr error) {
+      [](const httplib::Request& req, httplib::Response& res, const std::exception_ptr& error) {
         std::string message = "internal error";
         int status = 500;
         try {

@@ -116,11 +116,12 @@ struct Match {
 // Trims the worst matches (beyond kTrim times the median distance, but never
 // those within `floor`), then weighs the rest so that each direction counts
 // as a mean.
-void AddMatches(std::vector<Match> matches, double floor, double direction_weight,
+void AddMatches(const std::vector<Match>& matches, double floor, double direction_weight,
                 std::vector<std::vector<PointPull>>* pulls, std::vector<double>* kept_distances) {
   constexpr double kTrim = 2.5;
   if (matches.empty()) return;
   std::vector<double> distances;
+  distances.reserve(matches.size());
   for (const auto& m : matches) distances.push_back(m.distance);
   std::nth_element(distances.begin(), distances.begin() + distances.size() / 2, distances.end());
   const double limit = std::max(floor, kTrim * distances[distances.size() / 2]);
@@ -297,7 +298,7 @@ Suggestion SuggestCorrespondences(const ArticulatedTemplate& body, const Mesh& s
                            scan.V.row(s).transpose(), scan_normals.row(s).transpose(),
                            std::sqrt(to_scan[k].second)});
       }
-      AddMatches(std::move(matches), 0.01 * height, 1.0, &pulls, &distances);
+      AddMatches(matches, 0.01 * height, 1.0, &pulls, &distances);
       // Scan to template.
       const PointIndex template_index(posed, template_vertices);
       Vertices scan_queries(scan_samples.size(), 3);
@@ -314,7 +315,7 @@ Suggestion SuggestCorrespondences(const ArticulatedTemplate& body, const Mesh& s
                         scan.V.row(s).transpose(), scan_normals.row(s).transpose(),
                         std::sqrt(to_template[k].second)});
       }
-      AddMatches(std::move(back), 0.01 * height, 1.0, &pulls, nullptr);
+      AddMatches(back, 0.01 * height, 1.0, &pulls, nullptr);
       last_distances = distances;
       *gap = gap_count ? gap_sum / static_cast<double>(gap_count) : 0;
       if (round == options.rounds) break;
