@@ -344,19 +344,21 @@ LiveReport RunLive(const LiveOptions& o, const std::atomic<bool>* stop) {
   zmq::pollitem_t items[] = {{poses.handle(), 0, ZMQ_POLLIN, 0},
                              {scans.handle(), 0, ZMQ_POLLIN, 0}};
   net::WireMessage message;
-  for (;;) {
-    zmq::poll(items, 2, std::chrono::milliseconds(20));
-    if (items[0].revents & ZMQ_POLLIN) {
-      while (net::ReceiveMessage(poses, &message, zmq::recv_flags::dontwait)) {
-        if (auto pose = net::DecodePose(net::View(message));
-            pose && pose->parameters.size() == static_cast<std::size_t>(tracking::kNumDofs)) {
-          tracked[pose->stamp.frame_index] =
-              Eigen::Map<const tracking::PoseVector>(pose->parameters.data());
-          if (crashed && report.resume_s < 0 && o.crash.daemon == "tracker")
-            report.resume_s = static_cast<double>(RealtimeNs() - killed_ns) * 1e-9;
-        }
+  // Every pose waiting on this run's subscriber, into `tracked`.
+  auto receive_poses = [&] {
+    while (net::ReceiveMessage(poses, &message, zmq::recv_flags::dontwait)) {
+      if (auto pose = net::DecodePose(net::View(message));
+          pose && pose->parameters.size() == static_cast<std::size_t>(tracking::kNumDofs)) {
+        tracked[pose->stamp.frame_index] =
+            Eigen::Map<const tracking::PoseVector>(pose->parameters.data());
+        if (crashed && report.resume_s < 0 && o.crash.daemon == "tracker")
+          report.resume_s = static_cast<double>(RealtimeNs() - killed_ns) * 1e-9;
       }
     }
+  };
+  for (;;) {
+    zmq::poll(items, 2, std::chrono::milliseconds(20));
+    if (items[0].revents & ZMQ_POLLIN) receive_poses();
     if (items[1].revents & ZMQ_POLLIN) {
       while (net::ReceiveMessage(scans, &message, zmq::recv_flags::dontwait)) {
         const std::int64_t now_ns = RealtimeNs();
@@ -418,6 +420,27 @@ LiveReport RunLive(const LiveOptions& o, const std::atomic<bool>* stop) {
     const double quiet_s = static_cast<double>(now_ns - std::max(last_scan_ns, end_due_ns)) * 1e-9;
     if (after_end_s > period_s && (last_in || quiet_s > o.drain_s)) break;
     if (after_end_s > o.drain_s + 60.0) break;  // a chain that stalled entirely
+  }
+
+  // A pose can still be on its way to this run's subscriber when the scan
+  // made from it has come, or when the run stopped at the last scan (two
+  // sockets, two senders): the poses are drained a little longer, and any
+  // still missing are named.
+  const auto drain_until = Clock::now() + std::chrono::milliseconds(500);
+  while (static_cast<std::int64_t>(tracked.size()) < report.frames && Clock::now() < drain_until) {
+    zmq::poll(items, 1, std::chrono::milliseconds(20));
+    receive_poses();
+  }
+  if (static_cast<std::int64_t>(tracked.size()) < report.frames) {
+    std::string missing;
+    int listed = 0;
+    for (const std::int64_t index : frame_indices) {
+      if (tracked.contains(index)) continue;
+      if (listed++ < 10) missing += (missing.empty() ? "" : ", ") + std::to_string(index);
+    }
+    spdlog::warn("live: {} of {} frames' poses never reached this run (frames {}{})",
+                 report.frames - static_cast<std::int64_t>(tracked.size()), report.frames, missing,
+                 listed > 10 ? ", ..." : "");
   }
 
   // ---- the daemons' last figures, then stop them
