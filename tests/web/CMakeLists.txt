@@ -27,4 +27,4 @@ add_test(NAME correspond_web_browser
           --web-root ${SCANIMATE_WEB_DIST_DIR} --node-modules ${SCANIMATE_WEB_NODE_MODULES})
 # 77: no Chromium (apt-get install chromium) or no playwright-core.
 set_tests_properties(correspond_web_browser PROPERTIES
-  FIXTURES_REQUIRED correspond_web SKIP_RETURN_CODE 77 LABELS web TIMEOUT 90)
+  FIXTURES_REQUIRED correspond_web SKIP_RETURN_CODE 77 LABELS web TIMEOUT 240)

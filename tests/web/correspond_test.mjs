@@ -9,7 +9,8 @@
 // the warnings, a screenshot (WORK/correspond.png) and the error banner.
 // Exit status: 0 passed, 1 failed (one line says why), 77 skipped (no
 // Chromium, no node_modules with playwright-core). Every wait is bounded;
-// the whole run is cut at 60 s.
+// the whole run is cut at 150 s (CI runs it beside other tests on two
+// cores, with Chromium rendering in software).
 
 import { spawn } from 'node:child_process';
 import fs from 'node:fs';
@@ -17,7 +18,7 @@ import { createRequire } from 'node:module';
 import path from 'node:path';
 import zlib from 'node:zlib';
 
-const TOTAL_LIMIT_MS = 60_000;
+const TOTAL_LIMIT_MS = 150_000;
 const SKIP = 77;
 const started = Date.now();
 
@@ -53,7 +54,7 @@ function parseArguments(argv) {
 
 // Polls `probe` (async, returns a truthy value when done) every 100 ms until
 // `timeoutMs`; fails with `what` when it never does.
-async function waitFor(what, probe, timeoutMs = 10_000) {
+async function waitFor(what, probe, timeoutMs = 30_000) {
   const deadline = Date.now() + Math.min(timeoutMs, remaining());
   let last;
   while (Date.now() < deadline) {
@@ -88,8 +89,8 @@ function startServer(options, correspondences, output) {
   serverChild = child;
   const url = new Promise((resolve, reject) => {
     const timer = setTimeout(
-      () => reject(new Failure(`the server printed no http://127.0.0.1:PORT/ line in 20 s; it said:\n${output.text}`)),
-      Math.min(20_000, remaining()),
+      () => reject(new Failure(`the server printed no http://127.0.0.1:PORT/ line in 45 s; it said:\n${output.text}`)),
+      Math.min(45_000, remaining()),
     );
     const read = (chunk) => {
       output.text += chunk.toString();
@@ -174,7 +175,7 @@ async function run(options) {
       executablePath: options.chromium,
       headless: true,
       viewport: { width: 1400, height: 860 },
-      timeout: Math.min(20_000, remaining()),
+      timeout: Math.min(60_000, remaining()),
       args: [
         '--headless',
         '--no-sandbox',
@@ -188,7 +189,7 @@ async function run(options) {
         '--enable-unsafe-swiftshader',
       ],
     });
-    browser.setDefaultTimeout(10_000);
+    browser.setDefaultTimeout(30_000);
     const page = browser.pages()[0] ?? (await browser.newPage());
     const pageErrors = [];
     page.on('pageerror', (error) => pageErrors.push(error.message));
@@ -199,10 +200,10 @@ async function run(options) {
     });
 
     const openPage = async () => {
-      const response = await page.goto(url, { timeout: Math.min(15_000, remaining()) });
+      const response = await page.goto(url, { timeout: Math.min(45_000, remaining()) });
       const pageText = async () => (await page.evaluate(() => document.body?.innerText ?? '')).slice(0, 300);
       if (!response.ok()) fail(`GET ${url} answered ${response.status()}: ${await pageText()}`);
-      const hooked = await waitFor('window.scanimate', () => page.evaluate(() => !!window.scanimate), 10_000).catch(
+      const hooked = await waitFor('window.scanimate', () => page.evaluate(() => !!window.scanimate), 30_000).catch(
         () => false,
       );
       if (!hooked) fail(`the page at ${url} has no window.scanimate (no app.js?); it shows: ${await pageText()}`);
@@ -215,7 +216,7 @@ async function run(options) {
             ),
             new Promise((resolve) => setTimeout(() => resolve('timed out'), ms)),
           ]),
-        Math.min(20_000, remaining()),
+        Math.min(60_000, remaining()),
       );
       if (ready !== 'ready') fail(`the page is not ready: ${ready}; banner: ${await bannerText(page)}`);
     };
