@@ -87,8 +87,13 @@ CaseResult RunCase(const std::string& name, const SimulatedTake& take, const Mes
                    int from, const correspond::SuggestOptions& options) {
   CaseResult r;
   r.name = name;
-  const LabelledScan labelled{target, target_labels};
-  const Correspondences truth = SuggestMarkers(reference, take.template_labels, labelled, 96);
+  // The true markers are found where the two bodies coincide by
+  // construction, in the rest pose (the template is built on the
+  // performer's skeleton), and hold in any pose: triangle indices do not
+  // change when a body moves.
+  const LabelledScan rest{take.performer_rest, target_labels};
+  const Correspondences truth =
+      SuggestMarkers(take.template_reference, take.template_labels, rest, 96);
   const correspond::ArticulatedTemplate body(reference, take.template_labels,
                                              "template_labels.json");
   const auto start = std::chrono::steady_clock::now();
