@@ -44,8 +44,8 @@ SessionInfo SmallInfo(bool has_masks) {
   return info;
 }
 
-cv::Mat RandomImage(int type, int seed) {
-  cv::Mat image(24, 32, type);
+cv::Mat RandomImage(int type, int seed, cv::Size size = cv::Size(32, 24)) {
+  cv::Mat image(size, type);
   cv::RNG rng(seed);
   rng.fill(image, cv::RNG::UNIFORM, 0, 256);
   return image;
@@ -175,13 +175,15 @@ std::vector<std::int64_t> IndexFields(const fs::path& index, int k) {
 
 // Every pixel format round-trips bit for bit through the chunk store, with
 // the worst case for its prediction (noise) and a frame that is a view into
-// a larger image (not continuous).
+// a larger image (not continuous). 37 pixels a row: the inverse prediction's
+// 16-byte vectors leave a tail in every format.
 TEST(SessionTest, ChunkStoreIsBitExactInEveryPixelFormat) {
   TempFolder temp("session");
   for (PixelFormat format : {PixelFormat::kBgr8, PixelFormat::kMono8, PixelFormat::kBayerBggr8}) {
     const fs::path folder = temp.path() / std::string(PixelFormatName(format));
     SessionInfo info = SmallInfo(/*has_masks=*/true);
     info.pixel_format = format;
+    info.width = 37;
     const int type = format == PixelFormat::kBgr8 ? CV_8UC3 : CV_8UC1;
     std::vector<cv::Mat> frames;
     {
@@ -191,10 +193,10 @@ TEST(SessionTest, ChunkStoreIsBitExactInEveryPixelFormat) {
         cv::RNG(k).fill(larger, cv::RNG::UNIFORM, 0, 256);
         if (k == 1) larger.setTo(cv::Scalar::all(255));  // flat: wraps every residual to 0
         if (k == 2) larger(cv::Rect(0, 0, 50, 20)).setTo(cv::Scalar::all(0));
-        frames.push_back(larger(cv::Rect(7, 5, 32, 24)));
+        frames.push_back(larger(cv::Rect(7, 5, 37, 24)));
         for (int c = 0; c < 3; ++c) {
           writer.WriteFrame(c, FrameStamp{k, k, k}, frames.back(),
-                            RandomImage(CV_8UC1, 50 * k + c) > 99);
+                            RandomImage(CV_8UC1, 50 * k + c, cv::Size(37, 24)) > 99);
         }
       }
       writer.Finish();
@@ -204,7 +206,8 @@ TEST(SessionTest, ChunkStoreIsBitExactInEveryPixelFormat) {
       for (int k = 0; k < 4; ++k) {
         EXPECT_TRUE(Identical(reader.ReadFrame(c, k), frames[k]))
             << PixelFormatName(format) << " camera " << c << " frame " << k;
-        EXPECT_TRUE(Identical(reader.ReadMask(c, k), RandomImage(CV_8UC1, 50 * k + c) > 99));
+        EXPECT_TRUE(Identical(reader.ReadMask(c, k),
+                              RandomImage(CV_8UC1, 50 * k + c, cv::Size(37, 24)) > 99));
       }
     }
   }
