@@ -51,15 +51,19 @@ int RunRetargetDaemon(const std::filesystem::path& config_file) {
   const retarget::RetargetSetupSummary& setup = daemon.setup_summary();
   if (!setup.warnings.empty()) spdlog::warn("target mesh: {}", setup.warnings);
   spdlog::info(
-      "retarget: target {} vertices, {} triangles, {} markers; factorisation {:.2f} s; "
+      "retarget: target {} vertices, {} triangles, {} markers; factorisation {}; "
       "start-up {:.2f} s",
-      setup.target_vertices, setup.target_triangles, setup.markers, setup.factor_seconds,
+      setup.target_vertices, setup.target_triangles, setup.markers,
+      setup.setup_from_cache ? std::string("read from the set-up cache")
+                             : fmt::format("{:.2f} s", setup.factor_seconds),
       daemon.Status().startup_s);
   if (setup.fixed_components > 0)
     spdlog::info("retarget: {} target component(s) kept at rest ({} vertices)",
                  setup.fixed_components, setup.fixed_vertices);
   if (!setup.frame_strategy.empty())
     spdlog::info("retarget: per frame: {} ({})", setup.frame_strategy, setup.frame_strategy_reason);
+  if (!setup.setup_cache_note.empty())
+    spdlog::info("retarget: set-up cache {}", setup.setup_cache_note);
   std::string subscribed;
   for (const std::string& endpoint : config.subscribe)
     subscribed += (subscribed.empty() ? "" : ", ") + endpoint;

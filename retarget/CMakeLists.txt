@@ -1,5 +1,5 @@
 scanimate_add_library(retarget
-  SOURCES src/correspondences.cc src/suggest_markers.cc src/laplacian.cc src/cholmod_solver.cc src/retargeter.cc src/offline.cc src/locality_order.cc src/scan_recorder.cc
+  SOURCES src/correspondences.cc src/suggest_markers.cc src/laplacian.cc src/cholmod_solver.cc src/retargeter.cc src/offline.cc src/locality_order.cc src/scan_recorder.cc src/setup_cache.cc
   PUBLIC_DEPS scanimate::core Eigen3::Eigen
   PRIVATE_DEPS scanimate::cholmod OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json ${CMAKE_DL_LIBS})
 # The retarget core parallelises its own loops (OpenMP); Eigen's products

@@ -89,6 +89,8 @@ std::string RetargetConfigText(const RetargetInputs& inputs) {
   text += "correspondences: " + YamlQuoted(fs::absolute(inputs.correspondences).string()) + "\n";
   text += std::string("skip_when_behind: ") + (inputs.skip_when_behind ? "true" : "false") + "\n";
   text += "retarget:\n  threads: " + std::to_string(inputs.threads) + "\n";
+  if (!inputs.setup_cache.empty())
+    text += "  setup_cache: " + YamlQuoted(fs::absolute(inputs.setup_cache).string()) + "\n";
   return text;
 }
 

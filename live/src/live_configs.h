@@ -44,6 +44,8 @@ struct RetargetInputs {
   std::filesystem::path template_reference, target, correspondences;
   int threads = 0;
   bool skip_when_behind = true;
+  // The retarget core's set-up cache: a restarted daemon reads it.
+  std::filesystem::path setup_cache;
 };
 std::string RetargetConfigText(const RetargetInputs& inputs);
 

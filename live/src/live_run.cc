@@ -270,10 +270,11 @@ LiveReport RunLive(const LiveOptions& o, const std::atomic<bool>* stop) {
       config / "track.yaml",
       internal::TrackConfigText(tracker_ports, session.calibration_file(), shape_file, info.fps,
                                 o.tracker_threads, o.tracker_budget_ms, !o.lossless));
-  internal::WriteTextFile(config / "retarget.yaml",
-                          internal::RetargetConfigText(
-                              {tracker_publish, retarget_publish, retarget_control, template_file,
-                               o.scan, o.correspondences, o.retarget_threads, !o.lossless}));
+  internal::WriteTextFile(
+      config / "retarget.yaml",
+      internal::RetargetConfigText({tracker_publish, retarget_publish, retarget_control,
+                                    template_file, o.scan, o.correspondences, o.retarget_threads,
+                                    !o.lossless, config / "retarget-setup.cache"}));
 
   zmq::context_t context;
   Daemon retargeter = MakeDaemon(o, net::DaemonKind::kRetarget, "retarget", "retarget",

@@ -262,15 +262,18 @@ void FloatSupernodalFactor::PartitionTree() {
     }
   }
 
+  // The frontier is kept sorted, largest subtree first: each step merges the
+  // split root's children in (a full sort per step took a third of a
+  // cached set-up on a scan of many components).
+  const auto larger = [&](int a, int b) { return subtree_work[a] > subtree_work[b]; };
   std::vector<int> frontier = roots;
+  std::stable_sort(frontier.begin(), frontier.end(), larger);
   std::vector<int> top;
   double top_work = 0;
   double best_cost = 1e300;
   std::vector<int> best_frontier, best_top;
   for (int step = 0; step < 4096 && !frontier.empty(); ++step) {
     // Greedy bin packing of the frontier's subtrees, largest first.
-    std::sort(frontier.begin(), frontier.end(),
-              [&](int a, int b) { return subtree_work[a] > subtree_work[b]; });
     std::vector<double> load(num_threads_, 0.0);
     for (int r : frontier) *std::min_element(load.begin(), load.end()) += subtree_work[r];
     const double cost = top_work + *std::max_element(load.begin(), load.end());
@@ -280,15 +283,20 @@ void FloatSupernodalFactor::PartitionTree() {
       best_top = top;
     }
     if (num_threads_ == 1 || cost < 1.02 * total_work / num_threads_) break;
+    // No later step can do better once the serial work alone, plus the
+    // rest spread evenly, reaches the best: the top only grows. (Without
+    // this the search ran all its steps on most meshes.)
+    if (top_work + (total_work - top_work) / num_threads_ >= best_cost) break;
     const int split = frontier.front();
     frontier.erase(frontier.begin());
     top.push_back(split);
     top_work += work[split];
+    const auto old_size = static_cast<std::ptrdiff_t>(frontier.size());
     frontier.insert(frontier.end(), children[split].begin(), children[split].end());
+    std::stable_sort(frontier.begin() + old_size, frontier.end(), larger);
+    std::inplace_merge(frontier.begin(), frontier.begin() + old_size, frontier.end(), larger);
   }
 
-  std::sort(best_frontier.begin(), best_frontier.end(),
-            [&](int a, int b) { return subtree_work[a] > subtree_work[b]; });
   std::vector<double> load(num_threads_, 0.0);
   thread_ranges_.assign(num_threads_, {});
   for (int r : best_frontier) {

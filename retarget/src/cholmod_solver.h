@@ -96,6 +96,12 @@ class FloatSupernodalFactor {
   void set_active_threads(int threads) { active_threads_ = std::clamp(threads, 1, num_threads_); }
   // Fraction of the factor's work done serially above the parallel subtrees.
   double serial_fraction() const { return serial_fraction_; }
+  // What it was built from (the set-up cache keeps them; supernodes'
+  // top_rows_from are this partition's).
+  const std::vector<int>& permutation() const { return permutation_; }
+  const std::vector<Supernode>& supernodes() const { return supernodes_; }
+  const std::vector<int>& rows() const { return rows_; }
+  const std::vector<float>& values() const { return values_; }
 
  private:
   void PartitionTree();

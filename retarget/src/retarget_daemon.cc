@@ -90,7 +90,7 @@ void ReadSecurity(const ConfigNode& root, RetargetDaemonConfig* config) {
 
 void ReadRetargetOptions(const ConfigNode& node, RetargetOptions* options) {
   node.CheckKeys({"method", "constraints", "constraint_weight", "translation", "body_scale",
-                  "ordering", "threads"});
+                  "ordering", "threads", "setup_cache"});
   if (node.Has("method")) {
     options->method = ParseChoice<RetargetMethod>(
         node["method"], {{"fast", RetargetMethod::kFast}, {"direct", RetargetMethod::kDirect}});
@@ -119,6 +119,11 @@ void ReadRetargetOptions(const ConfigNode& node, RetargetOptions* options) {
   }
   options->num_threads = static_cast<int>(
       node.Integer("threads", options->num_threads, 0, RetargetOptions::kMaxThreads));
+  if (node.Has("setup_cache")) {
+    options->setup_cache = node.Path("setup_cache");
+    if (options->method != RetargetMethod::kFast)
+      node["setup_cache"].Fail("only the fast method has a set-up to cache (method: fast)");
+  }
   std::string why;
   if (!options->IsValid(&why)) node.Fail(why);
 }

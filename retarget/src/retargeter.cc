@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <limits>
 #include <stdexcept>
@@ -16,8 +17,10 @@
 #include "cholmod_solver.h"
 #include "laplacian.h"
 #include "locality_order.h"
+#include "scanimate/core/checked_file.h"
 #include "scanimate/core/error.h"
 #include "scanimate/core/mesh_check.h"
+#include "setup_cache.h"
 
 namespace scanimate::retarget {
 namespace {
@@ -93,6 +96,8 @@ bool RetargetOptions::IsValid(std::string* why) const {
     return fail("fast_tolerance must be positive");
   if (max_refinement_steps < 0 || max_refinement_steps > 20)
     return fail("max_refinement_steps must be in 0..20");
+  if (!setup_cache.empty() && method != RetargetMethod::kFast)
+    return fail("setup_cache: only the fast method has a set-up to cache");
   return true;
 }
 
@@ -197,6 +202,12 @@ struct Retargeter::Impl {
   Eigen::MatrixXd poisson_rhs_columns, poisson_solution_columns;
   std::vector<Eigen::Vector3d> component_displacement;
 
+  // The set-up cache (options.setup_cache): read at the start of Build when
+  // it holds these inputs' set-up; then nothing is factorised or timed.
+  std::optional<internal::SetupCache> cache;
+  std::uint64_t cache_key = 0;
+  bool ignore_cache = false;  // set up afresh: the file was stale
+
   void Build(const Mesh& target, const Mesh& template_reference, const Correspondences& c);
   Mesh ValidateAndRenumber(const Mesh& target, const Mesh& template_reference,
                            const Correspondences& c);
@@ -207,6 +218,9 @@ struct Retargeter::Impl {
                                                 const Eigen::SparseMatrix<double>& L);
   void AllocateFrameBuffers(const Mesh& target);
   void PrecomputeFast(const Eigen::SparseMatrix<double>& poisson_full);
+  void ReadSetupCache(const Mesh& target, const Mesh& template_reference, const Correspondences& c);
+  void RestoreFast(const Eigen::SparseMatrix<double>& poisson_full);
+  void WriteSetupCache();
   void SetThreads(int threads) {
     num_threads = threads;
     if (poisson_float_factor) poisson_float_factor->set_active_threads(threads);
@@ -229,6 +243,8 @@ struct Retargeter::Impl {
 // the per-frame buffers and (fast method) the basis and float factor.
 void Retargeter::Impl::Build(const Mesh& original_target, const Mesh& template_reference,
                              const Correspondences& original_correspondences) {
+  if (options.method == RetargetMethod::kFast && !options.setup_cache.empty() && !ignore_cache)
+    ReadSetupCache(original_target, template_reference, original_correspondences);
   const Mesh target =
       ValidateAndRenumber(original_target, template_reference, original_correspondences);
   const Eigen::SparseMatrix<double> L = PrecomputeLaplacian(target);
@@ -237,7 +253,13 @@ void Retargeter::Impl::Build(const Mesh& original_target, const Mesh& template_r
   const Eigen::SparseMatrix<double> poisson_full = PrecomputePoisson(target, L);
   summary.factor_seconds = Seconds(factor_start);
   AllocateFrameBuffers(target);
-  if (options.method == RetargetMethod::kFast) PrecomputeFast(poisson_full);
+  if (options.method == RetargetMethod::kFast) {
+    if (cache) {
+      RestoreFast(poisson_full);
+    } else {
+      PrecomputeFast(poisson_full);
+    }
+  }
   if (options.method == RetargetMethod::kDirect) {
     summary.frame_strategy = "4 harmonic solves + 3 double Poisson solves";
     summary.frame_strategy_reason = "the paper's direct method (--method direct)";
@@ -411,7 +433,7 @@ void Retargeter::Impl::PrecomputeHarmonic(const Mesh& target,
   const int num_constrained = static_cast<int>(constrained_vertices.size());
   harmonic_coupling = Submatrix(L, harmonic_index, num_free, constrained_index, num_constrained);
 
-  if (num_free > 0) {
+  if (num_free > 0 && !(cache && cache->use_basis)) {
     harmonic_factor = std::make_unique<internal::CholmodFactor>(
         Submatrix(L, harmonic_index, num_free, harmonic_index, num_free), options.ordering,
         "harmonic system of the target");
@@ -497,7 +519,7 @@ Eigen::SparseMatrix<double> Retargeter::Impl::PrecomputePoisson(
         Submatrix(L, poisson_index, num_poisson, pinned_index, static_cast<int>(pinned.size())) *
         pinned_rest;
   }
-  if (num_poisson > 0) {
+  if (num_poisson > 0 && !(cache && cache->use_float_poisson)) {
     poisson_factor = std::make_unique<internal::CholmodFactor>(poisson_full, options.ordering,
                                                                "Poisson system of the target");
     summary.ordering = poisson_factor->ordering_name();
@@ -826,6 +848,96 @@ void Retargeter::Impl::PoissonFast() {
 
 // Solves for a known solution (the rest shape relative to the pinned
 // vertices, of the mesh's own size) and keeps the relative error.
+// The cache file, when it holds the set-up of exactly these inputs on this
+// many cores; anything else (missing, damaged, other inputs) is noted in the
+// summary and set-up runs as without one, then writes it.
+void Retargeter::Impl::ReadSetupCache(const Mesh& target, const Mesh& template_reference,
+                                      const Correspondences& c) {
+  cache_key = internal::SetupCacheKey(target, template_reference, c, options, omp_get_num_procs());
+  const std::string file = options.setup_cache.string();
+  std::string why;
+  cache = internal::ReadSetupCacheFile(options.setup_cache, &why);
+  if (cache && cache->key != cache_key) {
+    cache.reset();
+    why = "for other inputs";
+  }
+  summary.setup_cache_note = cache ? "read from " + file : file + ": " + why + ", set up afresh";
+}
+
+// Fast method from the cache: the per-frame strategy set-up chose, with the
+// basis and float factor as it made them (checked against this target's
+// system by one solve); a double factor the strategy uses was made as usual.
+void Retargeter::Impl::RestoreFast(const Eigen::SparseMatrix<double>& poisson_full) {
+  const int n = static_cast<int>(target_rest.rows());
+  const int num_markers = static_cast<int>(marker_target.size());
+  if (cache->use_basis) {
+    if (cache->harmonic_basis.rows() != n || cache->harmonic_basis.cols() != num_markers)
+      throw internal::StaleSetupCache{"its harmonic basis does not fit the inputs"};
+    harmonic_basis = std::move(cache->harmonic_basis);
+    use_basis = true;
+    vertex_quaternions_float.resize(n, 4);
+    triangle_rotations_float.resize(target_triangles.rows());
+    corner_differential_float = corner_differential.cast<float>();
+  }
+  summary.harmonic_basis = use_basis;
+  if (cache->use_float_poisson) {
+    if (cache->factor_size != static_cast<int>(poisson_free.size()))
+      throw internal::StaleSetupCache{"its factor does not fit the inputs"};
+    for (auto& node : cache->supernodes) node.top_rows_from = node.num_rows;
+    poisson_float_factor = std::make_unique<internal::FloatSupernodalFactor>(
+        cache->factor_size, std::move(cache->permutation), std::move(cache->supernodes),
+        std::move(cache->rows), std::move(cache->values), num_threads);
+    poisson_matrix = poisson_full;
+    poisson_matrix.makeCompressed();
+    use_float_poisson = true;
+    try {
+      MeasureFloatSolveError();
+    } catch (const InputError& e) {
+      throw internal::StaleSetupCache{e.what()};
+    }
+    if (summary.float_solve_error > 2 * cache->float_solve_error + 1e-9)
+      throw internal::StaleSetupCache{"its factor does not solve this target's system"};
+    summary.ordering = cache->ordering;
+    summary.orderings_tried = cache->orderings_tried;
+    summary.factor_nonzeros = cache->factor_nonzeros;
+  }
+  summary.frame_strategy = cache->frame_strategy;
+  summary.frame_strategy_reason = cache->frame_strategy_reason + " (read from the set-up cache)";
+  summary.setup_from_cache = true;
+  SetThreads(std::min(cache->frame_threads, num_threads));
+  summary.frame_threads = num_threads;
+}
+
+// After a set-up that ran: the file for the next start. The double factors
+// are not kept (a strategy that uses them makes them again at each start).
+void Retargeter::Impl::WriteSetupCache() {
+  internal::SetupCache out;
+  out.key = cache_key;
+  out.use_basis = use_basis;
+  if (use_basis) out.harmonic_basis = harmonic_basis;
+  out.use_float_poisson = use_float_poisson;
+  if (use_float_poisson) {
+    out.factor_size = poisson_float_factor->size();
+    out.permutation = poisson_float_factor->permutation();
+    out.supernodes = poisson_float_factor->supernodes();
+    out.rows = poisson_float_factor->rows();
+    out.values = poisson_float_factor->values();
+  }
+  out.frame_threads = num_threads;
+  out.ordering = summary.ordering;
+  out.orderings_tried = summary.orderings_tried;
+  out.frame_strategy = summary.frame_strategy;
+  out.frame_strategy_reason = summary.frame_strategy_reason;
+  out.factor_nonzeros = summary.factor_nonzeros;
+  out.float_solve_error = summary.float_solve_error;
+  try {
+    WriteCheckedFile(options.setup_cache, internal::EncodeSetupCache(out));
+    summary.setup_cache_note += "; written for the next start";
+  } catch (const std::exception& e) {
+    summary.setup_cache_note += std::string("; not written: ") + e.what();
+  }
+}
+
 void Retargeter::Impl::MeasureFloatSolveError() {
   const int num_poisson = static_cast<int>(poisson_free.size());
   RowMajorX3 known(num_poisson, 3), rhs(num_poisson, 3), solved(num_poisson, 3);
@@ -890,14 +1002,34 @@ Retargeter::Retargeter(const Mesh& target, const Mesh& template_reference,
     : impl_(std::make_unique<Impl>()) {
   std::string why;
   if (!options.IsValid(&why)) throw InputError("retarget options: " + why);
-  impl_->options = options;
-  impl_->attach = options.constraints == PositionConstraints::kMarkers;
   const auto start = Clock::now();
-  impl_->Build(target, template_reference, correspondences);
-  impl_->summary.frame_threads = impl_->num_threads;
-  if (options.method == RetargetMethod::kFast && options.num_threads == 0 && impl_->num_threads > 1)
-    ChooseThreads(template_reference.V);
+  auto fresh = [&](bool ignore_cache) {
+    impl_ = std::make_unique<Impl>();
+    impl_->options = options;
+    impl_->attach = options.constraints == PositionConstraints::kMarkers;
+    impl_->ignore_cache = ignore_cache;
+  };
+  fresh(false);
+  try {
+    impl_->Build(target, template_reference, correspondences);
+  } catch (const internal::StaleSetupCache& stale) {
+    const std::uint64_t key = impl_->cache_key;
+    fresh(true);
+    impl_->cache_key = key;
+    impl_->summary.setup_cache_note =
+        options.setup_cache.string() + ": " + stale.why + ", set up afresh";
+    impl_->Build(target, template_reference, correspondences);
+  }
+  const bool from_cache = impl_->cache.has_value();
+  if (!from_cache) {
+    impl_->summary.frame_threads = impl_->num_threads;
+    if (options.method == RetargetMethod::kFast && options.num_threads == 0 &&
+        impl_->num_threads > 1)
+      ChooseThreads(template_reference.V);
+  }
   impl_->summary.setup_seconds = Seconds(start);
+  if (!from_cache && options.method == RetargetMethod::kFast && !options.setup_cache.empty())
+    impl_->WriteSetupCache();
 }
 
 // A whole frame (the reference pose) timed on all cores and on one; the

@@ -120,8 +120,9 @@ TEST(SuggestTest, AScanInTheRestPoseGetsMarkersOnTheRightBodyParts) {
   EXPECT_LT(s.fit_rms, 0.015 * s.body_height);
   EXPECT_TRUE(s.correspondences.fixed_components.empty());
   // The retarget core takes it.
-  EXPECT_NO_THROW(retarget::Retargeter(f.person.rest_mesh, f.reference, s.correspondences,
-                                       {.method = retarget::RetargetMethod::kDirect}));
+  retarget::RetargetOptions direct;
+  direct.method = retarget::RetargetMethod::kDirect;
+  EXPECT_NO_THROW(retarget::Retargeter(f.person.rest_mesh, f.reference, s.correspondences, direct));
 }
 
 TEST(SuggestTest, AScanInAnotherPoseAndFrameIsPlacedByAFewAnchors) {

@@ -127,6 +127,7 @@ TEST(RetargetDaemonConfigTest, ReadsAConfigAndNamesEveryBadKey) {
   EXPECT_EQ(defaults.control, "tcp://127.0.0.1:5571");
   EXPECT_EQ(defaults.scan_id, "scan.ply");
   EXPECT_TRUE(defaults.record_folder.empty());
+  EXPECT_TRUE(defaults.retarget.setup_cache.empty());
 
   const RetargetDaemonConfig config = ReadRetargetDaemonConfig(WriteFile(
       temp / "good.yaml",
@@ -146,6 +147,12 @@ TEST(RetargetDaemonConfigTest, ReadsAConfigAndNamesEveryBadKey) {
   EXPECT_TRUE(config.record_pc2);
   EXPECT_FALSE(config.record_ply);
   EXPECT_DOUBLE_EQ(config.watchdog_interval_s, 1.0);
+  const RetargetDaemonConfig cached = ReadRetargetDaemonConfig(
+      WriteFile(temp / "cached.yaml",
+                "template_reference: t.obj\ntarget: s.ply\ncorrespondences: c.json\n"
+                "retarget:\n  setup_cache: cache/setup.bin\n"));
+  EXPECT_EQ(cached.retarget.setup_cache, temp / "cache" / "setup.bin")
+      << "relative to the config's folder";
 
   struct Bad {
     std::string text, message;
@@ -173,6 +180,8 @@ TEST(RetargetDaemonConfigTest, ReadsAConfigAndNamesEveryBadKey) {
            {files + "retarget:\n  constraint_weight: .nan\n", "retarget.constraint_weight"},
            {files + "retarget:\n  threads: 100000\n", "retarget.threads"},
            {files + "retarget:\n  weight: 1\n", "retarget.weight: unknown key"},
+           {files + "retarget:\n  method: direct\n  setup_cache: c.bin\n",
+            "retarget.setup_cache: only the fast method"},
            {files + "record:\n  ply: true\n", "record.folder: missing"},
            {files + "record:\n  folder: x\n  ply: false\n", "record: records nothing"},
            {files + "record:\n  folder: x\n  obj: true\n", "record.obj: unknown key"},

@@ -28,6 +28,9 @@ retarget:
   constraints: markers  # markers (scan follows the marked triangles) or none (the paper's)
   constraint_weight: 1
   threads: 0            # 0: all cores
+  # What set-up computed for this scan (the unit's CacheDirectory): a
+  # restart reads it instead of factorising again (docs/retarget.md).
+  setup_cache: /var/cache/scanimate/retarget-setup.cache
 # Recording the deformed frames (leave out for none): NNNNNN.ply per source
 # frame and/or animation.pc2 with rest.obj, never half-written.
 # record:

@@ -7,6 +7,7 @@
 //
 // Construction factors every matrix once (per target and marker set); Deform
 // reuses them and allocates nothing beyond what it returns.
+#include <filesystem>
 #include <memory>
 #include <optional>
 #include <string>
@@ -93,6 +94,14 @@ struct RetargetOptions {
   // correction is large enough to exceed this takes refinement steps.
   double fast_tolerance = 1e-6;
   int max_refinement_steps = 3;
+  // Fast method: a file keeping what set-up computes that takes time (the
+  // harmonic basis, the single-precision Poisson factor, the per-frame
+  // strategy and threads chosen by timing) for exactly these meshes,
+  // correspondences, options and cores. When it holds them set-up reads it
+  // instead (a restarted daemon is back within a second); otherwise set-up
+  // runs and writes it. A damaged or stale file is set up afresh and
+  // replaced. Empty: none. docs/retarget.md "Set-up cache".
+  std::filesystem::path setup_cache;
 
   bool IsValid(std::string* why) const;
 };
@@ -128,7 +137,11 @@ struct RetargetSetupSummary {
   // beside a tracker on two cores, one thread often wins).
   int frame_threads = 1;
   double setup_seconds = 0;  // the whole construction
-  std::string warnings;      // mesh problems found (degenerate triangles, ...)
+  // What became of RetargetOptions::setup_cache: "read from FILE", or why it
+  // was not and whether it was written; empty without one.
+  std::string setup_cache_note;
+  bool setup_from_cache = false;  // nothing factorised or timed: factor_seconds is bookkeeping
+  std::string warnings;           // mesh problems found (degenerate triangles, ...)
 };
 
 // Where the last Deform call spent its time, for logs and benchmarks.
