@@ -119,6 +119,10 @@ int Serve(const CorrespondCommandOptions& o) {
               options.host.c_str(), bound, o.template_folder.string().c_str(),
               o.scan.string().c_str(), o.correspondences.string().c_str());
   std::fflush(stdout);
+  if (const std::string why = server.load_error(); !why.empty())
+    spdlog::warn(
+        "correspond: the page shows why the meshes did not read; fix the file and "
+        "reload the page");
   // The handler only sets a flag (any thread may take the signal); a
   // watcher stops the server, and ends when the server stopped on its own.
   struct sigaction action {};

@@ -74,14 +74,56 @@ void Answer(httplib::Response& res, int status, const json& body) {
 
 }  // namespace
 
-struct Server::Impl {
-  ServerOptions options;
+// The meshes the page works on, read from their files: immutable once
+// read, shared by the request threads.
+struct Inputs {
   LabelledTemplate template_files;
   std::unique_ptr<ArticulatedTemplate> body;
   Mesh scan;
   int scan_components = 0;
+};
+
+struct Server::Impl {
+  ServerOptions options;
+  // Read at start; while they fail every API request answers 422 with the
+  // reason (the page shows it) and reads them again, so that a fixed file
+  // is taken at the page's next reload.
+  std::mutex inputs_mutex;
+  std::shared_ptr<const Inputs> inputs;
+  std::string load_error;
   std::mutex file_mutex;  // the correspondences file
   httplib::Server http;
+
+  // Reads the inputs unless read; false (load_error says why) when they fail.
+  bool Load() {
+    std::lock_guard lock(inputs_mutex);
+    if (inputs) return true;
+    try {
+      auto read = std::make_shared<Inputs>();
+      read->template_files = LoadTemplate(options.template_folder, "--template");
+      read->body = std::make_unique<ArticulatedTemplate>(read->template_files.reference,
+                                                         read->template_files.labels,
+                                                         read->template_files.labels_file.string());
+      read->scan = ReadMesh(options.scan_file);
+      if (read->scan.F.rows() == 0) throw InputError(options.scan_file.string() + ": no triangles");
+      read->scan_components = CheckMesh(read->scan).num_components;
+      inputs = std::move(read);
+      if (!load_error.empty()) spdlog::info("correspond: the meshes read now");
+      load_error.clear();
+      return true;
+    } catch (const InputError& e) {
+      if (load_error != e.what()) spdlog::error("correspond: {}", e.what());
+      load_error = e.what();
+      return false;
+    }
+  }
+
+  // The inputs for a request, or nullptr with the 422 answer given.
+  std::shared_ptr<const Inputs> Ready(httplib::Response& res) {
+    if (Load()) return inputs;
+    Answer(res, 422, {{"error", load_error}});
+    return nullptr;
+  }
 
   // The request body as correspondences; InputError names "the request".
   Correspondences Parse(const httplib::Request& req) const {
@@ -94,18 +136,24 @@ struct Server::Impl {
 Server::Server(const ServerOptions& options) : impl_(std::make_unique<Impl>()) {
   Impl& s = *impl_;
   s.options = options;
-  s.template_files = LoadTemplate(options.template_folder, "--template");
-  s.body = std::make_unique<ArticulatedTemplate>(
-      s.template_files.reference, s.template_files.labels, s.template_files.labels_file.string());
-  s.scan = ReadMesh(options.scan_file);
-  if (s.scan.F.rows() == 0) throw InputError(options.scan_file.string() + ": no triangles");
-  s.scan_components = CheckMesh(s.scan).num_components;
-  if (std::filesystem::exists(options.correspondences_file))
-    retarget::ReadCorrespondences(options.correspondences_file);  // a bad file fails now
+  s.Load();
+  if (std::filesystem::exists(options.correspondences_file)) {
+    try {
+      retarget::ReadCorrespondences(options.correspondences_file);
+    } catch (const InputError& e) {
+      // The page shows it too (GET /api/correspondences); saving replaces it.
+      spdlog::error("correspond: {}", e.what());
+    }
+  }
   s.Routes();
 }
 
 Server::~Server() = default;
+
+std::string Server::load_error() const {
+  std::lock_guard lock(impl_->inputs_mutex);
+  return impl_->load_error;
+}
 
 void Server::Impl::Routes() {
   if (std::filesystem::is_directory(options.web_root)) {
@@ -136,10 +184,13 @@ void Server::Impl::Routes() {
       });
 
   http.Get("/api/session", [this](const httplib::Request&, httplib::Response& res) {
+    const auto in = Ready(res);
+    if (!in) return;
+    const LabelledTemplate& template_files = in->template_files;
     json segments = json::array();
     for (int b = 0; b < kNumBones; ++b) segments.push_back(tracking::BoneName(b));
     json poses = json::array();
-    for (const auto& pose : TestPoses(*body)) poses.push_back(pose.name);
+    for (const auto& pose : TestPoses(*in->body)) poses.push_back(pose.name);
     Answer(res, 200,
            {{"template",
              {{"file", template_files.reference_file.string()},
@@ -148,22 +199,27 @@ void Server::Impl::Routes() {
               {"segments", segments}}},
             {"scan",
              {{"file", options.scan_file.string()},
-              {"vertices", scan.V.rows()},
-              {"triangles", scan.F.rows()},
-              {"components", scan_components}}},
+              {"vertices", in->scan.V.rows()},
+              {"triangles", in->scan.F.rows()},
+              {"components", in->scan_components}}},
             {"correspondences_file", options.correspondences_file.string()},
             {"preview_poses", poses}});
   });
   http.Get("/api/mesh/template", [this](const httplib::Request&, httplib::Response& res) {
-    res.set_content(MeshBytes(template_files.reference.V, template_files.reference.F), kBinary);
+    if (const auto in = Ready(res))
+      res.set_content(MeshBytes(in->template_files.reference.V, in->template_files.reference.F),
+                      kBinary);
   });
   http.Get("/api/mesh/scan", [this](const httplib::Request&, httplib::Response& res) {
-    res.set_content(MeshBytes(scan.V, scan.F), kBinary);
+    if (const auto in = Ready(res)) res.set_content(MeshBytes(in->scan.V, in->scan.F), kBinary);
   });
   http.Get("/api/template/labels", [this](const httplib::Request&, httplib::Response& res) {
+    const auto in = Ready(res);
+    if (!in) return;
     json bones = json::array();
     for (int b = 0; b < kNumBones; ++b) bones.push_back(tracking::BoneName(b));
-    Answer(res, 200, {{"version", 1}, {"bones", bones}, {"triangle_bone", template_files.labels}});
+    Answer(res, 200,
+           {{"version", 1}, {"bones", bones}, {"triangle_bone", in->template_files.labels}});
   });
   http.Get("/api/correspondences", [this](const httplib::Request&, httplib::Response& res) {
     std::lock_guard lock(file_mutex);
@@ -177,10 +233,15 @@ void Server::Impl::Routes() {
         kJson);
   });
   http.Post("/api/check", [this](const httplib::Request& req, httplib::Response& res) {
-    Answer(res, 200,
-           ReviewJson(ReviewCorrespondences(Parse(req), *body, scan, "the page's markers")));
+    const auto in = Ready(res);
+    if (!in) return;
+    Answer(
+        res, 200,
+        ReviewJson(ReviewCorrespondences(Parse(req), *in->body, in->scan, "the page's markers")));
   });
   http.Post("/api/correspondences", [this](const httplib::Request& req, httplib::Response& res) {
+    const auto in = Ready(res);
+    if (!in) return;
     Correspondences c;
     try {
       c = Parse(req);
@@ -188,8 +249,8 @@ void Server::Impl::Routes() {
       Answer(res, 400, {{"error", e.what()}});
       return;
     }
-    json answer =
-        ReviewJson(ReviewCorrespondences(c, *body, scan, options.correspondences_file.string()));
+    json answer = ReviewJson(
+        ReviewCorrespondences(c, *in->body, in->scan, options.correspondences_file.string()));
     {
       std::lock_guard lock(file_mutex);
       retarget::WriteCorrespondences(options.correspondences_file, c);
@@ -200,10 +261,12 @@ void Server::Impl::Routes() {
     Answer(res, 200, answer);
   });
   http.Post("/api/suggest", [this](const httplib::Request& req, httplib::Response& res) {
+    const auto in = Ready(res);
+    if (!in) return;
     Correspondences anchors = req.body.empty() ? Correspondences{} : Parse(req);
     anchors.source = "the page's anchors";
     const Suggestion suggestion =
-        SuggestCorrespondences(*body, scan, anchors, {}, "the suggestion");
+        SuggestCorrespondences(*in->body, in->scan, anchors, {}, "the suggestion");
     json answer = json::parse(retarget::CorrespondencesJson(suggestion.correspondences));
     answer["notes"] = suggestion.notes;
     answer["unsure"] = suggestion.unsure;
@@ -211,10 +274,12 @@ void Server::Impl::Routes() {
     Answer(res, 200, answer);
   });
   http.Post("/api/preview", [this](const httplib::Request& req, httplib::Response& res) {
-    const std::vector<PreviewFrame> frames = RetargetToTestPoses(*body, scan, Parse(req));
+    const auto in = Ready(res);
+    if (!in) return;
+    const std::vector<PreviewFrame> frames = RetargetToTestPoses(*in->body, in->scan, Parse(req));
     std::string out = "SCNP";
     AppendU32(&out, static_cast<std::uint32_t>(frames.size()));
-    AppendU32(&out, static_cast<std::uint32_t>(scan.V.rows()));
+    AppendU32(&out, static_cast<std::uint32_t>(in->scan.V.rows()));
     for (const auto& frame : frames) {
       AppendU32(&out, static_cast<std::uint32_t>(frame.name.size()));
       out += frame.name;

@@ -21,7 +21,6 @@
 #include "scanimate/retarget/correspondences.h"
 #include "scanimate/sim/people.h"
 #include "scanimate/tracking/template_body.h"
-#include "testing/input_error.h"
 #include "testing/run_program.h"
 #include "testing/temp_folder.h"
 
@@ -33,7 +32,6 @@ namespace scanimate::correspond {
 namespace {
 
 using nlohmann::json;
-using test_support::InputErrorOf;
 using test_support::TempFolder;
 using ::testing::HasSubstr;
 
@@ -231,18 +229,57 @@ TEST(CorrespondServerTest, ThePageIsServedFromTheWebRootOrSaysWhyNot) {
   EXPECT_THAT(page->body, HasSubstr("marker page"));
 }
 
-TEST(CorrespondServerTest, BadFilesAreRefusedAtStartNamingThem) {
+// A template or scan that does not read leaves the server up: every API
+// request answers 422 with the reason (what the page's banner shows) until
+// the file is fixed, and then the next request reads it. A bad
+// correspondences file is answered the same way until a save replaces it.
+TEST(CorrespondServerTest, BadFilesAreAnsweredWithTheReasonUntilFixed) {
   const Files files;
-  ServerOptions options = files.Options();
-  options.scan_file = files.folder.path() / "missing.ply";
-  EXPECT_THAT(InputErrorOf([&] { Server server(options); }), HasSubstr("missing.ply"));
-  options = files.Options();
+  const std::filesystem::path good_scan = files.folder.path() / "good.ply";
+  std::filesystem::copy_file(files.scan, good_scan);
+  std::ofstream(files.scan, std::ios::trunc) << "ply\nformat ascii 1.0\nelement vertex 3\n"
+                                                "property float x\nend_header\n0\n";
+  const Running running(files.Options());
+  auto client = running.Client();
+  for (const char* path :
+       {"/api/session", "/api/mesh/scan", "/api/mesh/template", "/api/template/labels"}) {
+    const auto answer = client.Get(path);
+    ASSERT_TRUE(answer) << path;
+    EXPECT_EQ(answer->status, 422) << path;
+    EXPECT_THAT(json::parse(answer->body)["error"].get<std::string>(),
+                HasSubstr(files.scan.string()))
+        << path;
+  }
+  const auto save = client.Post("/api/correspondences", ThreePairs(), "application/json");
+  ASSERT_TRUE(save);
+  EXPECT_EQ(save->status, 422);
+  EXPECT_FALSE(std::filesystem::exists(files.correspondences)) << "nothing saved without meshes";
+
+  // Fixed: the next request reads it.
+  std::filesystem::copy_file(good_scan, files.scan,
+                             std::filesystem::copy_options::overwrite_existing);
+  const auto session = client.Get("/api/session");
+  ASSERT_TRUE(session);
+  ASSERT_EQ(session->status, 200) << session->body;
+  EXPECT_EQ(json::parse(session->body)["scan"]["triangles"].get<int>(), files.scan_triangles);
+
+  // A bad correspondences file: its reason, until a save replaces it.
   std::ofstream(files.correspondences) << "{\"version\": 2, \"pairs\": [{\"template\": 1}]}";
-  EXPECT_THAT(InputErrorOf([&] { Server server(options); }),
+  const auto bad = client.Get("/api/correspondences");
+  ASSERT_TRUE(bad);
+  EXPECT_EQ(bad->status, 422);
+  EXPECT_THAT(json::parse(bad->body)["error"].get<std::string>(),
               HasSubstr(files.correspondences.string() + ": pairs[0]"));
-  options = files.Options();
-  options.template_folder = files.folder.path();  // neither a session nor a tracker output
-  EXPECT_THAT(InputErrorOf([&] { Server server(options); }), HasSubstr("is neither a session"));
+  ASSERT_TRUE(client.Post("/api/correspondences", ThreePairs(), "application/json"));
+  const auto replaced = client.Get("/api/correspondences");
+  ASSERT_TRUE(replaced);
+  EXPECT_EQ(replaced->status, 200);
+
+  // Neither a session nor a tracker output: named the same way.
+  ServerOptions options = files.Options();
+  options.template_folder = files.folder.path();
+  const Server server(options);
+  EXPECT_THAT(server.load_error(), HasSubstr("is neither a session"));
 }
 
 // The real program: it prints its address, serves, and SIGTERM ends it with

@@ -6,7 +6,9 @@
 //
 // starts `PATH correspond ... --listen 127.0.0.1:0`, pairs three triangles by
 // real mouse clicks, saves, checks WORK/c.json, reloads, checks the markers,
-// the warnings, a screenshot (WORK/correspond.png) and the error banner.
+// the warnings, a screenshot (WORK/correspond.png) and the error banner,
+// then serves a scan that does not read: the banner names it, and a reload
+// after the file is fixed takes it.
 // Exit status: 0 passed, 1 failed (one line says why), 77 skipped (no
 // Chromium, no node_modules with playwright-core). Every wait is bounded;
 // the whole run is cut at 150 s (CI runs it beside other tests on two
@@ -166,6 +168,7 @@ async function run(options) {
   fs.rmSync(correspondences, { force: true });
   const output = { text: '' };
   const server = startServer(options, correspondences, output);
+  let second = null; // the server on a broken scan
   let browser = null;
   const userData = fs.mkdtempSync(path.join(path.resolve(options.work), 'chromium-'));
   try {
@@ -383,10 +386,51 @@ async function run(options) {
     if ((await page.getByTestId('marker-row').count()) !== 3) fail('a broken file changed the markers');
     log(`banner: ${await bannerText(page)}`);
 
+    // A scan that does not read: the server stays up, the page's banner
+    // names the file and what is wrong, and a reload takes the fixed file.
+    const brokenScan = path.join(path.resolve(options.work), 'broken-scan.ply');
+    fs.writeFileSync(brokenScan, 'ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nend_header\n0\n');
+    second = startServer(
+      { ...options, scan: brokenScan },
+      path.join(path.resolve(options.work), 'c2.json'),
+      { text: '' },
+    );
+    const brokenUrl = await second.url;
+    await page.goto(brokenUrl, { timeout: Math.min(45_000, remaining()) });
+    const readiness = () =>
+      page.evaluate(
+        (ms) =>
+          Promise.race([
+            window.scanimate.ready.then(
+              () => 'ready',
+              (error) => `failed: ${error.message}`,
+            ),
+            new Promise((resolve) => setTimeout(() => resolve('timed out'), ms)),
+          ]),
+        Math.min(60_000, remaining()),
+      );
+    await waitFor('window.scanimate', () => page.evaluate(() => !!window.scanimate), 30_000);
+    const brokenReady = await readiness();
+    if (brokenReady === 'ready') fail(`the page loaded a scan that does not read (${brokenScan})`);
+    await waitFor(
+      'the error banner to name broken-scan.ply',
+      async () =>
+        (await page.getByTestId('error-banner').isVisible()) && (await bannerText(page)).includes('broken-scan.ply'),
+      5000,
+    );
+    log(`banner: ${await bannerText(page)}`);
+    fs.copyFileSync(options.scan, brokenScan);
+    await page.reload({ timeout: Math.min(45_000, remaining()) });
+    await waitFor('window.scanimate', () => page.evaluate(() => !!window.scanimate), 30_000);
+    const fixedReady = await readiness();
+    if (fixedReady !== 'ready') fail(`the page did not take the fixed scan on reload: ${fixedReady}`);
+    log('the fixed scan was taken on reload');
+
     if (pageErrors.length > 0) fail(`the page logged errors: ${pageErrors.join(' | ')}`);
   } finally {
     if (browser) await browser.close().catch(() => {});
     server.child.kill('SIGTERM');
+    second?.child.kill('SIGTERM');
     fs.rmSync(userData, { recursive: true, force: true });
   }
 }
@@ -417,7 +461,7 @@ try {
   await run(options);
   clearTimeout(watchdog);
   console.log(
-    'PASS: correspond page: paired 3 triangles by clicks, saved, reloaded, warnings, screenshot, error banner',
+    'PASS: correspond page: paired 3 triangles by clicks, saved, reloaded, warnings, screenshot, error banner, a bad scan named and taken once fixed',
   );
   process.exit(0);
 } catch (error) {

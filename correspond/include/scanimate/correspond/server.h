@@ -19,8 +19,12 @@ struct ServerOptions {
 
 class Server {
  public:
-  // Loads the meshes and the correspondences file (when it exists). Throws
-  // InputError naming the file at fault.
+  // Reads the meshes. A template or scan that does not read does not stop
+  // the server: load_error() says why, every API request answers 422 with
+  // that reason (the page shows it in its error banner) and reads the files
+  // again, so a fixed file is taken when the page is reloaded. A bad
+  // correspondences file is answered the same way by GET
+  // /api/correspondences (saving replaces it).
   explicit Server(const ServerOptions& options);
   ~Server();
   Server(const Server&) = delete;
@@ -29,6 +33,8 @@ class Server {
   // Binds the socket; returns the port (the chosen one for port 0). Throws
   // InputError when the address cannot be bound.
   int Bind();
+  // Why the meshes did not read (empty once they did).
+  std::string load_error() const;
   // Serves until Stop() (from another thread or a signal thread).
   void Run();
   void Stop();
