@@ -191,14 +191,17 @@ std::optional<SetupCache> ReadSetupCacheFile(const std::filesystem::path& file, 
     for (int p : cache.permutation)
       consistent = consistent && p >= 0 && static_cast<std::size_t>(p) < n;
     for (const auto& node : cache.supernodes) {
-      consistent = consistent && node.first_column >= 0 && node.num_columns > 0 &&
-                   node.num_rows >= node.num_columns && node.row_offset >= 0 &&
-                   node.value_offset >= 0 &&
-                   static_cast<std::size_t>(node.first_column + node.num_columns) <= n &&
-                   static_cast<std::size_t>(node.row_offset + node.num_rows) <= cache.rows.size() &&
-                   static_cast<std::size_t>(node.value_offset) +
-                           static_cast<std::size_t>(node.num_rows) * node.num_columns <=
-                       cache.values.size();
+      consistent =
+          consistent && node.first_column >= 0 && node.num_columns > 0 &&
+          node.num_rows >= node.num_columns && node.row_offset >= 0 && node.value_offset >= 0 &&
+          static_cast<std::size_t>(node.first_column) +
+                  static_cast<std::size_t>(node.num_columns) <=
+              n &&
+          static_cast<std::size_t>(node.row_offset) + static_cast<std::size_t>(node.num_rows) <=
+              cache.rows.size() &&
+          static_cast<std::size_t>(node.value_offset) +
+                  static_cast<std::size_t>(node.num_rows) * node.num_columns <=
+              cache.values.size();
     }
     for (int r : cache.rows) consistent = consistent && r >= 0 && static_cast<std::size_t>(r) < n;
     if (!consistent) {
