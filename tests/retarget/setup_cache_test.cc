@@ -41,6 +41,7 @@ Inputs MakeInputs() {
 
 std::vector<Vertices> Deform(Retargeter& retargeter, const std::vector<Vertices>& frames) {
   std::vector<Vertices> out;
+  out.reserve(frames.size());
   for (const Vertices& frame : frames) out.push_back(retargeter.Deform(frame));
   return out;
 }
@@ -85,7 +86,7 @@ TEST(SetupCache, OtherInputsOrADamagedFileAreSetUpAfreshAndReplaced) {
   RetargetOptions options;
   options.setup_cache = temp.path() / "setup.cache";
   const fs::path& file = options.setup_cache;
-  Retargeter(in.target, in.chain.mesh, in.correspondences, options);
+  { const Retargeter writes_the_cache(in.target, in.chain.mesh, in.correspondences, options); }
   const std::uintmax_t size = fs::file_size(file);
 
   // Each damage, then a start: set up afresh (the note says why), deforming
