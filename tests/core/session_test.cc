@@ -175,8 +175,8 @@ std::vector<std::int64_t> IndexFields(const fs::path& index, int k) {
 
 // Every pixel format round-trips bit for bit through the chunk store, with
 // the worst case for its prediction (noise) and a frame that is a view into
-// a larger image (not continuous). 37 pixels a row: the inverse prediction's
-// 16-byte vectors leave a tail in every format.
+// a larger image (not continuous). 37 x 23: the inverse prediction's 16-byte
+// vectors leave a tail in every format, and its groups of 4 rows a row.
 TEST(SessionTest, ChunkStoreIsBitExactInEveryPixelFormat) {
   TempFolder temp("session");
   for (PixelFormat format : {PixelFormat::kBgr8, PixelFormat::kMono8, PixelFormat::kBayerBggr8}) {
@@ -184,6 +184,7 @@ TEST(SessionTest, ChunkStoreIsBitExactInEveryPixelFormat) {
     SessionInfo info = SmallInfo(/*has_masks=*/true);
     info.pixel_format = format;
     info.width = 37;
+    info.height = 23;
     const int type = format == PixelFormat::kBgr8 ? CV_8UC3 : CV_8UC1;
     std::vector<cv::Mat> frames;
     {
@@ -193,10 +194,10 @@ TEST(SessionTest, ChunkStoreIsBitExactInEveryPixelFormat) {
         cv::RNG(k).fill(larger, cv::RNG::UNIFORM, 0, 256);
         if (k == 1) larger.setTo(cv::Scalar::all(255));  // flat: wraps every residual to 0
         if (k == 2) larger(cv::Rect(0, 0, 50, 20)).setTo(cv::Scalar::all(0));
-        frames.push_back(larger(cv::Rect(7, 5, 37, 24)));
+        frames.push_back(larger(cv::Rect(7, 5, 37, 23)));
         for (int c = 0; c < 3; ++c) {
           writer.WriteFrame(c, FrameStamp{k, k, k}, frames.back(),
-                            RandomImage(CV_8UC1, 50 * k + c, cv::Size(37, 24)) > 99);
+                            RandomImage(CV_8UC1, 50 * k + c, cv::Size(37, 23)) > 99);
         }
       }
       writer.Finish();
@@ -207,7 +208,7 @@ TEST(SessionTest, ChunkStoreIsBitExactInEveryPixelFormat) {
         EXPECT_TRUE(Identical(reader.ReadFrame(c, k), frames[k]))
             << PixelFormatName(format) << " camera " << c << " frame " << k;
         EXPECT_TRUE(Identical(reader.ReadMask(c, k),
-                              RandomImage(CV_8UC1, 50 * k + c, cv::Size(37, 24)) > 99));
+                              RandomImage(CV_8UC1, 50 * k + c, cv::Size(37, 23)) > 99));
       }
     }
   }
