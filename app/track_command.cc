@@ -85,6 +85,8 @@ int RunDaemon(const std::filesystem::path& config_file) {
   const tracking::TrackDaemonConfig config = tracking::ReadTrackDaemonConfig(config_file);
   tracking::TrackDaemon daemon(config);
   InstallStopHandlers();
+  if (const std::string resume = daemon.Status().resume; !resume.empty())
+    spdlog::info("track: {}", resume);
   spdlog::info("track: subscribed to {}; publishing on {}, control on {}",
                tracking::JoinEndpoints(config.subscribe), daemon.publish_endpoint(),
                daemon.control_endpoint());

@@ -16,7 +16,7 @@ scanimate_add_library(track_session
 # The tracker daemon (`scanimate track --config track.yaml`): `sil` in over
 # ZeroMQ, frame sets by sync, `pose` out, status on a control socket.
 scanimate_add_library(track_daemon
-  SOURCES src/track_daemon.cc
+  SOURCES src/track_daemon.cc src/tracker_state_file.cc
   PUBLIC_DEPS scanimate::core scanimate::net scanimate::sync scanimate::tracking
   PRIVATE_DEPS nlohmann_json::nlohmann_json
   HEADERS include/scanimate/tracking/track_daemon.h)

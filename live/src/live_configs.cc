@@ -58,7 +58,7 @@ std::string AcquireConfigText(const AcquireHost& host, const fs::path& session,
 
 std::string TrackConfigText(const TrackerPorts& ports, const fs::path& calibration,
                             const fs::path& shape, double fps, int threads, double budget_ms,
-                            bool skip_when_behind) {
+                            bool skip_when_behind, const fs::path& state_file) {
   std::string text = "# Written by scanimate live: the tracker daemon of the run.\n";
   text += "subscribe:\n";
   for (const int port : ports.subscribe) text += "  - " + LoopbackEndpoint(port) + "\n";
@@ -68,6 +68,7 @@ std::string TrackConfigText(const TrackerPorts& ports, const fs::path& calibrati
   text += "calibration: " + YamlQuoted(fs::absolute(calibration).string()) + "\n";
   text += "shape: " + YamlQuoted(fs::absolute(shape).string()) + "\n";
   text += std::string("skip_when_behind: ") + (skip_when_behind ? "true" : "false") + "\n";
+  text += "state_file: " + YamlQuoted(fs::absolute(state_file).string()) + "\n";
   char rate[64];
   std::snprintf(rate, sizeof(rate), "%.17g", fps);
   text += std::string("sync:\n  fps: ") + rate + "\n";

@@ -33,9 +33,11 @@ struct TrackerPorts {
   int publish_port = 0;
   int control_port = 0;
 };
+// state_file: where the tracker keeps its recent poses for a restart.
 std::string TrackConfigText(const TrackerPorts& ports, const std::filesystem::path& calibration,
                             const std::filesystem::path& shape, double fps, int threads,
-                            double budget_ms, bool skip_when_behind);
+                            double budget_ms, bool skip_when_behind,
+                            const std::filesystem::path& state_file);
 
 struct RetargetInputs {
   int subscribe_port = 0;  // the tracker's publish port

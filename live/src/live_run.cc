@@ -269,7 +269,8 @@ LiveReport RunLive(const LiveOptions& o, const std::atomic<bool>* stop) {
   internal::WriteTextFile(
       config / "track.yaml",
       internal::TrackConfigText(tracker_ports, session.calibration_file(), shape_file, info.fps,
-                                o.tracker_threads, o.tracker_budget_ms, !o.lossless));
+                                o.tracker_threads, o.tracker_budget_ms, !o.lossless,
+                                config / "track-state"));
   internal::WriteTextFile(
       config / "retarget.yaml",
       internal::RetargetConfigText({tracker_publish, retarget_publish, retarget_control,

@@ -161,6 +161,61 @@ TEST(TrackerTest, TracksWithOneViewMissing) {
   EXPECT_LT(mean, 0.045);
 }
 
+// A second tracker goes on from the first one's State() (a restarted
+// daemon): the next frames are fitted locally, no global search, as well as
+// the first tracker fits them; a state that does not fit the frame (the
+// performer elsewhere) is caught on that frame by a global search.
+TEST(TrackerTest, ResumesFromAnotherTrackersStateWithoutAGlobalSearch) {
+  SKIP_WITHOUT_OPENGL();
+  const SimulatedClip& clip = Walk();
+  Tracker first(clip.calibration, TrueShape(clip.performer));
+  EXPECT_TRUE(first.State().empty());
+  for (int f = 0; f < 6; ++f) EXPECT_EQ(first.Track(clip.frames[f]).searched, f == 0);
+  const TrackerState state = first.State();
+  ASSERT_FALSE(state.empty());
+  EXPECT_EQ(state.frames.back(), clip.frames[5].frame_index);
+  EXPECT_GT(state.recent_iou, 0.5);
+
+  // Resumed 3 frames later (the sets lost while a daemon restarted).
+  Tracker second(clip.calibration, TrueShape(clip.performer));
+  second.Resume(state);
+  double mean = 0.0;
+  for (int f = 9; f < 13; ++f) {
+    const FrameReport report = second.Track(clip.frames[f]);
+    EXPECT_FALSE(report.searched) << "frame " << f;
+    EXPECT_FALSE(report.lost) << "frame " << f;
+    mean += JointDistance(Skeleton(clip.performer.shape), clip.poses[f], second.body().skeleton(),
+                          report.pose)
+                .mean /
+            4;
+  }
+  std::printf("resumed: mean %.1f mm\n", 1e3 * mean);
+  EXPECT_LT(mean, WalkMeanLimit());
+
+  // A state from far away: this very frame is searched globally and fits.
+  TrackerState elsewhere = state;
+  for (PoseVector& pose : elsewhere.poses) pose[0] += 1.5;  // 1.5 m aside
+  Tracker third(clip.calibration, TrueShape(clip.performer));
+  third.Resume(elsewhere);
+  const FrameReport report = third.Track(clip.frames[9]);
+  EXPECT_TRUE(report.searched);
+  EXPECT_TRUE(report.recovered);
+  EXPECT_LT(JointDistance(Skeleton(clip.performer.shape), clip.poses[9], third.body().skeleton(),
+                          report.pose)
+                .mean,
+            0.035);
+
+  // Bad states are refused; an empty one is a reset.
+  TrackerState bad = state;
+  bad.frames.pop_back();
+  EXPECT_THROW(third.Resume(bad), InputError);
+  bad = state;
+  bad.poses[0][0] = std::nan("");
+  EXPECT_THROW(third.Resume(bad), InputError);
+  third.Resume(TrackerState{});
+  EXPECT_TRUE(third.Track(clip.frames[10]).searched);
+}
+
 // The worst error (metres) of a fitted skeleton's bone lengths, or of its
 // hip and shoulder half-widths (`widths`), against the truth; printed.
 double WorstBoneError(const BodyShape& truth, const BodyShape& initial, const BodyShape& fitted,

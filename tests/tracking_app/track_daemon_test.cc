@@ -12,6 +12,7 @@
 #include <chrono>
 #include <fstream>
 #include <numeric>
+#include <optional>
 #include <thread>
 
 #include <gmock/gmock.h>
@@ -27,6 +28,7 @@
 #include "scanimate/tracking/template_body.h"
 #include "testing/input_error.h"
 #include "testing/temp_folder.h"
+#include "tracker_state_file.h"
 
 namespace scanimate::tracking {
 namespace {
@@ -235,11 +237,13 @@ TEST(TrackDaemonTest, TracksSilMessagesIntoPoseMessagesOnLoopback) {
   const std::string text = RigFiles(temp.path()) +
                            "subscribe: tcp://127.0.0.1:" + std::to_string(sil_port) +
                            "\npublish: tcp://127.0.0.1:*\ncontrol: tcp://127.0.0.1:*\n"
-                           "tracker:\n  frame_budget_ms: 500\n";
+                           "tracker:\n  frame_budget_ms: 500\nstate_file: state.bin\n";
   const TrackDaemonConfig config = ReadTrackDaemonConfig(WriteFile(temp / "track.yaml", text));
+  EXPECT_EQ(config.state_file, temp / "state.bin") << "relative to the config's folder";
   zmq::context_t context;
   SilPublisher publisher(context, sil_port);
-  DaemonOnThread running(context, config);
+  std::optional<DaemonOnThread> running_storage(std::in_place, context, config);
+  DaemonOnThread& running = *running_storage;
   TrackDaemon& daemon = running.daemon();
   zmq::socket_t& poses = running.poses();
 
@@ -295,6 +299,28 @@ TEST(TrackDaemonTest, TracksSilMessagesIntoPoseMessagesOnLoopback) {
   EXPECT_EQ(status["dropped_messages"].get<int>(), 3) << status.dump();
   for (const char* field : {"fps", "latency_ms", "iou", "lost_frames", "late_frames"})
     EXPECT_TRUE(status.contains(field)) << field;
+  EXPECT_THAT(status["resume"].get<std::string>(), HasSubstr("missing; a global search first"));
+
+  // Every tracked frame left its poses in state_file: a daemon started
+  // after this one goes on from them (docs/track.md "Resuming").
+  running_storage.reset();
+  std::int64_t written_ns = 0;
+  std::string why;
+  const std::optional<TrackerState> state =
+      ReadTrackerStateFile(config.state_file, &written_ns, &why);
+  ASSERT_TRUE(state) << why;
+  ASSERT_FALSE(state->empty());
+  EXPECT_EQ(state->frames.size(), state->poses.size());
+  EXPECT_NEAR(static_cast<double>(RealtimeNs() - written_ns) * 1e-9, 0.0, 60.0);
+  const TrackDaemon restarted(config);
+  EXPECT_THAT(restarted.Status().resume, HasSubstr("resumed from " + config.state_file.string()));
+  // Too old, or damaged: a global search first, with the reason.
+  WriteTrackerStateFile(config.state_file, *state, written_ns - 60'000'000'000);
+  EXPECT_THAT(TrackDaemon(config).Status().resume, HasSubstr("s old; a global search first"));
+  std::filesystem::resize_file(config.state_file, 20);
+  EXPECT_THAT(TrackDaemon(config).Status().resume, HasSubstr("corrupt"));
+  std::ofstream(config.state_file, std::ios::trunc) << "not a state\n";
+  EXPECT_THAT(TrackDaemon(config).Status().resume, HasSubstr("corrupt"));
 }
 
 // Poses received until `count` have come (tried at least once, each try

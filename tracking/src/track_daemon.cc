@@ -17,6 +17,7 @@
 #include "scanimate/net/daemon_sockets.h"
 #include "scanimate/net/wire.h"
 #include "scanimate/net/wire_socket.h"
+#include "tracker_state_file.h"
 
 namespace scanimate::tracking {
 namespace fs = std::filesystem;
@@ -58,7 +59,7 @@ TrackDaemonConfig ReadTrackDaemonConfig(const fs::path& file) {
   const ConfigNode root = LoadConfig(file);
   root.CheckKeys({"name", "subscribe", "publish", "control", "security", "calibration", "shape",
                   "shape_frames", "send_vertices", "skip_when_behind", "sync", "tracker",
-                  "watchdog_interval_s"});
+                  "watchdog_interval_s", "state_file"});
   TrackDaemonConfig config;
   config.source = file;
   config.name = root.String("name", config.name);
@@ -150,6 +151,7 @@ TrackDaemonConfig ReadTrackDaemonConfig(const fs::path& file) {
   }
   config.watchdog_interval_s =
       root.Number("watchdog_interval_s", config.watchdog_interval_s, 0.01, 3599);
+  config.state_file = root.Path("state_file");
   return config;
 }
 
@@ -188,6 +190,7 @@ struct TrackDaemon::Impl {
   mutable std::mutex mutex;  // guards status and recent
   TrackDaemonStatus status;
   std::deque<Clock::time_point> recent;  // publish times of the last 2 s
+  bool state_write_failed = false;       // reported once
 
   void Bind(zmq::socket_t& socket, const std::string& endpoint) {
     if (endpoint.find("://[") != std::string::npos) socket.set(zmq::sockopt::ipv6, 1);
@@ -351,6 +354,7 @@ struct TrackDaemon::Impl {
     pose.parameters.assign(report.pose.data(), report.pose.data() + kNumDofs);
     if (config.send_vertices) pose.vertices = tracker->body().Pose(report.pose).cast<float>();
     net::SendMessage(publisher, net::EncodePose(pose), zmq::send_flags::dontwait);
+    SaveState();
 
     const Clock::time_point now = Clock::now();
     std::lock_guard lock(mutex);
@@ -372,6 +376,45 @@ struct TrackDaemon::Impl {
     status.latency_ms = static_cast<double>(HostNow() - set.newest_host_ns) * 1e-6;
     recent.push_back(now);
     while (!recent.empty() && now - recent.front() > std::chrono::seconds(2)) recent.pop_front();
+  }
+
+  // The tracker's recent poses for a restarted daemon (state_file). A
+  // failed write is reported once in the status and never stops tracking.
+  void SaveState() {
+    if (config.state_file.empty()) return;
+    try {
+      WriteTrackerStateFile(config.state_file, tracker->State(), RealtimeNs());
+      state_write_failed = false;
+    } catch (const std::exception& e) {
+      if (state_write_failed) return;
+      state_write_failed = true;
+      std::lock_guard lock(mutex);
+      status.last_error = std::string("state_file: ") + e.what();
+    }
+  }
+
+  // At start: go on from the state a daemon before this one left.
+  void ResumeFromState() {
+    if (config.state_file.empty() || !tracker) return;
+    std::string why;
+    std::int64_t written_ns = 0;
+    const std::optional<TrackerState> state =
+        ReadTrackerStateFile(config.state_file, &written_ns, &why);
+    const double age_s = static_cast<double>(RealtimeNs() - written_ns) * 1e-9;
+    char text[160];
+    if (state && state->empty()) {
+      why = "no poses (tracking was lost)";
+    } else if (state && !(age_s >= 0 && age_s <= TrackDaemonConfig::kResumeWithinSeconds)) {
+      std::snprintf(text, sizeof text, "%.1f s old", age_s);
+      why = text;
+    } else if (state) {
+      tracker->Resume(*state);
+      std::snprintf(text, sizeof text, ": frame %lld, %.2f s old",
+                    static_cast<long long>(state->frames.back()), age_s);
+      status.resume = "resumed from " + config.state_file.string() + text;
+      return;
+    }
+    status.resume = config.state_file.string() + ": " + why + "; a global search first";
   }
 
   void FitShape(TrackingFrame&& frame) {
@@ -402,6 +445,7 @@ TrackDaemon::TrackDaemon(const TrackDaemonConfig& config) : impl_(std::make_uniq
   if (!config.shape.empty()) {
     impl.shape = ReadPerformerShape(config.shape);
     impl.tracker.emplace(impl.calibration, *impl.shape, config.tracker);
+    impl.ResumeFromState();
   } else {
     // Validated now, used once the shape is fitted.
     std::string why;
@@ -525,7 +569,8 @@ std::string TrackDaemon::StatusJson() const {
                         {"lost_frames", s.lost_frames},
                         {"recovered", s.recovered},
                         {"late_frames", s.late_frames},
-                        {"last_error", s.last_error}}
+                        {"last_error", s.last_error},
+                        {"resume", s.resume}}
       .dump();
 }
 

@@ -103,6 +103,7 @@ struct Tracker::Impl {
   std::vector<std::int64_t> history_frames;  // their frame indices
   bool need_global = true;
   double recent_iou = 0.0;  // the best mean IoU of the recent frames, decaying 2 % a frame
+  bool resumed = false;     // the history came from Resume(): its first fit is checked
 
   internal::ViewOptions ViewOptions() const {
     internal::ViewOptions view;
@@ -216,9 +217,40 @@ Tracker& Tracker::operator=(Tracker&&) noexcept = default;
 const TemplateBody& Tracker::body() const { return impl_->body; }
 const Calibration& Tracker::calibration() const { return impl_->calibration; }
 
+TrackerState Tracker::State() const {
+  const Impl& impl = *impl_;
+  TrackerState state;
+  if (impl.need_global) return state;
+  state.frames = impl.history_frames;
+  state.poses = impl.history;
+  state.recent_iou = impl.recent_iou;
+  return state;
+}
+
+void Tracker::Resume(const TrackerState& state) {
+  if (state.frames.size() != state.poses.size())
+    throw InputError("tracker state: " + std::to_string(state.frames.size()) + " frames for " +
+                     std::to_string(state.poses.size()) + " poses");
+  for (std::size_t k = 0; k < state.poses.size(); ++k) {
+    if (!state.poses[k].allFinite())
+      throw InputError("tracker state: pose " + std::to_string(k) + " is not finite");
+    if (k > 0 && state.frames[k] <= state.frames[k - 1])
+      throw InputError("tracker state: frame indices not ascending");
+  }
+  Reset();
+  if (state.empty()) return;
+  Impl& impl = *impl_;
+  impl.history = state.poses;
+  impl.history_frames = state.frames;
+  impl.recent_iou = state.recent_iou;
+  impl.need_global = false;
+  impl.resumed = true;
+}
+
 void Tracker::Reset() {
   impl_->history.clear();
   impl_->history_frames.clear();
+  impl_->resumed = false;
   impl_->need_global = true;
 }
 
@@ -282,8 +314,15 @@ FrameReport Tracker::Track(const TrackingFrame& frame) {
     return finish();
   }
 
+  // A state resumed from is only worth a local fit while the performer can
+  // be near it: a second of frames at most (at 25 fps).
+  constexpr std::int64_t kResumedMaxGap = 25;
+  if (impl.resumed && !impl.history.empty() && impl.Gap(frame.frame_index) > kResumedMaxGap) {
+    impl.need_global = true;
+    impl.resumed = false;
+  }
   PoseVector pose;
-  const bool searched = impl.need_global || impl.history.empty();
+  bool searched = impl.need_global || impl.history.empty();
   if (searched) {
     pose = impl.GlobalSearch(used, has_deadline, deadline, &report.iterations);
     report.recovered = !impl.history.empty();
@@ -335,6 +374,17 @@ FrameReport Tracker::Track(const TrackingFrame& frame) {
       }
     }
   }
+  // The first fit from another tracker's state: where the state says, or a
+  // global search of this frame when the performer is not there.
+  constexpr double kResumedFit = 0.9;
+  if (impl.resumed && !searched && Mean(overlaps) < kResumedFit * impl.recent_iou) {
+    pose = impl.GlobalSearch(used, has_deadline, deadline, &report.iterations);
+    overlaps = impl.solver.Overlaps(used, pose);
+    searched = true;
+    report.recovered = true;
+  }
+  impl.resumed = false;
+  report.searched = searched;
   for (std::size_t i = 0; i < used.size(); ++i) report.iou[used_index[i]] = overlaps[i];
   impl.recent_iou = searched ? Mean(overlaps) : std::max(0.98 * impl.recent_iou, Mean(overlaps));
   report.pose = pose;

@@ -35,3 +35,6 @@ tracker:
   lost_iou: 0.5
   threads: 1
 watchdog_interval_s: 5
+# The tracker's recent poses, for a restart to go on from instead of a
+# global search (docs/track.md "Resuming"; the unit's StateDirectory).
+state_file: /var/lib/scanimate/track-state

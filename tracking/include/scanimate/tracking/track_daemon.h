@@ -51,6 +51,12 @@ struct TrackDaemonConfig {
   sync::SyncOptions sync;  // num_cameras comes from the calibration
   TrackerOptions tracker;  // frame_budget_ms defaults to one period (40 ms at 25 fps)
   double watchdog_interval_s = 5.0;
+  // The tracker's recent poses, rewritten after every tracked frame; a
+  // restarted daemon goes on from them instead of a global search when they
+  // are at most kResumeWithinSeconds old (docs/track.md "Resuming"). Empty:
+  // none.
+  std::filesystem::path state_file;
+  static constexpr double kResumeWithinSeconds = 5.0;
 };
 
 // Reads track.yaml (docs/track.md). Throws InputError "FILE:LINE: KEY: what"
@@ -78,6 +84,10 @@ struct TrackDaemonStatus {
   std::int64_t recovered = 0;         // re-initialised by a global search
   std::int64_t late_frames = 0;       // over the frame budget
   std::string last_error;             // the most recent dropped message's or frame's reason
+  // What became of state_file at start: "resumed from FILE: frame N, S s
+  // old", or why not ("missing", "12.0 s old", "corrupt (...)"); empty
+  // without one.
+  std::string resume;
 };
 
 class TrackDaemon {

@@ -82,6 +82,18 @@ struct FrameReport {
   bool lost = false;       // the fit failed the lost_iou test
   bool recovered = false;  // re-initialised by a global search this frame
   bool late = false;       // over frame_budget_ms
+  bool searched = false;   // fitted by a global search (the first frame too)
+};
+
+// What a tracker knows of the recent frames, for another tracker to go on
+// from (a restarted tracker daemon, docs/track.md "Resuming"): the last good
+// poses, oldest first, with their frame indices and the overlap they
+// fitted with. Empty after a loss and before the first frame.
+struct TrackerState {
+  std::vector<std::int64_t> frames;
+  std::vector<PoseVector> poses;
+  double recent_iou = 0.0;
+  bool empty() const { return poses.empty(); }
 };
 
 class Tracker {
@@ -105,6 +117,17 @@ class Tracker {
 
   // Forgets the previous frames: the next Track starts from a global search.
   void Reset();
+
+  // The recent frames (empty when the next Track would search globally).
+  TrackerState State() const;
+  // Goes on from another tracker's State(): the next Track predicts from it
+  // and fits locally, as for the frame after those poses; when that fit
+  // overlaps under 0.9 of state.recent_iou (the performer is not where the
+  // state says), or that frame comes more than 25 frames after the state's
+  // last, the frame is fitted by a global search instead. An empty state is
+  // a Reset(). Throws InputError for frames and poses of
+  // different counts, frames not ascending, or a non-finite pose.
+  void Resume(const TrackerState& state);
 
  private:
   struct Impl;
