@@ -46,9 +46,9 @@ namespace {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
-double CpuSeconds() {
+double CpuSeconds(int who = RUSAGE_SELF) {
   rusage usage{};
-  getrusage(RUSAGE_SELF, &usage);
+  getrusage(who, &usage);
   return usage.ru_utime.tv_sec + usage.ru_stime.tv_sec +
          1e-6 * (usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
 }
@@ -255,6 +255,7 @@ CaseResult ReplayCase(const fs::path& folder, double fps) {
   const SessionReader session(folder);
   std::int64_t frames = 0;
   const double cpu_start = CpuSeconds();
+  const double thread_start = CpuSeconds(RUSAGE_THREAD);
   for (int c = 0; c < session.num_cameras(); ++c) {
     for (std::size_t k = 0; k < session.frames(c).size(); ++k) {
       session.ReadFrame(c, k);
@@ -262,7 +263,10 @@ CaseResult ReplayCase(const fs::path& folder, double fps) {
       ++frames;
     }
   }
-  const double cpu = CpuSeconds() - cpu_start;
+  const double process_cpu = CpuSeconds() - cpu_start;
+  const double cpu = CpuSeconds(RUSAGE_THREAD) - thread_start;
+  std::printf("  replay CPU: %.2f s on the decoding thread, %.2f s for the whole process\n", cpu,
+              process_cpu);
   const double per_frame = frames > 0 ? cpu / frames : 0;
   const double cores = per_frame * fps * session.num_cameras();
   std::printf(
