@@ -6,9 +6,9 @@
 // MB/s written, the process's CPU (JSON "cores": CPU seconds per written
 // frame x the rig's frames per second, what keeping up takes; the printed
 // line also gives CPU seconds / wall seconds) and bytes per stored frame. Then the replay cost: the
-// 8 x 640x480 session's frames and masks decoded (cores at 25 fps). Before that, the session
-// format's codec against PNG level 1 on the same frames. Prints figures and,
-// as the last line, one JSON object. Never fails on time.
+// 8 x 640x480 session's frames and masks decoded in a process of its own (cores at 25 fps). Before
+// that, the session format's codec against PNG level 1 on the same frames. Prints figures and, as
+// the last line, one JSON object. Never fails on time.
 //
 //   bench_record [--quick] [--seconds S] [--work DIR]
 #include <sys/resource.h>
@@ -267,7 +267,9 @@ CaseResult ReplayCase(const fs::path& folder, double fps) {
   const double cpu = CpuSeconds(RUSAGE_THREAD) - thread_start;
   std::printf("  replay CPU: %.2f s on the decoding thread, %.2f s for the whole process\n", cpu,
               process_cpu);
-  const double per_frame = frames > 0 ? cpu / frames : 0;
+  // The process's CPU counts (a library's idle threads spinning too: the
+  // thread's own CPU is printed beside it).
+  const double per_frame = frames > 0 ? process_cpu / frames : 0;
   const double cores = per_frame * fps * session.num_cameras();
   std::printf(
       "  replay: %lld frames+masks decoded, %.3f ms each: %.3f cores for %d x %dx%d at %g fps\n",
@@ -282,7 +284,7 @@ CaseResult ReplayCase(const fs::path& folder, double fps) {
   CaseResult result;
   result.name = "replay_" + folder.filename().string();
   result.frames = frames;
-  result.mb_per_s = cpu > 0 ? bytes / 1e6 / cpu : 0;  // decoded per CPU second
+  result.mb_per_s = process_cpu > 0 ? bytes / 1e6 / process_cpu : 0;  // decoded per CPU second
   result.cores = cores;
   result.bytes_per_frame = frames > 0 ? double(bytes) / frames : 0;
   return result;
@@ -292,9 +294,55 @@ struct BenchOptions {
   bool quick = false;
   double seconds = 60;
   std::string work;
+  std::string replay_only;  // the replay case alone, in this process (see ReplayInOwnProcess)
 };
 
+// The replay case in a process of its own, as an acquire daemon's replay
+// is: this program run again with --replay-only FOLDER, once the sessions
+// are on disk (sync). Right after the recordings it measures about 1.0 ms a
+// frame; the same program on a session read later, on a settled machine,
+// 0.57-0.62 ms (docs/sessions.md: not explained yet).
+// The replay is at 25 fps, the 640x480 case's rate.
+CaseResult ReplayInOwnProcess(const fs::path& folder) {
+  auto quote = [](const std::string& text) {
+    std::string quoted = "'";
+    for (char c : text) quoted += c == '\'' ? std::string("'\\''") : std::string(1, c);
+    return quoted + "'";
+  };
+  std::fflush(stdout);
+  ::sync();
+  const std::string self = fs::read_symlink("/proc/self/exe").string();
+  FILE* child =
+      ::popen((quote(self) + " --replay-only " + quote(folder.string()) + " 2>&1").c_str(), "r");
+  if (!child) throw std::runtime_error("cannot run the replay process");
+  CaseResult result;
+  result.name = "replay_" + folder.filename().string();
+  char line[512];
+  while (std::fgets(line, sizeof line, child)) {
+    long long frames = 0;
+    double cores = 0, mb_per_s = 0, bytes = 0;
+    if (std::sscanf(line, "replay-result %lld %lf %lf %lf", &frames, &cores, &mb_per_s, &bytes) ==
+        4) {
+      result.frames = frames;
+      result.cores = cores;
+      result.mb_per_s = mb_per_s;
+      result.bytes_per_frame = bytes;
+    } else {
+      std::fputs(line, stdout);
+    }
+  }
+  if (::pclose(child) != 0 || result.frames == 0)
+    throw std::runtime_error("the replay process failed (see above)");
+  return result;
+}
+
 int Run(const BenchOptions& o) {
+  if (!o.replay_only.empty()) {
+    const CaseResult r = ReplayCase(o.replay_only, 25);
+    std::printf("replay-result %lld %.6f %.6f %.1f\n", static_cast<long long>(r.frames), r.cores,
+                r.mb_per_s, r.bytes_per_frame);
+    return 0;
+  }
   const double seconds = o.quick ? 2 : o.seconds;
   fs::path work = o.work.empty()
                       ? fs::temp_directory_path() / ("bench_record_" + std::to_string(getpid()))
@@ -332,7 +380,7 @@ int Run(const BenchOptions& o) {
   results.push_back(
       RecordCase("8x" + std::to_string(large_w) + "x" + std::to_string(large_h) + "_bayer_30fps",
                  large, 30, false, seconds, work));
-  results.push_back(ReplayCase(work / results[0].name, 25));
+  results.push_back(ReplayInOwnProcess(work / results[0].name));
   if (o.work.empty()) fs::remove_all(work);
 
   auto list = [&](auto field, const char* format) {
@@ -371,5 +419,7 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(FiniteNumber(0.5, 3600));
   cli.add_option("--work", o.work, "Folder for the sessions (kept; default: a temporary one)");
+  cli.add_option("--replay-only", o.replay_only,
+                 "Only decode this session's frames and masks (the replay case's own process)");
   return ParseAndRun(cli, argc, argv, [&] { return scanimate::acquisition::Run(o); });
 }
