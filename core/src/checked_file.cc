@@ -15,16 +15,24 @@ namespace scanimate {
 namespace fs = std::filesystem;
 
 void WriteCheckedFile(const fs::path& path, std::string_view bytes) {
-  ZSTD_CCtx* context = ZSTD_createCCtx();
-  // Level 1: a cache is written once and read at every start; incompressible
-  // blocks (float factors) are stored raw and read at memory speed.
-  ZSTD_CCtx_setParameter(context, ZSTD_c_compressionLevel, 1);
-  ZSTD_CCtx_setParameter(context, ZSTD_c_checksumFlag, 1);
-  ZSTD_CCtx_setParameter(context, ZSTD_c_contentSizeFlag, 1);
+  // One context per thread, kept: the tracker rewrites its state file every
+  // frame. Level 1: incompressible blocks (float factors) are stored raw and
+  // read at memory speed.
+  struct Context {
+    ZSTD_CCtx* cctx = ZSTD_createCCtx();
+    Context() {
+      ZSTD_CCtx_setParameter(cctx, ZSTD_c_compressionLevel, 1);
+      ZSTD_CCtx_setParameter(cctx, ZSTD_c_checksumFlag, 1);
+      ZSTD_CCtx_setParameter(cctx, ZSTD_c_contentSizeFlag, 1);
+    }
+    ~Context() { ZSTD_freeCCtx(cctx); }
+    Context(const Context&) = delete;
+    Context& operator=(const Context&) = delete;
+  };
+  thread_local Context context;
   std::string frame(ZSTD_compressBound(bytes.size()), '\0');
   const std::size_t n =
-      ZSTD_compress2(context, frame.data(), frame.size(), bytes.data(), bytes.size());
-  ZSTD_freeCCtx(context);
+      ZSTD_compress2(context.cctx, frame.data(), frame.size(), bytes.data(), bytes.size());
   if (ZSTD_isError(n))
     throw std::runtime_error(path.string() + ": zstd compression failed: " + ZSTD_getErrorName(n));
   frame.resize(n);

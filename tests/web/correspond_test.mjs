@@ -210,17 +210,7 @@ async function run(options) {
         () => false,
       );
       if (!hooked) fail(`the page at ${url} has no window.scanimate (no app.js?); it shows: ${await pageText()}`);
-      const ready = await page.evaluate(
-        (ms) =>
-          Promise.race([
-            window.scanimate.ready.then(
-              () => 'ready',
-              (error) => `failed: ${error.message}`,
-            ),
-            new Promise((resolve) => setTimeout(() => resolve('timed out'), ms)),
-          ]),
-        Math.min(60_000, remaining()),
-      );
+      const ready = await readiness(page);
       if (ready !== 'ready') fail(`the page is not ready: ${ready}; banner: ${await bannerText(page)}`);
     };
 
@@ -397,20 +387,8 @@ async function run(options) {
     );
     const brokenUrl = await second.url;
     await page.goto(brokenUrl, { timeout: Math.min(45_000, remaining()) });
-    const readiness = () =>
-      page.evaluate(
-        (ms) =>
-          Promise.race([
-            window.scanimate.ready.then(
-              () => 'ready',
-              (error) => `failed: ${error.message}`,
-            ),
-            new Promise((resolve) => setTimeout(() => resolve('timed out'), ms)),
-          ]),
-        Math.min(60_000, remaining()),
-      );
     await waitFor('window.scanimate', () => page.evaluate(() => !!window.scanimate), 30_000);
-    const brokenReady = await readiness();
+    const brokenReady = await readiness(page);
     if (brokenReady === 'ready') fail(`the page loaded a scan that does not read (${brokenScan})`);
     await waitFor(
       'the error banner to name broken-scan.ply',
@@ -422,7 +400,7 @@ async function run(options) {
     fs.copyFileSync(options.scan, brokenScan);
     await page.reload({ timeout: Math.min(45_000, remaining()) });
     await waitFor('window.scanimate', () => page.evaluate(() => !!window.scanimate), 30_000);
-    const fixedReady = await readiness();
+    const fixedReady = await readiness(page);
     if (fixedReady !== 'ready') fail(`the page did not take the fixed scan on reload: ${fixedReady}`);
     log('the fixed scan was taken on reload');
 
@@ -433,6 +411,21 @@ async function run(options) {
     second?.child.kill('SIGTERM');
     fs.rmSync(userData, { recursive: true, force: true });
   }
+}
+
+// What became of the page's load: 'ready', 'failed: REASON' or 'timed out'.
+function readiness(page) {
+  return page.evaluate(
+    (ms) =>
+      Promise.race([
+        window.scanimate.ready.then(
+          () => 'ready',
+          (error) => `failed: ${error.message}`,
+        ),
+        new Promise((resolve) => setTimeout(() => resolve('timed out'), ms)),
+      ]),
+    Math.min(60_000, remaining()),
+  );
 }
 
 async function bannerText(page) {
