@@ -2,27 +2,40 @@
 // intrinsics from board images, or calibrates a recorded board session.
 // Its options: calibrate_options.cc; the work: calibration/.
 #include <algorithm>
+#include <chrono>
+#include <csignal>
 #include <cstdio>
+#include <map>
 #include <optional>
+#include <thread>
 
 #include <spdlog/spdlog.h>
 
 #include "command_line.h"
 #include "commands.h"
 #include "scanimate/calibration/board.h"
+#include "scanimate/calibration/check.h"
 #include "scanimate/calibration/formats.h"
 #include "scanimate/calibration/intrinsics.h"
+#include "scanimate/calibration/live.h"
 #include "scanimate/calibration/report.h"
 #include "scanimate/core/error.h"
 #include "scanimate/core/image_codec.h"
 #include "scanimate/core/progress.h"
 #include "scanimate/core/session.h"
+#include "scanimate/net/daemon_sockets.h"
+#include "scanimate/net/secure_socket.h"
+#include "scanimate/net/wire_socket.h"
 
 namespace scanimate::app {
 namespace {
 
 namespace fs = std::filesystem;
 using namespace scanimate::calibration;
+
+// Set by SIGTERM/SIGINT during `calibrate live` (a handler may only set a flag).
+volatile sig_atomic_t calibrate_stop_signal = 0;
+void RequestCalibrateStop(int signal_number) { calibrate_stop_signal = signal_number; }
 
 std::pair<int, int> ParseSize(const std::string& text, const char* option) {
   int a = 0, b = 0;
@@ -193,6 +206,179 @@ int Rig(const CalibrateCommandOptions& o) {
   return kExitOk;
 }
 
+int Check(const CalibrateCommandOptions& o) {
+  const BoardSpec board = BoardFrom(o, o.input);
+  const fs::path stored_file = o.calibration.empty() ? o.input / "calibration.yaml" : o.calibration;
+  if (!fs::exists(stored_file)) {
+    throw InputError(stored_file.string() +
+                     ": no calibration to check (give --calibration, or calibrate the rig first)");
+  }
+  const Calibration stored = ReadCalibration(stored_file);
+  const SessionReader reader(o.input);
+  if (static_cast<std::size_t>(reader.num_cameras()) != stored.cameras.size()) {
+    throw InputError(stored_file.string() + ": " + std::to_string(stored.cameras.size()) +
+                     " cameras, but the session " + o.input.string() + " has " +
+                     std::to_string(reader.num_cameras()));
+  }
+  SessionCalibrationOptions options;
+  options.detection.max_edge_width_px = o.max_edge_width_px;
+  options.frame_step = o.step;
+  std::size_t frames = 0;
+  for (int c = 0; c < reader.num_cameras(); ++c)
+    frames += (reader.frames(c).size() + o.step - 1) / o.step;
+  std::optional<Progress> progress;
+  if (!o.quiet) progress.emplace("board detection", frames);
+  const std::vector<std::vector<BoardView>> views =
+      DetectSessionBoards(reader, board, options, progress ? &*progress : nullptr);
+  if (progress) progress->Done();
+  CheckOptions check;
+  check.moved_px = o.moved_px;
+  DriftCheck drift(stored, board, check);
+  // Instant by instant, as a rig delivers them.
+  std::map<std::int64_t, std::vector<std::pair<int, const BoardView*>>> by_frame;
+  for (int c = 0; c < reader.num_cameras(); ++c) {
+    for (const BoardView& view : views[static_cast<std::size_t>(c)])
+      by_frame[view.frame_index].emplace_back(c, &view);
+  }
+  for (const auto& [frame, seen] : by_frame) {
+    for (const auto& [c, view] : seen) drift.Add(c, frame, *view);
+  }
+  int moved = 0, unknown = 0;
+  for (const CameraDrift& camera : drift.Result()) {
+    if (camera.moved) {
+      ++moved;
+      spdlog::warn("calibrate check: {}", camera.verdict);
+    } else {
+      unknown += camera.views < check.min_views ? 1 : 0;
+      spdlog::info("calibrate check: {}", camera.verdict);
+    }
+  }
+  if (moved > 0) {
+    spdlog::error(
+        "calibrate check: {} of {} cameras moved since {} was made: calibrate the rig again "
+        "(scanimate calibrate rig)",
+        moved, stored.cameras.size(), stored_file.string());
+    return kExitBadInput;
+  }
+  spdlog::info("calibrate check: {} holds for {} of {} cameras{}", stored_file.string(),
+               stored.cameras.size() - unknown, stored.cameras.size(),
+               unknown > 0 ? " (the others shared too few views)" : "");
+  return kExitOk;
+}
+
+std::string LiveLine(const LiveCameraState& camera) {
+  char text[400];
+  std::string fit = "intrinsics: need 4 views";
+  if (camera.rms_px >= 0) {
+    char f[120];
+    std::snprintf(f, sizeof f, "rms %.2f px, coverage %d/%d", camera.rms_px, camera.covered_cells,
+                  camera.coverage_cells);
+    fit = f;
+  }
+  std::string drift;
+  if (camera.drift) drift = "; drift: " + camera.drift->verdict.substr(camera.camera.size() + 2);
+  std::snprintf(text, sizeof text,
+                "%s: %lld previews, board in %lld of %lld looked at, %d views; %s",
+                camera.camera.c_str(), static_cast<long long>(camera.previews),
+                static_cast<long long>(camera.accepted), static_cast<long long>(camera.looked),
+                camera.views, fit.c_str());
+  std::string line = text + drift;
+  if (!camera.empty_regions.empty() && camera.rms_px >= 0)
+    line += "; no corners yet: " + camera.empty_regions;
+  if (!camera.last_refusal.empty() && camera.accepted == 0) line += "; " + camera.last_refusal;
+  return line;
+}
+
+int Live(const CalibrateCommandOptions& o) {
+  const BoardSpec board = BoardFrom(o, {});
+  std::optional<Calibration> stored;
+  if (!o.calibration.empty()) stored = ReadCalibration(o.calibration);
+  LiveOptions options;
+  options.detection.max_edge_width_px = o.max_edge_width_px;
+  options.check.moved_px = o.moved_px;
+  LiveCalibration live(board, stored, options);
+  net::SecurityOptions security;
+  security.secret_key_file = o.client_key;
+  security.server_public_key_file = o.server_key;
+  zmq::context_t context;
+  std::vector<zmq::socket_t> sockets;
+  for (const std::string& endpoint : o.connect) {
+    std::string why;
+    if (!net::IsValidEndpoint(endpoint, false, &why)) throw InputError("--connect: " + why);
+    zmq::socket_t& socket = sockets.emplace_back(context, zmq::socket_type::sub);
+    socket.set(zmq::sockopt::linger, 0);
+    socket.set(zmq::sockopt::rcvhwm, 200);
+    if (endpoint.find("://[") != std::string::npos) socket.set(zmq::sockopt::ipv6, 1);
+    net::ApplySecurity(socket, net::SocketRole::kClient, endpoint, security);
+    socket.set(zmq::sockopt::subscribe, "sil");
+    socket.connect(endpoint);
+  }
+  struct sigaction action {};
+  action.sa_handler = RequestCalibrateStop;
+  sigemptyset(&action.sa_mask);
+  sigaction(SIGTERM, &action, nullptr);
+  sigaction(SIGINT, &action, nullptr);
+  using Clock = std::chrono::steady_clock;
+  const Clock::time_point start = Clock::now();
+  Clock::time_point next_update = start + std::chrono::duration_cast<Clock::duration>(
+                                              std::chrono::duration<double>(o.interval_s));
+  std::vector<zmq::pollitem_t> items;
+  for (zmq::socket_t& socket : sockets) items.push_back({socket.handle(), 0, ZMQ_POLLIN, 0});
+  std::int64_t without_preview = 0, undecodable = 0;
+  spdlog::info(
+      "calibrate live: listening to {} acquire daemons; wave the board before every camera",
+      sockets.size());
+  auto print = [&] {
+    for (const LiveCameraState& camera : live.Update())
+      std::printf("calibrate live: %s\n", LiveLine(camera).c_str());
+    std::fflush(stdout);
+  };
+  while (calibrate_stop_signal == 0) {
+    const Clock::time_point now = Clock::now();
+    if (o.seconds > 0 && now - start >= std::chrono::duration<double>(o.seconds)) break;
+    if (now >= next_update) {
+      print();
+      next_update = now + std::chrono::duration_cast<Clock::duration>(
+                              std::chrono::duration<double>(o.interval_s));
+    }
+    zmq::poll(items, std::chrono::milliseconds(50));
+    for (std::size_t s = 0; s < sockets.size(); ++s) {
+      for (int received = 0; received < 64; ++received) {
+        net::WireMessage message;
+        if (!net::ReceiveMessage(sockets[s], &message, zmq::recv_flags::dontwait)) break;
+        net::DecodeError error;
+        const std::optional<net::SilhouetteMessage> sil =
+            net::DecodeSilhouette(net::View(message), &error);
+        if (!sil) {
+          if (undecodable++ == 0)
+            spdlog::warn("calibrate live: a message from {} did not decode: {}", o.connect[s],
+                         error.message);
+          continue;
+        }
+        const cv::Mat preview = net::DecodePreview(*sil);
+        if (preview.empty()) {
+          if (without_preview++ == 0)
+            spdlog::warn(
+                "calibrate live: camera {} sends no preview: set preview.max_side (e.g. 640) in "
+                "its acquire daemon's config",
+                sil->camera);
+          continue;
+        }
+        live.AddPreview(sil->camera, sil->stamp.frame_index, preview, sil->mask.size());
+      }
+    }
+  }
+  if (calibrate_stop_signal != 0)
+    spdlog::info("calibrate live: signal {}: stopping", static_cast<int>(calibrate_stop_signal));
+  print();
+  if (!o.report.empty()) {
+    fs::create_directories(o.report);
+    live.WriteCoverage(o.report);
+    spdlog::info("calibrate live: coverage PNGs in {}", o.report.string());
+  }
+  return kExitOk;
+}
+
 }  // namespace
 
 int RunCalibrate(const CalibrateCommandOptions& o) {
@@ -203,6 +389,10 @@ int RunCalibrate(const CalibrateCommandOptions& o) {
       return Intrinsics(o);
     case CalibrateAction::kRig:
       return Rig(o);
+    case CalibrateAction::kCheck:
+      return Check(o);
+    case CalibrateAction::kLive:
+      return Live(o);
   }
   return kExitFailure;
 }

@@ -28,6 +28,13 @@ void AddBoardOptions(CLI::App* command, CalibrateCommandOptions* o) {
   command->add_option("--report", o->report, "Folder for the report and its PNGs");
 }
 
+void AddCheckOptions(CLI::App* command, CalibrateCommandOptions* o) {
+  command
+      ->add_option("--moved-px", o->moved_px, "A camera whose median drift is above this has moved")
+      ->capture_default_str()
+      ->check(FiniteNumber(0.01, 1000));
+}
+
 }  // namespace
 
 void AddCalibrateOptions(CLI::App& app, CalibrateCommandOptions* o) {
@@ -70,6 +77,43 @@ void AddCalibrateOptions(CLI::App& app, CalibrateCommandOptions* o) {
   rig->add_flag("--quiet", o->quiet, "No progress output");
   AddBoardOptions(rig, o);
   rig->parse_complete_callback([o] { o->action = CalibrateAction::kRig; });
+
+  CLI::App* check = sub->add_subcommand(
+      "check",
+      "Whether a stored calibration still holds: a recorded board session, each camera "
+      "against the others (a camera that was bumped drifts)");
+  check->add_option("SESSION", o->input, "The board session folder")->required();
+  check->add_option("--calibration", o->calibration,
+                    "The calibration to check (default: SESSION/calibration.yaml)");
+  AddCheckOptions(check, o);
+  check->add_option("--step", o->step, "Use every n-th frame")
+      ->capture_default_str()
+      ->check(BoundedCount(1, 100000));
+  check->add_flag("--quiet", o->quiet, "No progress output");
+  AddBoardOptions(check, o);
+  check->parse_complete_callback([o] { o->action = CalibrateAction::kCheck; });
+
+  CLI::App* live = sub->add_subcommand(
+      "live",
+      "Wave a board in front of the running rig: per camera coverage and intrinsics "
+      "error from the acquire daemons' previews, and drift with --calibration");
+  live->add_option("--connect", o->connect,
+                   "An acquire daemon's publish endpoint (repeatable; its config needs "
+                   "preview.max_side)")
+      ->required();
+  live->add_option("--calibration", o->calibration,
+                   "The stored calibration: cameras' sizes, and each camera's drift against it");
+  AddCheckOptions(live, o);
+  live->add_option("--seconds", o->seconds, "Stop after this long (0: at SIGINT or SIGTERM)")
+      ->capture_default_str()
+      ->check(FiniteNumber(0, 1e6));
+  live->add_option("--interval", o->interval_s, "Seconds between updates")
+      ->capture_default_str()
+      ->check(FiniteNumber(0.1, 3600));
+  live->add_option("--client-key", o->client_key, "CURVE: this client's .key_secret");
+  live->add_option("--server-key", o->server_key, "CURVE: the acquire daemons' public .key");
+  AddBoardOptions(live, o);
+  live->parse_complete_callback([o] { o->action = CalibrateAction::kLive; });
 }
 
 }  // namespace scanimate::app

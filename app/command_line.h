@@ -133,7 +133,7 @@ int RunSession(const SessionCommandOptions& o);
 
 // `scanimate calibrate convert|intrinsics|rig`: calibration files of other
 // tools, one camera's intrinsics from board images, a session's rig.
-enum class CalibrateAction { kConvert, kIntrinsics, kRig };
+enum class CalibrateAction { kConvert, kIntrinsics, kRig, kCheck, kLive };
 struct CalibrateCommandOptions {
   CalibrateAction action = CalibrateAction::kConvert;
   std::filesystem::path input;                // convert: IN; rig: the session
@@ -152,8 +152,15 @@ struct CalibrateCommandOptions {
   std::filesystem::path report;               // folder for the report and PNGs
   std::int64_t floor_frame = -1;              // rig: the board lies on the floor (-1: fitted)
   bool refine_intrinsics = false;             // rig: intrinsics in the bundle adjustment
-  int step = 1;                               // rig: every n-th frame
+  int step = 1;                               // rig, check: every n-th frame
   bool quiet = false;
+  std::filesystem::path calibration;  // check, live: the stored calibration
+  double moved_px = 2.0;              // check, live: drift that means a camera moved
+  std::vector<std::string> connect;   // live: acquire daemons' publish endpoints
+  double seconds = 0;                 // live: then stop (0: until SIGINT/SIGTERM)
+  double interval_s = 1.0;            // live: between printed updates
+  std::filesystem::path client_key;   // live: CURVE, this client's .key_secret
+  std::filesystem::path server_key;   // live: CURVE, the daemons' public .key
 };
 void AddCalibrateOptions(CLI::App& app, CalibrateCommandOptions* o);
 int RunCalibrate(const CalibrateCommandOptions& o);
@@ -186,15 +193,15 @@ int RunLive(const LiveCommandOptions& o);
 // `scanimate correspond`: the correspondence page's server, or `suggest`:
 // suggested correspondences for a scan (docs/correspond.md).
 struct CorrespondCommandOptions {
-  bool suggest = false;                         // `correspond suggest`
-  std::filesystem::path template_folder;        // a session or a tracker output
-  std::filesystem::path scan;                   // the scan (OBJ, PLY)
-  std::filesystem::path correspondences;        // serve: read and saved to
-  std::string listen = "127.0.0.1:8080";        // serve: HOST:PORT (port 0: any)
-  std::filesystem::path web_root;               // serve: the built page (empty: the built-in one)
-  std::filesystem::path out;                    // suggest: the JSON written
-  std::filesystem::path anchors;                // suggest: a few named pairs (empty: rest pose)
-  std::filesystem::path posed_template;         // suggest: the template as posed onto the scan
+  bool suggest = false;                   // `correspond suggest`
+  std::filesystem::path template_folder;  // a session or a tracker output
+  std::filesystem::path scan;             // the scan (OBJ, PLY)
+  std::filesystem::path correspondences;  // serve: read and saved to
+  std::string listen = "127.0.0.1:8080";  // serve: HOST:PORT (port 0: any)
+  std::filesystem::path web_root;         // serve: the built page (empty: the built-in one)
+  std::filesystem::path out;              // suggest: the JSON written
+  std::filesystem::path anchors;          // suggest: a few named pairs (empty: rest pose)
+  std::filesystem::path posed_template;   // suggest: the template as posed onto the scan
   int markers_per_segment = 6;
 };
 void AddCorrespondOptions(CLI::App& app, CorrespondCommandOptions* o);

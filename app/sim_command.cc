@@ -108,7 +108,7 @@ int RunSim(const SimCommandOptions& o_in) {
     if (!footage.IsValid(&why)) throw InputError(why);
     std::optional<Progress> progress;
     if (!o.quiet)
-      progress.emplace("calibration footage", static_cast<std::size_t>(footage.num_frames));
+      progress.emplace("calibration footage", static_cast<std::size_t>(footage.frame_sets()));
     const sim::SimulationSummary summary =
         sim::WriteCalibrationSession(footage, o.output_folder, progress ? &*progress : nullptr);
     if (progress) progress->Done();

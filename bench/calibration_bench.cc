@@ -40,6 +40,8 @@ struct BenchOptions {
   int height = 960;
   bool sim = true;
   bool real = true;
+  std::string board = "both";  // or charuco, checkerboard
+  int close_ups = sim::CalibrationFootageOptions{}.close_ups_per_camera;
 };
 
 struct RigScore {
@@ -78,6 +80,7 @@ RigScore SimCase(const BenchOptions& o, sim::CalibrationBoardKind kind, const fs
   sim::CalibrationFootageOptions footage;
   footage.board = kind;
   footage.num_frames = o.frames;
+  footage.close_ups_per_camera = o.close_ups;
   footage.rig.width = o.width;
   footage.rig.height = o.height;
   footage.studio.sensor_noise_sigma = 2.0;
@@ -104,12 +107,13 @@ RigScore SimCase(const BenchOptions& o, sim::CalibrationBoardKind kind, const fs
     std::printf("sim %s: %s\n", name, line.c_str());
   const RigScore score = Score(result, truth);
   std::printf(
-      "sim %s: %d cameras %dx%d, %lld frames, noise sigma %.1f: reprojection %.3f px mean, centres "
+      "sim %s: %d cameras %dx%d, %lld frames and %d close-ups per camera, noise sigma %.1f: "
+      "reprojection %.3f px mean, centres "
       "within %.2f mm, "
       "rotations within %.4f deg, focal within %.3f %% (render %.1f s, calibrate %.1f s wall)\n",
       name, footage.rig.num_cameras, o.width, o.height, static_cast<long long>(o.frames),
-      footage.studio.sensor_noise_sigma, score.reproj_px, score.centre_mm, score.rotation_deg,
-      score.focal_pct, std::chrono::duration<double>(rendered - start).count(),
+      o.close_ups, footage.studio.sensor_noise_sigma, score.reproj_px, score.centre_mm,
+      score.rotation_deg, score.focal_pct, std::chrono::duration<double>(rendered - start).count(),
       std::chrono::duration<double>(done - rendered).count());
   fs::remove_all(session);
   return score;
@@ -183,15 +187,22 @@ int Run(const BenchOptions& o) {
       const fs::path folder =
           fs::temp_directory_path() / ("scanimate_bench_calibration_" + std::to_string(::getpid()));
       fs::create_directories(folder);
-      const RigScore charuco = SimCase(o, sim::CalibrationBoardKind::kCharuco, folder);
-      const RigScore checker = SimCase(o, sim::CalibrationBoardKind::kCheckerboard, folder);
+      std::vector<RigScore> scores;
+      if (o.board != "checkerboard")
+        scores.push_back(SimCase(o, sim::CalibrationBoardKind::kCharuco, folder));
+      if (o.board != "charuco")
+        scores.push_back(SimCase(o, sim::CalibrationBoardKind::kCheckerboard, folder));
       fs::remove_all(folder);
-      // The worse of the two boards.
-      sim.reproj_px = std::max(charuco.reproj_px, checker.reproj_px);
-      sim.centre_mm = std::max(charuco.centre_mm, checker.centre_mm);
-      sim.rotation_deg = std::max(charuco.rotation_deg, checker.rotation_deg);
-      sim.focal_pct = std::max(charuco.focal_pct, checker.focal_pct);
-      std::printf("sim: worse of the two boards: focal within %.3f %%\n", sim.focal_pct);
+      // The worse of the boards (NaN, a failed case, wins).
+      sim = {0, 0, 0, 0};
+      for (const RigScore& s : scores) {
+        sim.reproj_px = std::isnan(s.reproj_px) ? NAN : std::max(sim.reproj_px, s.reproj_px);
+        sim.centre_mm = std::isnan(s.centre_mm) ? NAN : std::max(sim.centre_mm, s.centre_mm);
+        sim.rotation_deg =
+            std::isnan(s.rotation_deg) ? NAN : std::max(sim.rotation_deg, s.rotation_deg);
+        sim.focal_pct = std::isnan(s.focal_pct) ? NAN : std::max(sim.focal_pct, s.focal_pct);
+      }
+      std::printf("sim: worse of the boards: focal within %.3f %%\n", sim.focal_pct);
     }
   }
   RealScore real;
@@ -223,6 +234,12 @@ int main(int argc, char** argv) {
       ->check(BoundedCount(4, 100000));
   cli.add_option("--width", o.width, "Image width")->check(BoundedCount(320, 1920));
   cli.add_option("--height", o.height, "Image height")->check(BoundedCount(240, 1200));
+  cli.add_option("--board", o.board, "The simulated footage's board")
+      ->check(CLI::IsMember({"both", "charuco", "checkerboard"}))
+      ->capture_default_str();
+  cli.add_option("--close-ups", o.close_ups, "Close-ups of the board per camera (simulated)")
+      ->check(BoundedCount(0, 100))
+      ->capture_default_str();
   cli.add_flag("--no-sim", no_sim, "Leave out the simulated footage");
   cli.add_flag("--no-real", no_real, "Leave out the Pose2Sim demo");
   return ParseAndRun(cli, argc, argv, [&] {

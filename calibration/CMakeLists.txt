@@ -4,7 +4,7 @@
 # (frame sets and clocks, linked by the tracker daemon) should not carry.
 scanimate_add_library(calibration
   SOURCES src/formats.cc src/toml_reader.cc src/xml_reader.cc src/board.cc src/intrinsics.cc
-    src/rig.cc src/report.cc
+    src/rig.cc src/report.cc src/pnp.cc src/check.cc src/live.cc
   PUBLIC_DEPS scanimate::core opencv_core
   PRIVATE_DEPS opencv_imgproc opencv_calib3d opencv_aruco Ceres::ceres
     nlohmann_json::nlohmann_json spdlog::spdlog)

@@ -16,6 +16,13 @@ namespace {
 
 constexpr int kGridX = 8, kGridY = 6;
 
+// The coverage grid's cell of an image point.
+int CellOf(double x, double y, cv::Size image_size) {
+  const int gx = std::clamp(static_cast<int>(x * kGridX / image_size.width), 0, kGridX - 1);
+  const int gy = std::clamp(static_cast<int>(y * kGridY / image_size.height), 0, kGridY - 1);
+  return gy * kGridX + gx;
+}
+
 Eigen::Isometry3d ToIsometry(const cv::Mat& rvec, const cv::Mat& tvec) {
   cv::Mat r;
   cv::Rodrigues(rvec, r);
@@ -166,11 +173,7 @@ IntrinsicsResult CalibrateIntrinsics(const std::string& camera, cv::Size image_s
     view.p95_px = internal::Percentile(fit.errors[v], 0.95);
     all.insert(all.end(), fit.errors[v].begin(), fit.errors[v].end());
     result.cam_from_board.push_back(ToIsometry(fit.rvecs[v], fit.tvecs[v]));
-    for (const cv::Point2f& p : image[v]) {
-      const int gx = std::clamp(static_cast<int>(p.x * kGridX / image_size.width), 0, kGridX - 1);
-      const int gy = std::clamp(static_cast<int>(p.y * kGridY / image_size.height), 0, kGridY - 1);
-      ++cells[gy * kGridX + gx];
-    }
+    for (const cv::Point2f& p : image[v]) ++cells[CellOf(p.x, p.y, image_size)];
   }
   double sum_squares = 0;
   for (double e : all) sum_squares += e * e;
@@ -195,6 +198,41 @@ IntrinsicsResult CalibrateIntrinsics(const std::string& camera, cv::Size image_s
   return result;
 }
 
+std::vector<std::size_t> ChooseIntrinsicViews(const std::vector<BoardView>& views,
+                                              cv::Size image_size, std::size_t count) {
+  std::vector<std::size_t> accepted;
+  for (std::size_t v = 0; v < views.size(); ++v) {
+    if (views[v].detection.accepted) accepted.push_back(v);
+  }
+  if (accepted.size() <= count) return accepted;
+  // Greedy: each corner is worth 1 / (1 + corners already chosen in its
+  // cell), so views reaching the image's empty regions come first; ties go
+  // to the earlier view.
+  std::vector<int> cells(kGridX * kGridY, 0);
+  std::vector<bool> taken(accepted.size(), false);
+  std::vector<std::size_t> chosen;
+  while (chosen.size() < count) {
+    double best_gain = -1;
+    std::size_t best = 0;
+    for (std::size_t a = 0; a < accepted.size(); ++a) {
+      if (taken[a]) continue;
+      double gain = 0;
+      for (const Eigen::Vector2d& p : views[accepted[a]].detection.pixels)
+        gain += 1.0 / (1 + cells[CellOf(p.x(), p.y(), image_size)]);
+      if (gain > best_gain) {
+        best_gain = gain;
+        best = a;
+      }
+    }
+    taken[best] = true;
+    chosen.push_back(accepted[best]);
+    for (const Eigen::Vector2d& p : views[accepted[best]].detection.pixels)
+      ++cells[CellOf(p.x(), p.y(), image_size)];
+  }
+  std::sort(chosen.begin(), chosen.end());
+  return chosen;
+}
+
 void WriteCoveragePng(const std::filesystem::path& file, cv::Size image_size,
                       const std::vector<BoardView>& views, const IntrinsicsResult& result) {
   const double scale = 640.0 / std::max(image_size.width, image_size.height);
@@ -204,10 +242,7 @@ void WriteCoveragePng(const std::filesystem::path& file, cv::Size image_size,
   std::vector<cv::Point> points;
   for (std::size_t v : result.used) {
     for (const Eigen::Vector2d& p : views[v].detection.pixels) {
-      const int gx = std::clamp(static_cast<int>(p.x() * kGridX / image_size.width), 0, kGridX - 1);
-      const int gy =
-          std::clamp(static_cast<int>(p.y() * kGridY / image_size.height), 0, kGridY - 1);
-      ++cells[gy * kGridX + gx];
+      ++cells[CellOf(p.x(), p.y(), image_size)];
       points.emplace_back(static_cast<int>(p.x() * scale), static_cast<int>(p.y() * scale));
     }
   }

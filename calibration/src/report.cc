@@ -57,6 +57,29 @@ bool SessionCalibrationOptions::IsValid(std::string* why) const {
   return true;
 }
 
+std::vector<std::vector<BoardView>> DetectSessionBoards(const SessionReader& reader,
+                                                        const BoardSpec& board,
+                                                        const SessionCalibrationOptions& options,
+                                                        Progress* progress) {
+  std::vector<std::vector<BoardView>> views(static_cast<std::size_t>(reader.num_cameras()));
+  for (int c = 0; c < reader.num_cameras(); ++c) {
+    const std::vector<FrameStamp>& frames = reader.frames(c);
+    std::int64_t looked = 0;
+    for (std::size_t k = 0; k < frames.size(); k += static_cast<std::size_t>(options.frame_step)) {
+      if (options.max_frames > 0 && looked >= options.max_frames) break;
+      ++looked;
+      BoardView view;
+      view.frame_index = frames[k].frame_index;
+      view.label = reader.info().cameras[c] + " frame " + std::to_string(frames[k].frame_index);
+      view.detection = DetectBoard(GreyFrame(reader.ReadFrame(c, k), reader.info().pixel_format),
+                                   board, options.detection);
+      views[c].push_back(std::move(view));
+      if (progress) progress->Advance();
+    }
+  }
+  return views;
+}
+
 SessionCalibration CalibrateSession(const fs::path& session, const BoardSpec& board,
                                     const SessionCalibrationOptions& options, Progress* progress) {
   std::string why;
@@ -66,33 +89,15 @@ SessionCalibration CalibrateSession(const fs::path& session, const BoardSpec& bo
   SessionCalibration out;
   const int n = reader.num_cameras();
   out.names = reader.info().cameras;
-  out.views.resize(n);
+  out.views = DetectSessionBoards(reader, board, options, progress);
   out.intrinsic_views.resize(n);
   const cv::Size size(reader.info().width, reader.info().height);
   for (int c = 0; c < n; ++c) {
-    const std::vector<FrameStamp>& frames = reader.frames(c);
-    std::int64_t looked = 0;
-    for (std::size_t k = 0; k < frames.size(); k += static_cast<std::size_t>(options.frame_step)) {
-      if (options.max_frames > 0 && looked >= options.max_frames) break;
-      ++looked;
-      BoardView view;
-      view.frame_index = frames[k].frame_index;
-      view.label = out.names[c] + " frame " + std::to_string(frames[k].frame_index);
-      view.detection = DetectBoard(GreyFrame(reader.ReadFrame(c, k), reader.info().pixel_format),
-                                   board, options.detection);
-      out.views[c].push_back(std::move(view));
-      if (progress) progress->Advance();
-    }
-  }
-  for (int c = 0; c < n; ++c) {
-    std::vector<std::size_t> accepted;
-    for (std::size_t v = 0; v < out.views[c].size(); ++v) {
-      if (out.views[c][v].detection.accepted) accepted.push_back(v);
-    }
-    // Spread the intrinsics' views over the session; refused ones stay listed.
-    const std::size_t keep = std::min<std::size_t>(accepted.size(), options.max_intrinsic_views);
+    // The views that cover the image best; refused ones stay listed.
     std::vector<bool> chosen(out.views[c].size(), false);
-    for (std::size_t i = 0; i < keep; ++i) chosen[accepted[i * accepted.size() / keep]] = true;
+    for (std::size_t v : ChooseIntrinsicViews(
+             out.views[c], size, static_cast<std::size_t>(options.max_intrinsic_views)))
+      chosen[v] = true;
     for (std::size_t v = 0; v < out.views[c].size(); ++v) {
       if (chosen[v] || !out.views[c][v].detection.accepted) {
         out.intrinsic_views[c].push_back(out.views[c][v]);

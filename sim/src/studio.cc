@@ -348,6 +348,10 @@ bool CalibrationFootageOptions::IsValid(std::string* why) const {
     if (why) *why = "calibration footage: num_frames must be positive";
     return false;
   }
+  if (close_ups_per_camera < 0 || close_ups_per_camera > 100) {
+    if (why) *why = "calibration footage: close_ups_per_camera must be in [0, 100]";
+    return false;
+  }
   return true;
 }
 
@@ -387,6 +391,67 @@ Eigen::Isometry3d BoardPose(std::int64_t frame, std::int64_t frames, std::uint32
   // The board origin is its top-left corner: place its middle on the path.
   world_from_board.translation() = centre - tilted * Eigen::Vector3d(width / 2, height / 2, 0);
   return world_from_board;
+}
+
+// The board held up to `camera`, the k-th of its close-ups: its middle on a
+// 3x3 grid over the image (out to the corners), 2.3 or 2.9 m away, turned
+// landscape and tilted up to about 30 degrees, as a person covers a camera's
+// image when calibrating its intrinsics. It is brought nearer while it would
+// reach into the floor, and its grid point pulled towards the image's middle
+// until the whole printed board is in the image.
+Eigen::Isometry3d CloseUpPose(const Camera& camera, int width, int height, int k, double board_w,
+                              double board_h) {
+  const double pi = std::numbers::pi;
+  const double grid[3] = {0.12, 0.5, 0.88};
+  const double tilt_x = 0.75 * std::sin(1.7 * k + 0.3);
+  const double tilt_y = 0.75 * std::cos(2.3 * k + 0.9);
+  const double roll = pi / 2 + 0.2 * std::sin(3.1 * k);  // landscape, as the image is
+  const Eigen::Matrix3d world_from_cam = camera.rotation_cam_from_world.transpose();
+  const CameraIntrinsics& in = camera.intrinsics;
+  double distance = k % 2 == 0 ? 2.9 : 2.3;
+  double pull = 1.0;
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  for (int attempt = 0; attempt < 60; ++attempt) {
+    const double u = 0.5 + pull * (grid[k % 3] - 0.5);
+    const double v = 0.5 + pull * (grid[(k / 3) % 3] - 0.5);
+    const Eigen::Vector3d ray =
+        (world_from_cam *
+         Eigen::Vector3d((u * (width - 1) - in.cx) / in.fx, (v * (height - 1) - in.cy) / in.fy, 1))
+            .normalized();
+    // Board frame: z away from the camera (the printed face towards it), y down.
+    Eigen::Matrix3d facing;
+    const Eigen::Vector3d z = ray;
+    Eigen::Vector3d y = -Eigen::Vector3d::UnitY();
+    y = (y - y.dot(z) * z).normalized();
+    facing.col(0) = y.cross(z);
+    facing.col(1) = y;
+    facing.col(2) = z;
+    const Eigen::Matrix3d turned =
+        facing * Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitZ()).toRotationMatrix() *
+        Eigen::AngleAxisd(tilt_x, Eigen::Vector3d::UnitX()).toRotationMatrix() *
+        Eigen::AngleAxisd(tilt_y, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    pose.linear() = turned;
+    pose.translation() = camera.CentreInWorld() + distance * ray -
+                         turned * Eigen::Vector3d(board_w / 2, board_h / 2, 0);
+    bool above_floor = true, in_image = true;
+    for (const Eigen::Vector3d& corner :
+         {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(board_w, 0, 0), Eigen::Vector3d(0, board_h, 0),
+          Eigen::Vector3d(board_w, board_h, 0)}) {
+      const Eigen::Vector3d world = pose * corner;
+      Eigen::Vector2d pixel;
+      above_floor = above_floor && world.y() > 0.05;
+      in_image = in_image && camera.Project(world, &pixel) && pixel.x() > 8 && pixel.y() > 8 &&
+                 pixel.x() < width - 9 && pixel.y() < height - 9;
+    }
+    if (!above_floor && distance > 1.2) {
+      distance *= 0.92;
+    } else if (!in_image && pull > 0.02) {
+      pull *= 0.85;
+    } else {
+      break;
+    }
+  }
+  return pose;
 }
 
 }  // namespace
@@ -453,9 +518,14 @@ SimulationSummary WriteCalibrationSession(const CalibrationFootageOptions& optio
   std::vector<CameraImages> images;
   const Vertices no_performer(0, 3);
   const double frame_period_ns = 1e9 / options.rig.fps;
-  for (std::int64_t k = 0; k < options.num_frames; ++k) {
+  for (std::int64_t k = 0; k < options.frame_sets(); ++k) {
+    const std::int64_t close_up = k - options.num_frames;
     const Eigen::Isometry3d world_from_board =
-        BoardPose(k, options.num_frames, options.seed, board.width_m, board.height_m);
+        close_up < 0 ? BoardPose(k, options.num_frames, options.seed, board.width_m, board.height_m)
+                     : CloseUpPose(calibration.cameras[close_up / options.close_ups_per_camera],
+                                   options.rig.width, options.rig.height,
+                                   static_cast<int>(close_up % options.close_ups_per_camera),
+                                   board.width_m, board.height_m);
     renderer.SetPropPose(prop, world_from_board, true);
     renderer.SetPropPose(backing, world_from_board, true);
     renderer.Render(no_performer,

@@ -2,10 +2,12 @@
 // end to end and scored against the true calibration it kept aside: a short
 // clip of small images, cheap enough for CI.
 #include <algorithm>
+#include <cstdio>
 
 #include <gtest/gtest.h>
 #include <Eigen/Geometry>
 
+#include "scanimate/calibration/check.h"
 #include "scanimate/calibration/report.h"
 #include "scanimate/core/error.h"
 #include "scanimate/core/session.h"
@@ -50,7 +52,7 @@ RigScore Score(const Calibration& estimate, const Calibration& truth) {
 
 class FootageTest : public ::testing::TestWithParam<sim::CalibrationBoardKind> {};
 
-TEST_P(FootageTest, CalibratesWithinTheIssuesThresholds) {
+TEST_P(FootageTest, CalibratesWithinTheIssuesThresholdsAndTheCheckFindsAMovedCamera) {
   std::string why;
   if (!sim::HeadlessOpenGlAvailable(&why)) GTEST_SKIP() << "no OpenGL: " << why;
   TempFolder temp("calibration_footage");
@@ -67,13 +69,49 @@ TEST_P(FootageTest, CalibratesWithinTheIssuesThresholds) {
   options.rig.refine_intrinsics = true;
   const SessionCalibration result = CalibrateSession(session, board, options);
   const RigScore score = Score(result.rig.calibration, truth);
-  // What this short clip of small images reaches today (ChArUco, 36 frames
-  // of 640x480: centres 34 mm, rotations 1.0 deg, focal 1.3 %); the issue's
-  // thresholds (5 mm, 0.1 deg, 0.5 %) are not met yet: docs/calibration.md.
+  std::printf(
+      "reprojection %.3f px, centres within %.2f mm, rotations within %.4f deg, focal "
+      "within %.3f %%\n",
+      result.rig.mean_px, score.centre_mm, score.rotation_deg, score.focal_pct);
+  // The issue's thresholds. With the close-ups of each camera this clip
+  // reached 0.099 px, 2.76 mm, 0.083 deg and 0.23 %; without them 34 mm,
+  // 1.0 deg and 1.3 % (docs/calibration.md, "Accuracy").
   EXPECT_LT(result.rig.mean_px, 0.3);
-  EXPECT_LT(score.centre_mm, 60.0);
-  EXPECT_LT(score.rotation_deg, 2.0);
-  EXPECT_LT(score.focal_pct, 2.5);
+  EXPECT_LT(score.centre_mm, 5.0);
+  EXPECT_LT(score.rotation_deg, 0.1);
+  EXPECT_LT(score.focal_pct, 0.5);
+
+  // The check: the true calibration holds for every camera; with cam3
+  // turned by half a degree and cam6 moved by 3 cm, those two have moved.
+  auto drift_of = [&](const Calibration& stored) {
+    DriftCheck check(stored, board);
+    for (std::int64_t frame = 0; frame < footage.frame_sets(); ++frame) {
+      for (int c = 0; c < reader.num_cameras(); ++c) {
+        for (const BoardView& view : result.views[static_cast<std::size_t>(c)]) {
+          if (view.frame_index == frame) check.Add(c, frame, view);
+        }
+      }
+    }
+    return check.Result();
+  };
+  for (const CameraDrift& camera : drift_of(truth)) {
+    EXPECT_FALSE(camera.moved) << camera.verdict;
+    EXPECT_GE(camera.views, 10) << camera.verdict;
+    EXPECT_LT(camera.median_px, 1.0) << camera.verdict;
+  }
+  Calibration bumped = truth;
+  // Turned about its own centre: cam_from_world is followed by the turn.
+  const Eigen::Matrix3d turn =
+      Eigen::AngleAxisd(0.5 * M_PI / 180, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  bumped.cameras[3].rotation_cam_from_world = turn * truth.cameras[3].rotation_cam_from_world;
+  bumped.cameras[3].translation_cam_from_world = turn * truth.cameras[3].translation_cam_from_world;
+  bumped.cameras[6].translation_cam_from_world += Eigen::Vector3d(0.03, 0, 0);
+  for (const CameraDrift& camera : drift_of(bumped)) {
+    const bool was_moved = camera.camera == "cam3" || camera.camera == "cam6";
+    EXPECT_EQ(camera.moved, was_moved) << camera.verdict;
+    EXPECT_NE(camera.verdict.find(was_moved ? ": moved: " : ": ok: "), std::string::npos)
+        << camera.verdict;
+  }
   // The report names every camera with a verdict, and draws its PNGs.
   WriteReport(temp / "report", result);
   for (const std::string& name : result.names) {

@@ -259,6 +259,7 @@ TEST(StudioTest, CalibrationFootageShowsTheBoardWhereTheTrueCalibrationSays) {
   options.rig.width = 1280;
   options.rig.height = 960;
   options.num_frames = 16;
+  options.close_ups_per_camera = 1;  // each camera's first close-up: top left, 2.9 m, tilted
   options.studio.sensor_noise_sigma = 1.0;
   const fs::path folder = temp.path() / "calibration";
   WriteCalibrationSession(options, folder);
@@ -325,6 +326,7 @@ TEST(StudioTest, CheckerboardFootageShowsTheBoardWhereTheTrueCalibrationSays) {
   options.rig.width = 1280;
   options.rig.height = 960;
   options.num_frames = 6;
+  options.close_ups_per_camera = 0;  // the volume path only (the ChArUco test has close-ups)
   options.studio.sensor_noise_sigma = 1.0;
   const fs::path folder = temp.path() / "calibration";
   WriteCalibrationSession(options, folder);

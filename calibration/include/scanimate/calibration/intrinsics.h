@@ -63,6 +63,12 @@ IntrinsicsResult CalibrateIntrinsics(const std::string& camera, cv::Size image_s
                                      const std::vector<BoardView>& views, const BoardSpec& board,
                                      const IntrinsicsOptions& options = {});
 
+// At most `count` of the accepted views, in input order, chosen to cover the
+// image: the views whose corners fall in the least covered cells of the
+// coverage grid first (a session holds many views of the image's middle).
+std::vector<std::size_t> ChooseIntrinsicViews(const std::vector<BoardView>& views,
+                                              cv::Size image_size, std::size_t count);
+
 // A PNG of the image's coverage: the grid, cells shaded by corner count
 // (red: none), every used corner drawn. Throws InputError naming the file.
 void WriteCoveragePng(const std::filesystem::path& file, cv::Size image_size,

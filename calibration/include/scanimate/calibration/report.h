@@ -13,6 +13,7 @@
 #include "scanimate/calibration/intrinsics.h"
 #include "scanimate/calibration/rig.h"
 #include "scanimate/core/progress.h"
+#include "scanimate/core/session.h"
 
 namespace scanimate::calibration {
 
@@ -22,8 +23,9 @@ struct SessionCalibrationOptions {
   RigOptions rig;
   int frame_step = 1;           // every n-th frame of the session
   std::int64_t max_frames = 0;  // 0: all
-  // Intrinsics fitted on at most this many views per camera (spread over
-  // the session); the bundle adjustment uses every view.
+  // Intrinsics fitted on at most this many views per camera, those that
+  // cover its image best (ChooseIntrinsicViews); the bundle adjustment uses
+  // every view.
   int max_intrinsic_views = 40;
   bool IsValid(std::string* why) const;
 };
@@ -35,6 +37,13 @@ struct SessionCalibration {
   std::vector<IntrinsicsResult> intrinsics;             // per camera
   RigResult rig;
 };
+
+// Per camera, the board detected in each of its frames looked at
+// (options.frame_step, max_frames; one progress step per frame).
+std::vector<std::vector<BoardView>> DetectSessionBoards(const SessionReader& reader,
+                                                        const BoardSpec& board,
+                                                        const SessionCalibrationOptions& options,
+                                                        Progress* progress = nullptr);
 
 // Detects the board in every camera's frames, fits each camera's
 // intrinsics, then the rig. Throws InputError naming the camera or frame.

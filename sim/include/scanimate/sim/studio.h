@@ -119,12 +119,20 @@ struct CalibrationFootageOptions {
   CharucoBoardOptions charuco = LargeCharucoBoard();
   CheckerboardOptions checkerboard = LargeCheckerboard();
   std::int64_t num_frames = 120;  // the board's path through the volume
-  std::uint32_t seed = 1;         // board path
+  // Then the board held up to each camera in turn, as one calibrates
+  // intrinsics: this many frames per camera, spread over its image out to the
+  // corners and tilted (frames num_frames onwards, camera by camera).
+  int close_ups_per_camera = 9;
+  std::uint32_t seed = 1;  // board path
   bool IsValid(std::string* why) const;
+  std::int64_t frame_sets() const {  // the volume's and the close-ups'
+    return num_frames + static_cast<std::int64_t>(close_ups_per_camera) * rig.num_cameras;
+  }
 };
 
 // Calibration footage: the board moved and turned through the capture volume
-// with no performer, every camera recording. The true calibration is kept
+// with no performer, every camera recording, then shown to each camera close
+// up (CalibrationFootageOptions::close_ups_per_camera). The true calibration is kept
 // aside in groundtruth/calibration.yaml (no calibration.yaml at the top: that
 // is for the calibration tool to write), with the board (groundtruth/board.json)
 // and its pose per frame (groundtruth/board_poses.csv).
