@@ -99,6 +99,7 @@ void DetectCheckerboard(const cv::Mat& grey, const BoardSpec& board,
   }
   for (cv::Point2f& p : corners) p *= static_cast<float>(1.0 / scale);
   std::vector<Eigen::Vector2d> coarse;
+  coarse.reserve(corners.size());
   for (const cv::Point2f& p : corners) coarse.emplace_back(p.x, p.y);
   const double spacing = MinSpacing(coarse, pattern.width);
   const int window = std::clamp(static_cast<int>(0.4 * spacing), 2, 15);

@@ -765,9 +765,8 @@ WorldUp DefaultWorldUp(CalibrationFormat format) {
 double DefaultLengthUnit(CalibrationFormat format) {
   switch (format) {
     case CalibrationFormat::kAnipose:
-      return 1e-3;
     case CalibrationFormat::kQualisys:
-      return 1e-3;
+      return 1e-3;  // both in millimetres
     default:
       return 1.0;
   }

@@ -168,8 +168,8 @@ void WriteLayoutPng(const fs::path& file, const RigResult& rig) {
   }
   const double scale = 0.45 * side / extent;
   auto to_pixel = [&](const Eigen::Vector3d& world) {
-    return cv::Point(static_cast<int>(side / 2 + world.x() * scale),
-                     static_cast<int>(side / 2 + world.z() * scale));
+    return cv::Point(static_cast<int>(side / 2.0 + world.x() * scale),
+                     static_cast<int>(side / 2.0 + world.z() * scale));
   };
   cv::Mat canvas(side, side, CV_8UC3, cv::Scalar(255, 255, 255));
   cv::line(canvas, cv::Point(side / 2, 0), cv::Point(side / 2, side), cv::Scalar(220, 220, 220));

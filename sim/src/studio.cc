@@ -420,12 +420,11 @@ Eigen::Isometry3d CloseUpPose(const Camera& camera, int width, int height, int k
             .normalized();
     // Board frame: z away from the camera (the printed face towards it), y down.
     Eigen::Matrix3d facing;
-    const Eigen::Vector3d z = ray;
     Eigen::Vector3d y = -Eigen::Vector3d::UnitY();
-    y = (y - y.dot(z) * z).normalized();
-    facing.col(0) = y.cross(z);
+    y = (y - y.dot(ray) * ray).normalized();
+    facing.col(0) = y.cross(ray);
     facing.col(1) = y;
-    facing.col(2) = z;
+    facing.col(2) = ray;
     const Eigen::Matrix3d turned =
         facing * Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitZ()).toRotationMatrix() *
         Eigen::AngleAxisd(tilt_x, Eigen::Vector3d::UnitX()).toRotationMatrix() *
