@@ -253,6 +253,11 @@ int Check(const CalibrateCommandOptions& o) {
       spdlog::info("calibrate check: {}", camera.verdict);
     }
   }
+  if (unknown == static_cast<int>(stored.cameras.size())) {
+    throw InputError(o.input.string() +
+                     ": no camera saw the board together with another, so nothing was checked "
+                     "(wave the board where neighbouring cameras both see it)");
+  }
   if (moved > 0) {
     spdlog::error(
         "calibrate check: {} of {} cameras moved since {} was made: calibrate the rig again "

@@ -1,5 +1,5 @@
 // Hostile inputs of the offline commands: the program itself, retarget, scan,
-// sim and example. One table per command (hostile.h).
+// sim, example and calibrate. One table per command (hostile.h).
 #include <csignal>
 #include <cstdint>
 #include <cstring>
@@ -367,11 +367,69 @@ std::vector<Case> ExampleCases() {
   return cases;
 }
 
+// ---------------------------------------------------------------- calibrate
+
+std::vector<Case> CalibrateCases() {
+  const std::vector<std::string> board = {"--checkerboard", "4x7", "--square-mm", "60"};
+  auto command = [&](std::vector<std::string> args) {
+    args.insert(args.end(), board.begin(), board.end());
+    return args;
+  };
+  std::vector<Case> cases;
+  cases.push_back(MakeCase("IntrinsicsNotAnImage",
+                           command({"calibrate", "intrinsics", "view.png", "--out", "out.yaml"}),
+                           {{"view.png", "not an image"}}, {"view.png", "not a PNG or JPEG"}));
+  cases.push_back(MakeCase("IntrinsicsNoImages",
+                           command({"calibrate", "intrinsics", "empty", "--out", "out.yaml"}),
+                           {{"empty/", ""}}, {"empty", "holds no images"}));
+  cases.push_back(MakeCase("IntrinsicsNoBoard",
+                           {"calibrate", "intrinsics", "{in}/plate.png", "--out", "out.yaml"}, {},
+                           {"give --checkerboard, --charuco or --board-json"}));
+  cases.push_back(MakeCase("IntrinsicsBoardNotColsByRows",
+                           {"calibrate", "intrinsics", "{in}/plate.png", "--out", "out.yaml",
+                            "--checkerboard", "4y7", "--square-mm", "60"},
+                           {}, {"--checkerboard", "4y7", "COLSxROWS"}));
+  cases.push_back(
+      MakeCase("IntrinsicsBoardNotSeen",
+               command({"calibrate", "intrinsics", "{in}/plate.png", "--out", "out.yaml"}), {},
+               {"cam0", "board not found"}));
+  cases.push_back(MakeCase("RigNotASession", command({"calibrate", "rig", "afile", "--quiet"}),
+                           {{"afile", "x"}}, {"afile"}));
+  cases.push_back(MakeCase("CheckNothingChecked",
+                           command({"calibrate", "check", "{in}/session", "--quiet"}), {},
+                           {"session", "nothing was checked"}));
+  cases.push_back(MakeCase(
+      "CheckCalibrationMissing",
+      command({"calibrate", "check", "{in}/session", "--calibration", "missing.yaml", "--quiet"}),
+      {}, {"missing.yaml", "no calibration to check"}));
+  for (const auto& [name, value] : kBadNumbers) {
+    cases.push_back(MakeCase(std::string("CheckMovedPx") + name,
+                             command({"calibrate", "check", "{in}/session", "--moved-px", value}),
+                             {}, {"--moved-px"}));
+  }
+  cases.push_back(MakeCase(
+      "LiveBadEndpoint",
+      command({"calibrate", "live", "--connect", "tcp://127.0.0.1:99999", "--seconds", "1"}), {},
+      {"--connect", "99999"}));
+  cases.push_back(MakeCase("LiveNoEndpoint", command({"calibrate", "live", "--seconds", "1"}), {},
+                           {"--connect"}));
+  cases.push_back(MakeCase(
+      "LiveIntervalZero",
+      command({"calibrate", "live", "--connect", "tcp://127.0.0.1:5999", "--interval", "0"}), {},
+      {"--interval"}));
+  cases.push_back(MakeCase("LiveCalibrationMissing",
+                           command({"calibrate", "live", "--connect", "tcp://127.0.0.1:5999",
+                                    "--calibration", "missing.yaml", "--seconds", "1"}),
+                           {}, {"missing.yaml"}));
+  return cases;
+}
+
 INSTANTIATE_TEST_SUITE_P(Program, HostileTest, ::testing::ValuesIn(ProgramCases()), CaseName);
 INSTANTIATE_TEST_SUITE_P(Retarget, HostileTest, ::testing::ValuesIn(RetargetCases()), CaseName);
 INSTANTIATE_TEST_SUITE_P(Scan, HostileTest, ::testing::ValuesIn(ScanCases()), CaseName);
 INSTANTIATE_TEST_SUITE_P(Sim, HostileTest, ::testing::ValuesIn(SimCases()), CaseName);
 INSTANTIATE_TEST_SUITE_P(Example, HostileTest, ::testing::ValuesIn(ExampleCases()), CaseName);
+INSTANTIATE_TEST_SUITE_P(Calibrate, HostileTest, ::testing::ValuesIn(CalibrateCases()), CaseName);
 
 }  // namespace
 }  // namespace scanimate::hostile
