@@ -127,6 +127,7 @@ int Intrinsics(const CalibrateCommandOptions& o) {
   const BoardSpec board = BoardFrom(o, {});
   DetectionOptions detection;
   detection.max_edge_width_px = o.max_edge_width_px;
+  if (o.detect_side_px > 0) detection.max_detection_side_px = o.detect_side_px;
   detection.refuse_ambiguous = false;  // one camera's intrinsics do not need the corner order
   std::vector<BoardView> views;
   cv::Size size;
@@ -183,6 +184,7 @@ int Rig(const CalibrateCommandOptions& o) {
   const BoardSpec board = BoardFrom(o, o.input);
   SessionCalibrationOptions options;
   options.detection.max_edge_width_px = o.max_edge_width_px;
+  if (o.detect_side_px > 0) options.detection.max_detection_side_px = o.detect_side_px;
   options.frame_step = o.step;
   options.rig.refine_intrinsics = o.refine_intrinsics;
   if (o.floor_frame >= 0) options.rig.floor_frame = o.floor_frame;
@@ -222,6 +224,7 @@ int Check(const CalibrateCommandOptions& o) {
   }
   SessionCalibrationOptions options;
   options.detection.max_edge_width_px = o.max_edge_width_px;
+  if (o.detect_side_px > 0) options.detection.max_detection_side_px = o.detect_side_px;
   options.frame_step = o.step;
   std::size_t frames = 0;
   for (int c = 0; c < reader.num_cameras(); ++c)
@@ -300,6 +303,7 @@ int Live(const CalibrateCommandOptions& o) {
   if (!o.calibration.empty()) stored = ReadCalibration(o.calibration);
   LiveOptions options;
   options.detection.max_edge_width_px = o.max_edge_width_px;
+  if (o.detect_side_px > 0) options.detection.max_detection_side_px = o.detect_side_px;
   options.check.moved_px = o.moved_px;
   LiveCalibration live(board, stored, options);
   net::SecurityOptions security;

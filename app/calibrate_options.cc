@@ -25,6 +25,11 @@ void AddBoardOptions(CLI::App* command, CalibrateCommandOptions* o) {
                    "Views whose board edges are wider (blurred) are refused")
       ->capture_default_str()
       ->check(FiniteNumber(0.5, 100));
+  command
+      ->add_option("--detect-side", o->detect_side_px,
+                   "The board is searched for on images scaled to at most this side, then refined "
+                   "at full size (default: 1280 for intrinsics' images, 640 for sessions' frames)")
+      ->check(BoundedCount(320, 8192));
   command->add_option("--report", o->report, "Folder for the report and its PNGs");
 }
 

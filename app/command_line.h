@@ -149,6 +149,7 @@ struct CalibrateCommandOptions {
   double marker_mm = 0;                       // ChArUco marker side
   int dictionary = 0;                         // ChArUco cv::aruco dictionary
   double max_edge_width_px = 6.0;             // blurred views refused
+  int detect_side_px = 0;                     // the coarse search's image side (0: the default)
   std::filesystem::path report;               // folder for the report and PNGs
   std::int64_t floor_frame = -1;              // rig: the board lies on the floor (-1: fitted)
   bool refine_intrinsics = false;             // rig: intrinsics in the bundle adjustment

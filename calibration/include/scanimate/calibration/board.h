@@ -53,6 +53,16 @@ struct DetectionOptions {
   bool IsValid(std::string* why) const;
 };
 
+// For a session's many frames, most without a board: the coarse search on
+// images of at most 640 pixels, 4-5 times faster on 1280x960 (a studio's
+// floor tiles pass OpenCV's fast check, so the full search runs on most
+// frames), the corners still refined at full resolution.
+inline DetectionOptions SessionDetection() {
+  DetectionOptions options;
+  options.max_detection_side_px = 640;
+  return options;
+}
+
 struct BoardDetection {
   bool accepted = false;
   std::string reason;    // why refused: "board not found", "blurred: ...", "partial: ..."

@@ -21,7 +21,7 @@
 namespace scanimate::calibration {
 
 struct LiveOptions {
-  DetectionOptions detection;
+  DetectionOptions detection = SessionDetection();
   CheckOptions check;
   int detect_every = 5;    // frames: a camera's previews looked at (25 fps: 5 a second)
   double min_move = 0.03;  // of the image's diagonal: the board moved since the last view kept

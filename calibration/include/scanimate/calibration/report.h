@@ -18,7 +18,7 @@
 namespace scanimate::calibration {
 
 struct SessionCalibrationOptions {
-  DetectionOptions detection;
+  DetectionOptions detection = SessionDetection();
   IntrinsicsOptions intrinsics;
   RigOptions rig;
   int frame_step = 1;           // every n-th frame of the session
