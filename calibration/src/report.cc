@@ -186,8 +186,15 @@ void WriteLayoutPng(const fs::path& file, const RigResult& rig) {
     cv::arrowedLine(canvas, to_pixel(centre), to_pixel(centre + 0.5 * extent * forward), colour, 2,
                     cv::LINE_AA, 0, 0.2);
     cv::circle(canvas, to_pixel(centre), 5, colour, cv::FILLED);
-    cv::putText(canvas, camera.name, to_pixel(centre) + cv::Point(8, -8), cv::FONT_HERSHEY_SIMPLEX,
-                0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+    // The name beside the camera, kept inside the picture.
+    int baseline = 0;
+    const cv::Size text =
+        cv::getTextSize(camera.name, cv::FONT_HERSHEY_SIMPLEX, 0.45, 1, &baseline);
+    cv::Point at = to_pixel(centre) + cv::Point(8, -8);
+    at.x = std::clamp(at.x, 2, side - text.width - 2);
+    at.y = std::clamp(at.y, text.height + 2, side - baseline - 2);
+    cv::putText(canvas, camera.name, at, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1,
+                cv::LINE_AA);
   }
   cv::putText(canvas, "from above: x right, z down the page; 1 m = " + Fixed(scale, 0) + " px",
               cv::Point(6, side - 10), cv::FONT_HERSHEY_SIMPLEX, 0.42, cv::Scalar(0, 0, 0), 1,
