@@ -5,6 +5,7 @@
 #include <chrono>
 #include <csignal>
 #include <cstdio>
+#include <fstream>
 #include <map>
 #include <optional>
 #include <thread>
@@ -247,7 +248,14 @@ int Check(const CalibrateCommandOptions& o) {
     for (const auto& [c, view] : seen) drift.Add(c, frame, *view);
   }
   int moved = 0, unknown = 0;
-  for (const CameraDrift& camera : drift.Result()) {
+  const std::vector<CameraDrift> drifts = drift.Result();
+  if (!o.report.empty()) {
+    fs::create_directories(o.report);
+    std::ofstream text(o.report / "check.txt");
+    for (const CameraDrift& camera : drifts) text << camera.verdict << "\n";
+    if (!text) throw InputError((o.report / "check.txt").string() + ": cannot be written");
+  }
+  for (const CameraDrift& camera : drifts) {
     if (camera.moved) {
       ++moved;
       spdlog::warn("calibrate check: {}", camera.verdict);

@@ -30,7 +30,8 @@ void AddBoardOptions(CLI::App* command, CalibrateCommandOptions* o) {
                    "The board is searched for on images scaled to at most this side, then refined "
                    "at full size (default: 1280 for intrinsics' images, 640 for sessions' frames)")
       ->check(BoundedCount(320, 8192));
-  command->add_option("--report", o->report, "Folder for the report and its PNGs");
+  command->add_option("--report", o->report,
+                      "Folder for the report (check: check.txt; live: the coverage PNGs)");
 }
 
 void AddCheckOptions(CLI::App* command, CalibrateCommandOptions* o) {

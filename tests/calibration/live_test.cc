@@ -182,8 +182,13 @@ TEST(CalibrateCheckTest, TheProgramSaysWhichCameraMovedAndExitsWithTwo) {
   bumped.cameras[2].translation_cam_from_world =
       turn * bumped.cameras[2].translation_cam_from_world;
   WriteCalibration(temp / "bumped.yaml", bumped);
-  const test_support::RunResult moved = RunCommand(check + Quote(temp / "bumped.yaml"));
+  const test_support::RunResult moved =
+      RunCommand(check + Quote(temp / "bumped.yaml") + " --report " + Quote(temp / "report"));
   EXPECT_EQ(moved.exit_code, 2) << moved.output;
+  std::ifstream report(temp / "report" / "check.txt");
+  const std::string written((std::istreambuf_iterator<char>(report)), {});
+  EXPECT_NE(written.find("cam2: moved: "), std::string::npos) << written;
+  EXPECT_NE(written.find("cam0: ok: "), std::string::npos) << written;
   EXPECT_NE(moved.output.find("cam2: moved: "), std::string::npos) << moved.output;
   EXPECT_NE(moved.output.find("1 of 8 cameras moved"), std::string::npos) << moved.output;
 
