@@ -24,6 +24,20 @@ DaemonProcess::~DaemonProcess() {
   }
 }
 
+std::vector<std::string> DaemonEnvironment() {
+  std::vector<std::string> environment;
+  bool wait_policy = false;
+  for (char** variable = environ; *variable != nullptr; ++variable) {
+    environment.emplace_back(*variable);
+    wait_policy = wait_policy || environment.back().rfind("OMP_WAIT_POLICY=", 0) == 0;
+  }
+  // Idle OpenMP threads sleep instead of spinning: the daemons share the
+  // cores, and a retarget daemon's spinning threads took the tracker's
+  // (docs/live.md, "CPU"). A value the user set is kept.
+  if (!wait_policy) environment.emplace_back("OMP_WAIT_POLICY=PASSIVE");
+  return environment;
+}
+
 void DaemonProcess::Start() {
   if (Running()) return;
   // Everything the child needs is prepared before fork: after it, only
@@ -31,6 +45,10 @@ void DaemonProcess::Start() {
   std::vector<char*> argv;
   for (std::string& argument : arguments_) argv.push_back(argument.data());
   argv.push_back(nullptr);
+  std::vector<std::string> environment = DaemonEnvironment();
+  std::vector<char*> envp;
+  for (std::string& variable : environment) envp.push_back(variable.data());
+  envp.push_back(nullptr);
   const int log_fd = ::open(log_.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
   if (log_fd < 0)
     throw std::runtime_error(log_.string() + ": cannot create: " + std::strerror(errno));
@@ -42,7 +60,7 @@ void DaemonProcess::Start() {
   if (pid == 0) {
     dup2(log_fd, STDOUT_FILENO);
     dup2(log_fd, STDERR_FILENO);
-    execv(argv[0], argv.data());
+    execve(argv[0], argv.data(), envp.data());
     _exit(127);
   }
   ::close(log_fd);

@@ -11,6 +11,10 @@
 
 namespace scanimate::live::internal {
 
+// This process's environment for a daemon: with OMP_WAIT_POLICY=PASSIVE
+// unless it is set already.
+std::vector<std::string> DaemonEnvironment();
+
 class DaemonProcess {
  public:
   // `name` is what log lines and errors call it ("tracker").

@@ -12,3 +12,5 @@ add_dependencies(live_tests scanimate)
 scanimate_add_test(live_preview_tests SOURCES preview_test.cc
   DEPS scanimate::live_preview scanimate::sim opencv_imgproc opencv_videoio
   LABELS gl TIMEOUT 300)
+# The daemons' processes as the live runner starts them.
+scanimate_add_test(live_daemon_process_tests SOURCES daemon_process_test.cc DEPS scanimate::live)
