@@ -47,6 +47,7 @@ void DaemonProcess::Start() {
   argv.push_back(nullptr);
   std::vector<std::string> environment = DaemonEnvironment();
   std::vector<char*> envp;
+  envp.reserve(environment.size() + 1);
   for (std::string& variable : environment) envp.push_back(variable.data());
   envp.push_back(nullptr);
   const int log_fd = ::open(log_.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
