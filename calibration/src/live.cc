@@ -81,6 +81,15 @@ void LiveCalibration::AddPreview(int camera, std::int64_t frame, const cv::Mat& 
   }
   cam.views.push_back(std::move(view));
   cam.refit = true;
+  // A board waved for long adds views without end: keep those that cover
+  // the image best once there are four times as many as a fit takes.
+  const auto most = static_cast<std::size_t>(options_.max_intrinsic_views);
+  if (cam.views.size() > 4 * most) {
+    std::vector<BoardView> kept;
+    for (std::size_t v : ChooseIntrinsicViews(cam.views, full_size, 2 * most))
+      kept.push_back(std::move(cam.views[v]));
+    cam.views = std::move(kept);
+  }
 }
 
 std::vector<LiveCameraState> LiveCalibration::Update() {

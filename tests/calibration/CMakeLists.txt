@@ -6,6 +6,6 @@ scanimate_add_test(calibration_footage_tests SOURCES footage_test.cc
 # `scanimate calibrate live` against a real acquire daemon on loopback,
 # replaying simulated board footage (needs an EGL display; skips without one).
 scanimate_add_test(calibration_live_tests SOURCES live_test.cc
-  DEPS scanimate::sim LABELS gl TIMEOUT 120)
+  DEPS scanimate::calibration scanimate::sim LABELS gl TIMEOUT 120)
 target_compile_definitions(calibration_live_tests PRIVATE SCANIMATE_EXE="$<TARGET_FILE:scanimate>")
 add_dependencies(calibration_live_tests scanimate)

@@ -17,7 +17,10 @@
 #include <gtest/gtest.h>
 #include <Eigen/Geometry>
 
+#include "scanimate/calibration/board.h"
+#include "scanimate/calibration/live.h"
 #include "scanimate/core/camera.h"
+#include "scanimate/core/session.h"
 
 #include "scanimate/sim/renderer.h"
 #include "scanimate/sim/studio.h"
@@ -196,6 +199,34 @@ TEST(CalibrateCheckTest, TheProgramSaysWhichCameraMovedAndExitsWithTwo) {
   EXPECT_EQ(missing.exit_code, 2) << missing.output;
   EXPECT_NE(missing.output.find("none.yaml: no calibration to check"), std::string::npos)
       << missing.output;
+}
+
+TEST(LiveCalibrationTest, ABoardWavedForLongKeepsTheViewsThatCoverTheImage) {
+  std::string why;
+  if (!sim::HeadlessOpenGlAvailable(&why)) GTEST_SKIP() << "no OpenGL: " << why;
+  const SessionReader session(BoardSession());
+  LiveOptions options;
+  options.detect_every = 1;
+  options.min_move = 0;  // every board found is kept
+  options.max_intrinsic_views = 4;
+  LiveCalibration live(ReadBoardJson(session.GroundTruthPath("board.json")), std::nullopt, options);
+  std::int64_t frame = 0;
+  int most = 0;
+  for (int pass = 0; pass < 4; ++pass) {
+    for (std::size_t k = 0; k < session.frames(0).size(); ++k) {
+      const cv::Mat image = session.ReadFrame(0, k);
+      live.AddPreview(0, frame++, image, image.size());
+      const std::vector<LiveCameraState> states = live.Update();
+      ASSERT_EQ(states.size(), 1u);
+      most = std::max(most, states[0].views);
+    }
+  }
+  const LiveCameraState state = live.Update()[0];
+  EXPECT_GT(state.accepted, 16) << "the board must be found often enough to prune";
+  EXPECT_LE(most, 16);  // never more than 4x a fit's views
+  EXPECT_GE(state.views, 8);
+  EXPECT_GE(state.rms_px, 0);
+  EXPECT_LT(state.rms_px, 1.0);
 }
 
 }  // namespace

@@ -34,7 +34,7 @@ struct LiveCameraState {
   std::int64_t previews = 0;  // received
   std::int64_t looked = 0;    // detected on
   std::int64_t accepted = 0;  // board found and accepted
-  int views = 0;              // kept for the intrinsics (the board had moved)
+  int views = 0;              // kept for the intrinsics (the board had moved; at most 4x a fit's)
   int covered_cells = 0, coverage_cells = 0;
   std::string empty_regions;         // "top left, ..." or ""
   double rms_px = -1;                // the intrinsics' fit; -1 until enough views
