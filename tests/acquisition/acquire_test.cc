@@ -33,6 +33,7 @@
 #include "testing/fake_gv_camera.h"
 #include "testing/format_one_session.h"
 #include "testing/input_error.h"
+#include "testing/spawn.h"
 #include "testing/temp_folder.h"
 
 namespace scanimate::acquisition {
@@ -40,6 +41,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using test_support::InputErrorOf;
+using test_support::SpawnLogged;
 using test_support::TempFolder;
 using ::testing::AllOf;
 using ::testing::HasSubstr;
@@ -112,25 +114,6 @@ fs::path WriteConfig(const fs::path& folder, const std::string& name, const std:
   const fs::path file = folder / name;
   std::ofstream(file) << text;
   return file;
-}
-
-// Starts `arguments` as a process; with a `log`, its stdout and stderr go there.
-pid_t SpawnLogged(const std::vector<std::string>& arguments, const fs::path& log) {
-  const pid_t pid = fork();
-  if (pid == 0) {
-    if (!log.empty()) {
-      const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-      dup2(fd, 1);
-      dup2(fd, 2);
-    }
-    std::vector<char*> argv;
-    for (const std::string& argument : arguments)
-      argv.push_back(const_cast<char*>(argument.c_str()));
-    argv.push_back(nullptr);
-    execv(argv[0], argv.data());
-    _exit(127);
-  }
-  return pid;
 }
 
 pid_t Spawn(const std::vector<std::string>& arguments) { return SpawnLogged(arguments, {}); }

@@ -25,6 +25,7 @@
 #include "scanimate/sim/renderer.h"
 #include "scanimate/sim/studio.h"
 #include "testing/run_program.h"
+#include "testing/spawn.h"
 #include "testing/temp_folder.h"
 
 namespace scanimate::calibration {
@@ -33,23 +34,8 @@ namespace {
 namespace fs = std::filesystem;
 using test_support::Quote;
 using test_support::RunCommand;
+using test_support::SpawnLogged;
 using test_support::TempFolder;
-
-pid_t SpawnLogged(const std::vector<std::string>& arguments, const fs::path& log) {
-  const pid_t pid = fork();
-  if (pid == 0) {
-    const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    dup2(fd, 1);
-    dup2(fd, 2);
-    std::vector<char*> argv;
-    for (const std::string& argument : arguments)
-      argv.push_back(const_cast<char*>(argument.c_str()));
-    argv.push_back(nullptr);
-    execv(argv[0], argv.data());
-    _exit(127);
-  }
-  return pid;
-}
 
 // Stops (SIGTERM, then SIGKILL after 10 s) and reaps the daemon however the
 // test leaves.

@@ -27,6 +27,7 @@
 #include "scanimate/sim/rig.h"
 #include "scanimate/tracking/template_body.h"
 #include "testing/input_error.h"
+#include "testing/spawn.h"
 #include "testing/temp_folder.h"
 #include "tracker_state_file.h"
 
@@ -35,6 +36,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using test_support::InputErrorOf;
+using test_support::SpawnLogged;
 using test_support::TempFolder;
 using ::testing::AllOf;
 using ::testing::HasSubstr;
@@ -464,22 +466,6 @@ TEST(TrackDaemonTest, FitsTheShapeWhenTrackYamlNamesNone) {
   std::printf("stature in the A-pose: performer %.3f m, template %.3f m, fitted %.3f m\n", truth,
               built, fitted);
   EXPECT_LT(std::abs(fitted - truth), 0.3 * std::abs(built - truth));
-}
-
-pid_t SpawnLogged(const std::vector<std::string>& arguments, const fs::path& log) {
-  const pid_t pid = fork();
-  if (pid == 0) {
-    const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    dup2(fd, 1);
-    dup2(fd, 2);
-    std::vector<char*> argv;
-    for (const std::string& argument : arguments)
-      argv.push_back(const_cast<char*>(argument.c_str()));
-    argv.push_back(nullptr);
-    execv(argv[0], argv.data());
-    _exit(127);
-  }
-  return pid;
 }
 
 // Waits (bounded) for a child to exit; returns its exit code, or -1 (and
